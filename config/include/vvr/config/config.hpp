@@ -1,0 +1,35 @@
+#pragma once
+
+// Loading config/vvr.json-style files into VvrConfig (settings.hpp).
+
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "vvr/config/result.hpp"
+#include "vvr/config/settings.hpp"
+
+namespace vvr::config {
+
+class ObjectReader;
+
+// Parses JSON text; `origin` (a file name) prefixes syntax errors. All
+// validation errors are reported at once, one per line, each with its JSON
+// pointer. Errors are ErrorKind::usage.
+Result<VvrConfig> parse_config(std::string_view text, std::string_view origin);
+
+// Reads and parses a file; a missing or unreadable file is ErrorKind::input.
+Result<VvrConfig> load_config_file(const std::string& path);
+
+// Section readers, shared by every executable's config (vvr, vvrd).
+void read_input_settings(ObjectReader& reader, InputSettings& out);
+void read_pipeline_settings(ObjectReader& reader, PipelineSettings& out);
+
+// Parses JSON text with syntax errors reported as "origin:line:column: message".
+Result<nlohmann::json> parse_json_text(std::string_view text, std::string_view origin);
+
+// The whole file as a string; ErrorKind::input naming the file on failure.
+Result<std::string> read_text_file(const std::string& path);
+
+}  // namespace vvr::config

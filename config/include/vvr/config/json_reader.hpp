@@ -1,0 +1,86 @@
+#pragma once
+
+// Strict reading of JSON into typed settings. Every problem becomes one error
+// line naming its JSON pointer ("/pipeline/flow/iterations: must be in
+// [1, 10000], got 0"); reading goes on after an error so all problems are
+// reported at once. Unknown keys and wrong types are errors, never defaulted.
+
+#include <cstdint>
+#include <initializer_list>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+namespace vvr::config {
+
+class ErrorList {
+public:
+    void add(std::string_view pointer, std::string_view message);
+    bool empty() const { return lines_.empty(); }
+    const std::vector<std::string>& lines() const { return lines_; }
+    std::string joined() const;  // one error per line
+
+private:
+    std::vector<std::string> lines_;
+};
+
+// Bounds of a numeric setting. Both ends are inclusive unless marked open.
+struct Range {
+    double lo;
+    double hi;
+    bool lo_open = false;
+    bool hi_open = false;
+};
+
+// Reads one JSON object. Missing keys keep the value they had (the default).
+// Call finish() after the last field to report unknown keys.
+class ObjectReader {
+public:
+    ObjectReader(const nlohmann::json& object, std::string pointer, ErrorList& errors);
+
+    void integer(std::string_view key, int& out, Range range);
+    void unsigned64(std::string_view key, std::uint64_t& out);
+    void number(std::string_view key, double& out, Range range);
+    void number(std::string_view key, float& out, Range range);
+    void boolean(std::string_view key, bool& out);
+    void string(std::string_view key, std::string& out);
+
+    // A string that must be one of `choices`' names.
+    template <typename E>
+    void choice(std::string_view key, E& out,
+                std::initializer_list<std::pair<std::string_view, E>> choices) {
+        std::vector<std::string_view> names;
+        for (const auto& c : choices) names.push_back(c.first);
+        const int i = read_choice(key, names);
+        if (i >= 0) out = (choices.begin() + i)->second;
+    }
+
+    // A nested object; a missing key gives a reader over an empty object.
+    ObjectReader object(std::string_view key);
+
+    // Adds an error for a value that passed its own check but conflicts with another.
+    void error(std::string_view key, std::string_view message);
+
+    void finish();
+
+    const std::string& pointer() const { return pointer_; }
+
+private:
+    const nlohmann::json* find(std::string_view key);
+    int read_choice(std::string_view key, const std::vector<std::string_view>& names);
+    std::string child(std::string_view key) const;
+
+    const nlohmann::json& object_;
+    std::string pointer_;
+    ErrorList& errors_;
+    std::vector<std::string> seen_;
+    bool is_object_ = true;
+};
+
+// "number", "string", "array", ... for error messages.
+std::string describe_json(const nlohmann::json& value);
+
+}  // namespace vvr::config

@@ -1,0 +1,107 @@
+#pragma once
+
+// Validated settings: plain structs, filled from JSON by load_config() and
+// overridden by command-line flags. Defaults here are the documented defaults
+// of config/vvr.json. Runtime state never lives here.
+
+#include <cstdint>
+#include <string>
+
+namespace vvr::config {
+
+enum class FlowMethod {
+    hs,          // Horn–Schunck as in the paper (SPEC §2), single scale
+    hs_pyramid,  // coarse-to-fine Horn–Schunck with warping
+    dis,         // OpenCV DIS (reference)
+    farneback,   // OpenCV Farnebäck (reference)
+};
+
+// Which image the flow is computed on.
+enum class FlowInput { intensity, object };
+
+struct HsPyramidSettings {
+    int levels = 0;          // 0: as many as keep the coarsest level's short side >= min_size
+    int min_size = 16;       // smallest short side of the coarsest level, pixels
+    int warps = 2;           // warps per level
+    int iterations = 30;     // Horn–Schunck iterations per warp on coarse levels
+    int finest_iterations = 10;  // ... and on the finest level
+    float alpha2 = 20.0f;    // smoothness weight α² (intensities 0..255)
+    int median = 5;          // median filter aperture on the flow between warps (0 = off, 3, 5)
+
+    bool operator==(const HsPyramidSettings&) const = default;
+};
+
+struct FlowSettings {
+    FlowMethod method = FlowMethod::hs_pyramid;
+    FlowInput input = FlowInput::intensity;
+    float alpha2 = 100.0f;   // SPEC §2 default
+    int iterations = 60;     // SPEC §2 default
+    int threads = 1;         // threads inside one estimate; 0 = one per core
+    HsPyramidSettings pyramid;
+
+    bool operator==(const FlowSettings&) const = default;
+};
+
+enum class SeedSelection { all, first, random };
+
+// SPEC §2 "Seeds — three phases".
+struct SeedSettings {
+    int grid = 8;                  // grid interval g, pixels
+    float min_flow = 0.5f;         // magnitude threshold τ, pixels/frame
+    SeedSelection select = SeedSelection::all;
+    int count = 256;               // N for first/random
+    std::uint64_t random_seed = 1; // reproducible random-N
+
+    bool operator==(const SeedSettings&) const = default;
+};
+
+enum class ReferenceMode {
+    first_frame,      // R = the first frame of the stream
+    image,            // R = a given empty-scene image
+    running_average,  // R adapts slowly: R += rate·(I − R)
+};
+
+struct ObjectFieldSettings {
+    ReferenceMode reference = ReferenceMode::first_frame;
+    std::string reference_image;   // for ReferenceMode::image
+    float adapt_rate = 0.02f;      // for ReferenceMode::running_average, per frame
+    std::string ignore_mask;       // image; non-zero pixels are ignored (trees, clocks)
+
+    bool operator==(const ObjectFieldSettings&) const = default;
+};
+
+struct PipelineSettings {
+    int max_width = 384;           // working resolution: frames are scaled down to fit
+    int max_height = 288;          // within max_width × max_height (0: no limit)
+    float presmooth_sigma = 1.0f;  // Gaussian presmoothing before flow, pixels (0: off)
+    double brick_seconds = 3.0;    // m = round(brick_seconds · fps)
+    int workers = 2;               // flow worker threads
+    int queue_capacity = 8;        // bound of each queue between stages
+    ObjectFieldSettings object_field;
+    FlowSettings flow;
+    SeedSettings seeds;
+
+    bool operator==(const PipelineSettings&) const = default;
+};
+
+enum class Pacing {
+    fast,      // as fast as possible (review, offline); never drops
+    realtime,  // at the source's frame rate (live-like replay); drops oldest when behind
+};
+
+struct InputSettings {
+    bool loop = false;          // restart a file at its end
+    Pacing pace = Pacing::fast;
+    double fallback_fps = 25.0; // when the container does not say
+
+    bool operator==(const InputSettings&) const = default;
+};
+
+struct VvrConfig {
+    InputSettings input;
+    PipelineSettings pipeline;
+
+    bool operator==(const VvrConfig&) const = default;
+};
+
+}  // namespace vvr::config

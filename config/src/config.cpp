@@ -1,0 +1,146 @@
+#include "vvr/config/config.hpp"
+
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "vvr/config/json_reader.hpp"
+
+namespace vvr::config {
+namespace {
+
+void read_object_field(ObjectReader r, ObjectFieldSettings& out) {
+    r.choice("reference", out.reference,
+             {{"first-frame", ReferenceMode::first_frame},
+              {"image", ReferenceMode::image},
+              {"running-average", ReferenceMode::running_average}});
+    r.string("reference_image", out.reference_image);
+    r.number("adapt_rate", out.adapt_rate, {0.0, 1.0, true, false});
+    r.string("ignore_mask", out.ignore_mask);
+    if (out.reference == ReferenceMode::image && out.reference_image.empty()) {
+        r.error("reference_image", "required when reference is \"image\"");
+    }
+    r.finish();
+}
+
+void read_pyramid(ObjectReader r, HsPyramidSettings& out) {
+    r.integer("levels", out.levels, {0, 12});
+    r.integer("min_size", out.min_size, {4, 1024});
+    r.integer("warps", out.warps, {1, 10});
+    r.integer("iterations", out.iterations, {1, 10000});
+    r.integer("finest_iterations", out.finest_iterations, {0, 10000});
+    r.number("alpha2", out.alpha2, {0.0, 1e6, true, false});
+    r.integer("median", out.median, {0, 5});
+    if (out.median != 0 && out.median != 3 && out.median != 5) {
+        r.error("median", "must be 0 (off), 3 or 5, got " + std::to_string(out.median));
+    }
+    r.finish();
+}
+
+void read_flow(ObjectReader r, FlowSettings& out) {
+    r.choice("method", out.method,
+             {{"hs", FlowMethod::hs},
+              {"hs-pyramid", FlowMethod::hs_pyramid},
+              {"dis", FlowMethod::dis},
+              {"farneback", FlowMethod::farneback}});
+    r.choice("input", out.input, {{"intensity", FlowInput::intensity}, {"object", FlowInput::object}});
+    r.number("alpha2", out.alpha2, {0.0, 1e6, true, false});
+    r.integer("iterations", out.iterations, {1, 10000});
+    r.integer("threads", out.threads, {0, 256});
+    read_pyramid(r.object("pyramid"), out.pyramid);
+    r.finish();
+}
+
+void read_seeds(ObjectReader r, SeedSettings& out) {
+    r.integer("grid", out.grid, {1, 1024});
+    r.number("min_flow", out.min_flow, {0.0, 1000.0});
+    r.choice("select", out.select,
+             {{"all", SeedSelection::all},
+              {"first", SeedSelection::first},
+              {"random", SeedSelection::random}});
+    r.integer("count", out.count, {1, 1000000});
+    r.unsigned64("random_seed", out.random_seed);
+    r.finish();
+}
+
+}  // namespace
+
+void read_input_settings(ObjectReader& r, InputSettings& out) {
+    r.boolean("loop", out.loop);
+    r.choice("pace", out.pace, {{"fast", Pacing::fast}, {"realtime", Pacing::realtime}});
+    r.number("fallback_fps", out.fallback_fps, {0.0, 1000.0, true, false});
+    r.finish();
+}
+
+void read_pipeline_settings(ObjectReader& r, PipelineSettings& out) {
+    r.integer("max_width", out.max_width, {0, 8192});
+    r.integer("max_height", out.max_height, {0, 8192});
+    r.number("presmooth_sigma", out.presmooth_sigma, {0.0, 20.0});
+    r.number("brick_seconds", out.brick_seconds, {0.0, 3600.0, true, false});
+    r.integer("workers", out.workers, {1, 64});
+    r.integer("queue_capacity", out.queue_capacity, {1, 4096});
+    read_object_field(r.object("object_field"), out.object_field);
+    read_flow(r.object("flow"), out.flow);
+    read_seeds(r.object("seeds"), out.seeds);
+    r.finish();
+}
+
+Result<nlohmann::json> parse_json_text(std::string_view text, std::string_view origin) {
+    try {
+        return nlohmann::json::parse(text.begin(), text.end());
+    } catch (const nlohmann::json::parse_error& e) {
+        // nlohmann reports a byte offset; people want a line and a column.
+        std::size_t line = 1;
+        std::size_t column = 1;
+        const std::size_t end = std::min<std::size_t>(e.byte == 0 ? 0 : e.byte - 1, text.size());
+        for (std::size_t i = 0; i < end; ++i) {
+            if (text[i] == '\n') {
+                ++line;
+                column = 1;
+            } else {
+                ++column;
+            }
+        }
+        std::string what = e.what();
+        // Drop nlohmann's "[json.exception.parse_error.101] parse error at line 1, column 2: ".
+        if (const auto pos = what.find(": "); pos != std::string::npos) what = what.substr(pos + 2);
+        return usage_error(std::string(origin) + ":" + std::to_string(line) + ":" +
+                           std::to_string(column) + ": invalid JSON: " + what);
+    }
+}
+
+Result<std::string> read_text_file(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return input_error(path + ": cannot open file");
+    std::ostringstream buffer;
+    buffer << in.rdbuf();
+    if (in.bad()) return input_error(path + ": read error");
+    return buffer.str();
+}
+
+Result<VvrConfig> parse_config(std::string_view text, std::string_view origin) {
+    auto json = parse_json_text(text, origin);
+    if (!json) return json.error();
+
+    VvrConfig config;
+    ErrorList errors;
+    ObjectReader root(*json, "", errors);
+    auto input = root.object("input");
+    read_input_settings(input, config.input);
+    auto pipeline = root.object("pipeline");
+    read_pipeline_settings(pipeline, config.pipeline);
+    root.finish();
+    if (!errors.empty()) {
+        return usage_error(std::string(origin) + ": invalid config:\n" + errors.joined());
+    }
+    return config;
+}
+
+Result<VvrConfig> load_config_file(const std::string& path) {
+    auto text = read_text_file(path);
+    if (!text) return text.error();
+    return parse_config(*text, path);
+}
+
+}  // namespace vvr::config

@@ -1,0 +1,158 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <string>
+
+#include "vvr/config/config.hpp"
+
+namespace vvr::config {
+namespace {
+
+Result<VvrConfig> parse(const std::string& text) { return parse_config(text, "test.json"); }
+
+// The error text for `text`, which must fail to parse.
+std::string errors_of(const std::string& text) {
+    auto result = parse(text);
+    EXPECT_FALSE(result.ok()) << "expected an error for " << text;
+    if (result.ok()) return {};
+    EXPECT_EQ(result.error().kind, ErrorKind::usage);
+    return result.error().message;
+}
+
+TEST(Config, EmptyObjectGivesDefaults) {
+    auto result = parse("{}");
+    ASSERT_TRUE(result.ok()) << result.error().message;
+    EXPECT_EQ(*result, VvrConfig{});
+}
+
+TEST(Config, DocumentedFileEqualsBuiltInDefaults) {
+    auto result = load_config_file(VVR_SOURCE_DIR "/config/vvr.json");
+    ASSERT_TRUE(result.ok()) << result.error().message;
+    EXPECT_EQ(*result, VvrConfig{});
+}
+
+TEST(Config, ReadsEveryKind) {
+    auto result = parse(R"({
+        "input": {"loop": true, "pace": "realtime", "fallback_fps": 30},
+        "pipeline": {
+            "max_width": 640, "presmooth_sigma": 0, "brick_seconds": 2.5,
+            "object_field": {"reference": "running-average", "adapt_rate": 0.1},
+            "flow": {"method": "hs", "input": "object", "alpha2": 50, "iterations": 7,
+                     "pyramid": {"warps": 1, "median": 3}},
+            "seeds": {"grid": 4, "min_flow": 1.25, "select": "random", "count": 10,
+                      "random_seed": 18446744073709551615}
+        }
+    })");
+    ASSERT_TRUE(result.ok()) << result.error().message;
+    const VvrConfig& c = *result;
+    EXPECT_TRUE(c.input.loop);
+    EXPECT_EQ(c.input.pace, Pacing::realtime);
+    EXPECT_DOUBLE_EQ(c.input.fallback_fps, 30.0);
+    EXPECT_EQ(c.pipeline.max_width, 640);
+    EXPECT_EQ(c.pipeline.max_height, 288);  // untouched default
+    EXPECT_FLOAT_EQ(c.pipeline.presmooth_sigma, 0.0f);
+    EXPECT_DOUBLE_EQ(c.pipeline.brick_seconds, 2.5);
+    EXPECT_EQ(c.pipeline.object_field.reference, ReferenceMode::running_average);
+    EXPECT_FLOAT_EQ(c.pipeline.object_field.adapt_rate, 0.1f);
+    EXPECT_EQ(c.pipeline.flow.method, FlowMethod::hs);
+    EXPECT_EQ(c.pipeline.flow.input, FlowInput::object);
+    EXPECT_FLOAT_EQ(c.pipeline.flow.alpha2, 50.0f);
+    EXPECT_EQ(c.pipeline.flow.iterations, 7);
+    EXPECT_EQ(c.pipeline.flow.pyramid.warps, 1);
+    EXPECT_EQ(c.pipeline.flow.pyramid.median, 3);
+    EXPECT_EQ(c.pipeline.seeds.grid, 4);
+    EXPECT_FLOAT_EQ(c.pipeline.seeds.min_flow, 1.25f);
+    EXPECT_EQ(c.pipeline.seeds.select, SeedSelection::random);
+    EXPECT_EQ(c.pipeline.seeds.count, 10);
+    EXPECT_EQ(c.pipeline.seeds.random_seed, 18446744073709551615ULL);
+}
+
+TEST(Config, OutOfRangeNamesPointerRangeAndValue) {
+    EXPECT_EQ(errors_of(R"({"pipeline": {"flow": {"iterations": 0}}})"),
+              "test.json: invalid config:\n"
+              "/pipeline/flow/iterations: must be in [1, 10000], got 0");
+    EXPECT_NE(errors_of(R"({"pipeline": {"brick_seconds": 0}})")
+                  .find("/pipeline/brick_seconds: must be in (0, 3600], got 0"),
+              std::string::npos);
+    EXPECT_NE(errors_of(R"({"pipeline": {"workers": 99999999999}})")
+                  .find("/pipeline/workers: must be in [1, 64], got 99999999999"),
+              std::string::npos);
+}
+
+TEST(Config, WrongTypesAreErrors) {
+    const std::string e = errors_of(R"({"pipeline": {"flow": {"iterations": "60", "alpha2": true},
+                                        "seeds": {"grid": 2.5, "random_seed": -1}},
+                                        "input": {"loop": 1}})");
+    EXPECT_NE(e.find("/pipeline/flow/iterations: expected an integer, got string \"60\""),
+              std::string::npos)
+        << e;
+    EXPECT_NE(e.find("/pipeline/flow/alpha2: expected a number, got boolean true"),
+              std::string::npos)
+        << e;
+    EXPECT_NE(e.find("/pipeline/seeds/grid: expected an integer, got 2.5"), std::string::npos) << e;
+    EXPECT_NE(e.find("/pipeline/seeds/random_seed: expected a non-negative integer, got -1"),
+              std::string::npos)
+        << e;
+    EXPECT_NE(e.find("/input/loop: expected true or false, got 1"), std::string::npos) << e;
+    EXPECT_NE(errors_of(R"({"pipeline": []})").find("/pipeline: expected an object, got an array"),
+              std::string::npos);
+    EXPECT_NE(errors_of("[1, 2]").find("/: expected an object"), std::string::npos);
+}
+
+TEST(Config, UnknownKeysAreErrorsAndListTheKnownOnes) {
+    const std::string e = errors_of(R"({"pipeline": {"flow": {"iteratons": 60}}, "extra": 1})");
+    EXPECT_NE(e.find("/pipeline/flow/iteratons: unknown key (known keys: method, input, alpha2, "
+                     "iterations, threads, pyramid)"),
+              std::string::npos)
+        << e;
+    EXPECT_NE(e.find("/extra: unknown key"), std::string::npos) << e;
+    // Pointer escaping (RFC 6901) for keys with '/' or '~'.
+    EXPECT_NE(errors_of(R"({"a/b~c": 1})").find("/a~1b~0c: unknown key"), std::string::npos);
+}
+
+TEST(Config, BadChoicesListTheChoices) {
+    const std::string e = errors_of(R"({"pipeline": {"flow": {"method": "lucas-kanade"}}})");
+    EXPECT_NE(e.find("/pipeline/flow/method: expected one of \"hs\", \"hs-pyramid\", \"dis\", "
+                     "\"farneback\", got string \"lucas-kanade\""),
+              std::string::npos)
+        << e;
+}
+
+TEST(Config, CrossFieldRules) {
+    EXPECT_NE(errors_of(R"({"pipeline": {"object_field": {"reference": "image"}}})")
+                  .find("/pipeline/object_field/reference_image: required when reference is "
+                        "\"image\""),
+              std::string::npos);
+    EXPECT_NE(errors_of(R"({"pipeline": {"flow": {"pyramid": {"median": 4}}}})")
+                  .find("/pipeline/flow/pyramid/median: must be 0 (off), 3 or 5, got 4"),
+              std::string::npos);
+}
+
+TEST(Config, AllErrorsAreReportedAtOnce) {
+    auto result = parse(R"({"pipeline": {"workers": 0, "flow": {"iterations": -3}, "bogus": 1},
+                           "input": {"pace": "slow"}})");
+    ASSERT_FALSE(result.ok());
+    const std::string& e = result.error().message;
+    for (const char* pointer :
+         {"/pipeline/workers:", "/pipeline/flow/iterations:", "/pipeline/bogus:", "/input/pace:"}) {
+        EXPECT_NE(e.find(pointer), std::string::npos) << pointer << " missing in\n" << e;
+    }
+}
+
+TEST(Config, SyntaxErrorsNameFileLineAndColumn) {
+    auto result = parse("{\n  \"pipeline\": {\n    \"workers\": 2,\n  }\n}");
+    ASSERT_FALSE(result.ok());
+    EXPECT_EQ(result.error().kind, ErrorKind::usage);
+    EXPECT_EQ(result.error().message.rfind("test.json:4:3: invalid JSON", 0), 0u)
+        << result.error().message;
+}
+
+TEST(Config, MissingFileIsAnInputErrorNamingIt) {
+    auto result = load_config_file("/nonexistent/vvr.json");
+    ASSERT_FALSE(result.ok());
+    EXPECT_EQ(result.error().kind, ErrorKind::input);
+    EXPECT_NE(result.error().message.find("/nonexistent/vvr.json"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vvr::config
