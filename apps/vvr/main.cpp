@@ -1,0 +1,103 @@
+// vvr: the offline tool. Renders and analyses recorded video without the daemon.
+
+#include <unistd.h>
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+#include "vvr/config/config.hpp"
+#include "vvr/version.hpp"
+
+namespace vvr::app {
+
+int exit_code(const Error& error) { return error.kind == ErrorKind::usage ? 2 : 1; }
+
+Result<config::VvrConfig> load_config(const std::string& path) {
+    if (path.empty()) return config::VvrConfig{};
+    return config::load_config_file(path);
+}
+
+}  // namespace vvr::app
+
+namespace {
+
+void setup_logging(const std::string& level) {
+    auto logger = spdlog::stderr_color_mt("vvr");
+    logger->set_pattern("%Y-%m-%d %H:%M:%S.%e %^%l%$ %v");
+    logger->set_level(spdlog::level::from_str(level));
+    spdlog::set_default_logger(logger);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    using namespace vvr::app;
+    CLI::App app{"vvr: space-time volume visualization of surveillance video (offline tool)",
+                 "vvr"};
+    app.set_version_flag("--version", std::string("vvr ") + vvr::kVersion);
+    app.require_subcommand(1);
+    std::string log_level = "info";
+    app.add_option("--log-level", log_level, "Log level")
+        ->check(CLI::IsMember({"trace", "debug", "info", "warn", "error", "off"}))
+        ->capture_default_str();
+
+    ProcessArgs process;
+    auto* process_cmd = app.add_subcommand(
+        "process", "Run the pipeline (flow, seeds, bricks) over an input and summarise the bricks");
+    process_cmd
+        ->add_option("input", process.input,
+                     "Video file, image sequence (dir/frame_%04d.png), synthetic:NAME[?k=v&...] "
+                     "or v4l2:/dev/videoN")
+        ->required();
+    process_cmd->add_option("--config", process.config_path, "JSON config (see config/vvr.json)");
+    process_cmd->add_option("--out", process.out_dir,
+                            "Write DIR/summary.json and a flow image per brick");
+    process_cmd->add_option("--brick-seconds", process.brick_seconds, "Seconds per brick")
+        ->check(CLI::Range(0.01, 3600.0));
+    process_cmd->add_option("--max-frames", process.max_frames, "Stop after N frames")
+        ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));
+    process_cmd->add_option("--flow", process.flow, "Optical flow method")
+        ->check(CLI::IsMember({"hs", "hs-pyramid", "dis", "farneback"}));
+    process_cmd
+        ->add_option("--pace", process.pace,
+                     "fast: as fast as possible, never drop; realtime: at the source's "
+                     "frame rate, dropping the oldest frames when behind")
+        ->check(CLI::IsMember({"fast", "realtime"}));
+    process_cmd->add_flag("--loop", process.loop, "Restart the input at its end");
+    process_cmd->add_flag("--json", process.json, "Print the summary as JSON on stdout");
+    bool no_progress = false;
+    process_cmd->add_flag("--no-progress", no_progress, "No progress bar on the terminal");
+
+    FlowArgs flow;
+    auto* flow_cmd =
+        app.add_subcommand("flow", "Optical flow between two images, as a Middlebury .flo file");
+    flow_cmd->add_option("frame_a", flow.frame_a, "First image")->required();
+    flow_cmd->add_option("frame_b", flow.frame_b, "Second image")->required();
+    flow_cmd->add_option("--out", flow.out, "Output .flo file")->required();
+    flow_cmd->add_option("--config", flow.config_path, "JSON config (see config/vvr.json)");
+    flow_cmd->add_option("--method", flow.method, "Optical flow method")
+        ->check(CLI::IsMember({"hs", "hs-pyramid", "dis", "farneback"}));
+    flow_cmd->add_option("--alpha2", flow.alpha2, "Smoothness weight α² (hs, hs-pyramid)")
+        ->check(CLI::PositiveNumber);
+    flow_cmd
+        ->add_option("--iterations", flow.iterations, "Iterations (hs; per warp for hs-pyramid)")
+        ->check(CLI::Range(1, 10000));
+    flow_cmd->add_option("--presmooth", flow.presmooth, "Gaussian presmoothing σ, pixels (0: off)")
+        ->check(CLI::Range(0.0, 20.0));
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        const int rc = app.exit(e);
+        return rc == 0 ? 0 : 2;
+    }
+    setup_logging(log_level);
+    if (process_cmd->parsed()) {
+        process.progress = !no_progress && isatty(STDERR_FILENO);
+        return run_process(process);
+    }
+    if (flow_cmd->parsed()) return run_flow(flow);
+    return 2;
+}

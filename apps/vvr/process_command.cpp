@@ -1,0 +1,204 @@
+// vvr process: the pipeline over one input, summarised per brick.
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "commands.hpp"
+#include "vvr/pipeline/flow.hpp"
+#include "vvr/pipeline/flow_io.hpp"
+#include "vvr/pipeline/pipeline.hpp"
+
+namespace vvr::app {
+namespace {
+
+using pipeline::BrickPtr;
+
+// A one-line progress bar on stderr, redrawn at most ten times a second.
+class ProgressBar {
+  public:
+    ProgressBar(bool enabled, std::optional<std::int64_t> total)
+        : enabled_(enabled && total && *total > 0), total_(total.value_or(0)) {}
+
+    void update(std::int64_t done) {
+        if (!enabled_) return;
+        const auto now = std::chrono::steady_clock::now();
+        if (done < total_ && now - last_ < std::chrono::milliseconds(100)) return;
+        last_ = now;
+        const double f = std::min(1.0, static_cast<double>(done) / static_cast<double>(total_));
+        const int width = 40;
+        const int filled = static_cast<int>(f * width);
+        std::string bar(static_cast<std::size_t>(filled), '=');
+        bar.resize(width, ' ');
+        std::fprintf(stderr, "\r[%s] %3d%% %lld/%lld frames", bar.c_str(),
+                     static_cast<int>(f * 100.0), static_cast<long long>(done),
+                     static_cast<long long>(total_));
+        std::fflush(stderr);
+    }
+
+    void finish() {
+        if (enabled_) std::fprintf(stderr, "\n");
+    }
+
+  private:
+    bool enabled_;
+    std::int64_t total_;
+    std::chrono::steady_clock::time_point last_{};
+};
+
+// The middle frame's flow on the colour wheel, with its seeds as dots.
+cv::Mat brick_image(const pipeline::Brick& brick) {
+    const auto& frame = *brick.frames[brick.frames.size() / 2];
+    cv::Mat image = pipeline::flow_to_colour(frame.flow);
+    for (const auto& s : frame.seeds) {
+        cv::circle(image, {s.x, s.y}, 2, cv::Scalar(0, 0, 0), cv::FILLED, cv::LINE_AA);
+        cv::circle(image, {s.x, s.y}, 1, cv::Scalar(255, 255, 255), cv::FILLED, cv::LINE_AA);
+    }
+    return image;
+}
+
+Result<config::VvrConfig> effective_config(const ProcessArgs& args) {
+    auto config = load_config(args.config_path);
+    if (!config) return config;
+    if (args.brick_seconds) config->pipeline.brick_seconds = *args.brick_seconds;
+    if (args.flow) {
+        auto method = pipeline::parse_flow_method(*args.flow);
+        if (!method) return method.error();
+        config->pipeline.flow.method = *method;
+    }
+    if (args.pace) {
+        config->input.pace =
+            *args.pace == "realtime" ? config::Pacing::realtime : config::Pacing::fast;
+    }
+    if (args.loop) config->input.loop = true;
+    return config;
+}
+
+}  // namespace
+
+int run_process(const ProcessArgs& args) {
+    auto config = effective_config(args);
+    if (!config) {
+        spdlog::error("{}", config.error().message);
+        return exit_code(config.error());
+    }
+    if (!args.out_dir.empty()) {
+        std::error_code ec;
+        std::filesystem::create_directories(args.out_dir, ec);
+        if (ec) {
+            spdlog::error("--out {}: cannot create directory: {}", args.out_dir, ec.message());
+            return 1;
+        }
+    }
+
+    auto source = pipeline::open_source(args.input, config->input);
+    if (!source) {
+        spdlog::error("{}", source.error().message);
+        return exit_code(source.error());
+    }
+    pipeline::PipelineOptions options;
+    options.pipeline = config->pipeline;
+    options.pace = config->input.pace;
+    options.max_frames = args.max_frames.value_or(0);
+    auto created = pipeline::Pipeline::create(std::move(source).value(), options);
+    if (!created) {
+        spdlog::error("{}", created.error().message);
+        return exit_code(created.error());
+    }
+    pipeline::Pipeline& pipe = **created;
+    const pipeline::SourceInfo info = pipe.source_info();
+    const cv::Size size = pipe.working_size();
+    spdlog::info("{}: {}x{} at {:.3g} fps, working size {}x{}, {} frames per brick, flow {}",
+                 info.name, info.width, info.height, info.fps, size.width, size.height,
+                 pipe.frames_per_brick(), pipeline::to_string(config->pipeline.flow.method));
+
+    std::optional<std::int64_t> total = info.frame_count;
+    if (args.max_frames && (!total || *args.max_frames < *total)) total = args.max_frames;
+    ProgressBar progress(args.progress, total);
+
+    nlohmann::json bricks = nlohmann::json::array();
+    const auto t0 = std::chrono::steady_clock::now();
+    pipe.start();
+    std::int64_t frames = 0;
+    while (auto next = pipe.next_brick()) {
+        const BrickPtr& brick = *next;
+        frames += brick->frame_count;
+        nlohmann::json frame_seeds = nlohmann::json::array();
+        for (const auto& f : brick->frames) frame_seeds.push_back(f->seeds.size());
+        bricks.push_back({{"index", brick->index},
+                          {"first_frame", brick->first_frame},
+                          {"frame_count", brick->frame_count},
+                          {"partial", brick->partial},
+                          {"seeds", brick->seed_count()},
+                          {"mean_flow", brick->mean_flow()},
+                          {"frame_seeds", std::move(frame_seeds)}});
+        if (!args.out_dir.empty()) {
+            char name[32];
+            std::snprintf(name, sizeof name, "brick_%04lld.png",
+                          static_cast<long long>(brick->index));
+            const std::string path = (std::filesystem::path(args.out_dir) / name).string();
+            if (!cv::imwrite(path, brick_image(*brick))) {
+                spdlog::error("{}: cannot write image", path);
+                return 1;
+            }
+        }
+        progress.update(frames);
+    }
+    progress.finish();
+    pipe.stop();
+    const double total_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (Status status = pipe.status(); !status) return exit_code(status.error());
+
+    const pipeline::PipelineStats stats = pipe.stats();
+    nlohmann::json summary = {
+        {"input", info.name},
+        {"width", size.width},
+        {"height", size.height},
+        {"fps", info.fps},
+        {"frames", stats.frames_out},
+        {"dropped", stats.dropped},
+        {"bricks", bricks},
+        {"timing", {{"flow_ms_per_frame", stats.flow_ms_per_frame}, {"total_s", total_s}}},
+    };
+    if (!args.out_dir.empty()) {
+        const std::string path = (std::filesystem::path(args.out_dir) / "summary.json").string();
+        std::ofstream out(path);
+        out << summary.dump(2) << '\n';
+        if (!out) {
+            spdlog::error("{}: cannot write", path);
+            return 1;
+        }
+    }
+    if (args.json) {
+        std::cout << summary.dump(2) << '\n';
+        return 0;
+    }
+    std::printf("%s: %lld frames (%llu dropped) in %zu bricks of %d frames, %dx%d at %.3g fps\n",
+                info.name.c_str(), static_cast<long long>(stats.frames_out),
+                static_cast<unsigned long long>(stats.dropped), bricks.size(),
+                pipe.frames_per_brick(), size.width, size.height, info.fps);
+    std::printf("%6s %12s %7s %8s %7s %10s\n", "brick", "first_frame", "frames", "partial", "seeds",
+                "mean_flow");
+    for (const auto& b : bricks) {
+        std::printf("%6lld %12lld %7d %8s %7zu %10.3f\n", b["index"].get<long long>(),
+                    b["first_frame"].get<long long>(), b["frame_count"].get<int>(),
+                    b["partial"].get<bool>() ? "yes" : "no", b["seeds"].get<std::size_t>(),
+                    b["mean_flow"].get<double>());
+    }
+    std::printf("flow %.2f ms/frame, %.2f s in all (%.1f frames/s, %.1fx real time)\n",
+                stats.flow_ms_per_frame, total_s, static_cast<double>(frames) / total_s,
+                static_cast<double>(frames) / total_s / info.fps);
+    return 0;
+}
+
+}  // namespace vvr::app

@@ -44,7 +44,8 @@ void read_flow(ObjectReader r, FlowSettings& out) {
               {"hs-pyramid", FlowMethod::hs_pyramid},
               {"dis", FlowMethod::dis},
               {"farneback", FlowMethod::farneback}});
-    r.choice("input", out.input, {{"intensity", FlowInput::intensity}, {"object", FlowInput::object}});
+    r.choice("input", out.input,
+             {{"intensity", FlowInput::intensity}, {"object", FlowInput::object}});
     r.number("alpha2", out.alpha2, {0.0, 1e6, true, false});
     r.integer("iterations", out.iterations, {1, 10000});
     r.integer("threads", out.threads, {0, 256});

@@ -173,7 +173,8 @@ int ObjectReader::read_choice(std::string_view key, const std::vector<std::strin
     const nlohmann::json* v = find(key);
     if (!v) return -1;
     std::string expected;
-    for (const auto& n : names) expected += (expected.empty() ? "\"" : ", \"") + std::string(n) + "\"";
+    for (const auto& n : names)
+        expected += (expected.empty() ? "\"" : ", \"") + std::string(n) + "\"";
     if (!v->is_string()) {
         errors_.add(child(key), "expected one of " + expected + ", got " + describe_json(*v));
         return -1;

@@ -1,0 +1,233 @@
+// Runs the `vvr` executable as a user would and checks what it prints, writes
+// and returns.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "vvr/pipeline/synthetic.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Run {
+    int rc = -1;
+    std::string output;  // stdout and stderr
+};
+
+Run run(const std::string& args) {
+    const std::string command = std::string(VVR_EXE) + " " + args + " 2>&1";
+    Run r;
+    FILE* pipe = popen(command.c_str(), "r");
+    if (!pipe) return r;
+    char buffer[4096];
+    while (std::size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) r.output.append(buffer, n);
+    const int status = pclose(pipe);
+    r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    return r;
+}
+
+class VvrCli : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        dir_ = fs::temp_directory_path() /
+               (std::string("vvr_cli_") +
+                ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(dir_);
+        fs::create_directories(dir_);
+    }
+    void TearDown() override { fs::remove_all(dir_); }
+
+    std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+    fs::path dir_;
+};
+
+TEST_F(VvrCli, VersionAndHelp) {
+    const Run version = run("--version");
+    EXPECT_EQ(version.rc, 0);
+    EXPECT_NE(version.output.find("vvr 0."), std::string::npos) << version.output;
+    const Run help = run("--help");
+    EXPECT_EQ(help.rc, 0);
+    EXPECT_NE(help.output.find("process"), std::string::npos);
+    EXPECT_NE(help.output.find("flow"), std::string::npos);
+    EXPECT_EQ(run("process --help").rc, 0);
+}
+
+TEST_F(VvrCli, UsageErrorsExitTwo) {
+    EXPECT_EQ(run("").rc, 2);
+    EXPECT_EQ(run("frobnicate").rc, 2);
+    EXPECT_EQ(run("process").rc, 2);
+    EXPECT_EQ(run("process synthetic:left-box --flow lucas").rc, 2);
+    const Run bad_param = run("process 'synthetic:left-box?widht=100'");
+    EXPECT_EQ(bad_param.rc, 2);
+    EXPECT_NE(bad_param.output.find("widht"), std::string::npos) << bad_param.output;
+}
+
+TEST_F(VvrCli, ConfigErrorsExitTwoAndNameTheKey) {
+    std::ofstream(path("bad.json")) << R"({"pipeline": {"flow": {"iterations": 0}, "wrkers": 2}})";
+    const Run r = run("process synthetic:translate --config " + path("bad.json"));
+    EXPECT_EQ(r.rc, 2);
+    EXPECT_NE(r.output.find("/pipeline/flow/iterations: must be in [1, 10000], got 0"),
+              std::string::npos)
+        << r.output;
+    EXPECT_NE(r.output.find("/pipeline/wrkers: unknown key"), std::string::npos) << r.output;
+    const Run missing = run("process synthetic:translate --config " + path("none.json"));
+    EXPECT_EQ(missing.rc, 1);
+    EXPECT_NE(missing.output.find(path("none.json")), std::string::npos);
+}
+
+TEST_F(VvrCli, BadInputsExitOneAndNameTheFile) {
+    const Run missing = run("process " + path("missing.avi"));
+    EXPECT_EQ(missing.rc, 1);
+    EXPECT_NE(missing.output.find(path("missing.avi") + ": no such file"), std::string::npos)
+        << missing.output;
+
+    std::ofstream(path("empty.mp4")).close();
+    const Run empty = run("process " + path("empty.mp4"));
+    EXPECT_EQ(empty.rc, 1);
+    EXPECT_NE(empty.output.find(path("empty.mp4") + ": file is empty"), std::string::npos);
+
+    std::mt19937 rng(1);
+    std::ofstream noise(path("noise.avi"), std::ios::binary);
+    for (int i = 0; i < 100000; ++i) noise.put(static_cast<char>(rng()));
+    noise.close();
+    const Run random = run("process " + path("noise.avi"));
+    EXPECT_EQ(random.rc, 1);
+    EXPECT_NE(random.output.find(path("noise.avi") + ": "), std::string::npos) << random.output;
+
+    const Run camera = run("process v4l2:/dev/video-missing");
+    EXPECT_EQ(camera.rc, 1);
+    EXPECT_NE(camera.output.find("v4l2:/dev/video-missing: no such device"), std::string::npos);
+}
+
+TEST_F(VvrCli, ProcessLeftBoxSeedsFollowTheStory) {
+    const Run r = run("process synthetic:left-box --no-progress --out " + dir_.string());
+    ASSERT_EQ(r.rc, 0) << r.output;
+    std::ifstream in(path("summary.json"));
+    ASSERT_TRUE(in) << "no summary.json";
+    const nlohmann::json summary = nlohmann::json::parse(in);
+
+    auto scene = vvr::pipeline::parse_synthetic_scene("left-box");
+    ASSERT_TRUE(scene.ok()) << scene.error().message;
+    const std::int64_t n = (*scene)->frame_count();
+    const int m = static_cast<int>(std::lround(3.0 * (*scene)->params().fps));
+
+    EXPECT_EQ(summary["input"], "synthetic:left-box");
+    EXPECT_EQ(summary["width"], 384);
+    EXPECT_EQ(summary["height"], 288);
+    EXPECT_EQ(summary["frames"], n);
+    EXPECT_EQ(summary["dropped"], 0);
+    const auto& bricks = summary["bricks"];
+    ASSERT_EQ(static_cast<std::int64_t>(bricks.size()), (n + m - 1) / m);
+    EXPECT_GT(summary["timing"]["flow_ms_per_frame"].get<double>(), 0.0);
+
+    // Per frame: seeds where the scene says something moves, none where nothing does.
+    std::int64_t moving = 0;
+    std::int64_t moving_with_seeds = 0;
+    std::int64_t next_first = 0;
+    for (const auto& b : bricks) {
+        EXPECT_EQ(b["first_frame"], next_first);
+        const bool last = b["index"] == bricks.size() - 1;
+        EXPECT_EQ(b["partial"], last && n % m != 0);
+        EXPECT_EQ(b["frame_count"], last && n % m ? n % m : m);
+        ASSERT_EQ(b["frame_seeds"].size(), b["frame_count"].get<std::size_t>());
+        std::size_t seeds = 0;
+        for (std::size_t k = 0; k < b["frame_seeds"].size(); ++k) {
+            const std::int64_t t = next_first + static_cast<std::int64_t>(k);
+            const std::size_t count = b["frame_seeds"][k];
+            seeds += count;
+            switch ((*scene)->stage(t)) {
+                case vvr::pipeline::Stage::entering:
+                case vvr::pipeline::Stage::moving:
+                case vvr::pipeline::Stage::exiting:
+                    ++moving;
+                    moving_with_seeds += count > 0;
+                    break;
+                default:
+                    EXPECT_EQ(count, 0u)
+                        << "frame " << t << " (" << vvr::pipeline::to_string((*scene)->stage(t))
+                        << ") has seeds";
+            }
+        }
+        EXPECT_EQ(b["seeds"], seeds);
+        next_first += b["frame_count"].get<std::int64_t>();
+        // One flow picture per brick.
+        char name[32];
+        std::snprintf(name, sizeof name, "brick_%04d.png", b["index"].get<int>());
+        const cv::Mat image = cv::imread(path(name));
+        EXPECT_EQ(image.cols, 384) << name;
+        EXPECT_EQ(image.rows, 288) << name;
+    }
+    ASSERT_GT(moving, 0);
+    // A figure that only just shows at the edge of the frame may not reach a
+    // grid point; everywhere else motion must seed.
+    EXPECT_GE(static_cast<double>(moving_with_seeds), 0.97 * static_cast<double>(moving))
+        << moving_with_seeds << " of " << moving << " moving frames have seeds";
+}
+
+TEST_F(VvrCli, ProcessHonoursFlags) {
+    const Run r =
+        run("process 'synthetic:translate?seconds=2' --json --brick-seconds 0.5 "
+            "--max-frames 30 --flow hs");
+    ASSERT_EQ(r.rc, 0) << r.output;
+    const auto start = r.output.find('{');
+    ASSERT_NE(start, std::string::npos) << r.output;
+    const nlohmann::json summary = nlohmann::json::parse(r.output.substr(start));
+    EXPECT_EQ(summary["frames"], 30);
+    ASSERT_EQ(summary["bricks"].size(), 3u);  // 13 + 13 + 4 at 25 fps
+    EXPECT_EQ(summary["bricks"][0]["frame_count"], 13);
+    EXPECT_EQ(summary["bricks"][2]["frame_count"], 4);
+    EXPECT_TRUE(summary["bricks"][2]["partial"].get<bool>());
+}
+
+TEST_F(VvrCli, FlowWritesMiddleburyFile) {
+    auto scene = vvr::pipeline::parse_synthetic_scene("translate?vx=1.5&vy=-0.5");
+    ASSERT_TRUE(scene.ok()) << scene.error().message;
+    cv::Mat a;
+    cv::Mat b;
+    (*scene)->render(0, a);
+    (*scene)->render(1, b);
+    ASSERT_TRUE(cv::imwrite(path("a.png"), a));
+    ASSERT_TRUE(cv::imwrite(path("b.png"), b));
+    const Run r = run("flow " + path("a.png") + " " + path("b.png") + " --out " + path("ab.flo"));
+    ASSERT_EQ(r.rc, 0) << r.output;
+    // Middlebury .flo: "PIEH", width, height, then u, v float pairs.
+    std::ifstream in(path("ab.flo"), std::ios::binary);
+    char magic[4];
+    std::int32_t w = 0;
+    std::int32_t h = 0;
+    in.read(magic, 4);
+    in.read(reinterpret_cast<char*>(&w), 4);
+    in.read(reinterpret_cast<char*>(&h), 4);
+    ASSERT_TRUE(in);
+    EXPECT_EQ(std::string(magic, 4), "PIEH");
+    EXPECT_EQ(w, a.cols);
+    EXPECT_EQ(h, a.rows);
+    std::vector<float> uv(static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 2);
+    in.read(reinterpret_cast<char*>(uv.data()), static_cast<std::streamsize>(uv.size() * 4));
+    ASSERT_TRUE(in);
+    // The centre pixel moves by (1.5, -0.5).
+    const std::size_t centre = (static_cast<std::size_t>(h / 2) * static_cast<std::size_t>(w) +
+                                static_cast<std::size_t>(w / 2)) *
+                               2;
+    EXPECT_NEAR(uv[centre], 1.5f, 0.15f);
+    EXPECT_NEAR(uv[centre + 1], -0.5f, 0.15f);
+
+    EXPECT_EQ(
+        run("flow " + path("a.png") + " " + path("missing.png") + " --out " + path("x.flo")).rc, 1);
+    EXPECT_EQ(run("flow " + path("a.png") + " " + path("b.png") + " --out " + path("x.flo") +
+                  " --method dis --alpha2 5")
+                  .rc,
+              2);
+}
+
+}  // namespace

@@ -17,13 +17,13 @@
 namespace vvr::config {
 
 class ErrorList {
-public:
+  public:
     void add(std::string_view pointer, std::string_view message);
     bool empty() const { return lines_.empty(); }
     const std::vector<std::string>& lines() const { return lines_; }
     std::string joined() const;  // one error per line
 
-private:
+  private:
     std::vector<std::string> lines_;
 };
 
@@ -38,7 +38,7 @@ struct Range {
 // Reads one JSON object. Missing keys keep the value they had (the default).
 // Call finish() after the last field to report unknown keys.
 class ObjectReader {
-public:
+  public:
     ObjectReader(const nlohmann::json& object, std::string pointer, ErrorList& errors);
 
     void integer(std::string_view key, int& out, Range range);
@@ -68,7 +68,7 @@ public:
 
     const std::string& pointer() const { return pointer_; }
 
-private:
+  private:
     const nlohmann::json* find(std::string_view key);
     int read_choice(std::string_view key, const std::vector<std::string_view>& names);
     std::string child(std::string_view key) const;

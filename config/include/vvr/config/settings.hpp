@@ -20,13 +20,13 @@ enum class FlowMethod {
 enum class FlowInput { intensity, object };
 
 struct HsPyramidSettings {
-    int levels = 0;          // 0: as many as keep the coarsest level's short side >= min_size
-    int min_size = 16;       // smallest short side of the coarsest level, pixels
-    int warps = 2;           // warps per level
-    int iterations = 30;     // Horn–Schunck iterations per warp on coarse levels
+    int levels = 0;              // 0: as many as keep the coarsest level's short side >= min_size
+    int min_size = 16;           // smallest short side of the coarsest level, pixels
+    int warps = 2;               // warps per level
+    int iterations = 30;         // Horn–Schunck iterations per warp on coarse levels
     int finest_iterations = 10;  // ... and on the finest level
-    float alpha2 = 20.0f;    // smoothness weight α² (intensities 0..255)
-    int median = 5;          // median filter aperture on the flow between warps (0 = off, 3, 5)
+    float alpha2 = 20.0f;        // smoothness weight α² (intensities 0..255)
+    int median = 5;              // median filter aperture on the flow between warps (0 = off, 3, 5)
 
     bool operator==(const HsPyramidSettings&) const = default;
 };
@@ -34,9 +34,9 @@ struct HsPyramidSettings {
 struct FlowSettings {
     FlowMethod method = FlowMethod::hs_pyramid;
     FlowInput input = FlowInput::intensity;
-    float alpha2 = 100.0f;   // SPEC §2 default
-    int iterations = 60;     // SPEC §2 default
-    int threads = 1;         // threads inside one estimate; 0 = one per core
+    float alpha2 = 100.0f;  // SPEC §2 default
+    int iterations = 60;    // SPEC §2 default
+    int threads = 1;        // threads inside one estimate; 0 = one per core
     HsPyramidSettings pyramid;
 
     bool operator==(const FlowSettings&) const = default;
@@ -46,11 +46,11 @@ enum class SeedSelection { all, first, random };
 
 // SPEC §2 "Seeds — three phases".
 struct SeedSettings {
-    int grid = 8;                  // grid interval g, pixels
-    float min_flow = 0.5f;         // magnitude threshold τ, pixels/frame
+    int grid = 8;           // grid interval g, pixels
+    float min_flow = 0.5f;  // magnitude threshold τ, pixels/frame
     SeedSelection select = SeedSelection::all;
-    int count = 256;               // N for first/random
-    std::uint64_t random_seed = 1; // reproducible random-N
+    int count = 256;                // N for first/random
+    std::uint64_t random_seed = 1;  // reproducible random-N
 
     bool operator==(const SeedSettings&) const = default;
 };
@@ -63,9 +63,9 @@ enum class ReferenceMode {
 
 struct ObjectFieldSettings {
     ReferenceMode reference = ReferenceMode::first_frame;
-    std::string reference_image;   // for ReferenceMode::image
-    float adapt_rate = 0.02f;      // for ReferenceMode::running_average, per frame
-    std::string ignore_mask;       // image; non-zero pixels are ignored (trees, clocks)
+    std::string reference_image;  // for ReferenceMode::image
+    float adapt_rate = 0.02f;     // for ReferenceMode::running_average, per frame
+    std::string ignore_mask;      // image; non-zero pixels are ignored (trees, clocks)
 
     bool operator==(const ObjectFieldSettings&) const = default;
 };
@@ -90,9 +90,9 @@ enum class Pacing {
 };
 
 struct InputSettings {
-    bool loop = false;          // restart a file at its end
+    bool loop = false;  // restart a file at its end
     Pacing pace = Pacing::fast;
-    double fallback_fps = 25.0; // when the container does not say
+    double fallback_fps = 25.0;  // when the container does not say
 
     bool operator==(const InputSettings&) const = default;
 };

@@ -1,0 +1,46 @@
+#pragma once
+
+// The subcommands of `vvr`. Each returns the process exit code:
+// 0 success, 1 input or runtime error, 2 usage or config error.
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "vvr/config/result.hpp"
+#include "vvr/config/settings.hpp"
+
+namespace vvr::app {
+
+int exit_code(const Error& error);
+
+// Reads --config FILE, or the built-in defaults (the same as config/vvr.json).
+Result<config::VvrConfig> load_config(const std::string& path);
+
+struct ProcessArgs {
+    std::string input;
+    std::string config_path;
+    std::string out_dir;
+    std::optional<double> brick_seconds;
+    std::optional<std::int64_t> max_frames;
+    std::optional<std::string> flow;
+    std::optional<std::string> pace;
+    bool loop = false;
+    bool json = false;
+    bool progress = true;
+};
+int run_process(const ProcessArgs& args);
+
+struct FlowArgs {
+    std::string frame_a;
+    std::string frame_b;
+    std::string out;
+    std::string config_path;
+    std::optional<std::string> method;
+    std::optional<double> alpha2;
+    std::optional<int> iterations;
+    std::optional<double> presmooth;
+};
+int run_flow(const FlowArgs& args);
+
+}  // namespace vvr::app

@@ -1,0 +1,118 @@
+#pragma once
+
+// The runner: owns the threads of one source's pipeline (SPEC §1 data flow).
+//
+//   source thread: Source::next → pacing → Preprocessor → frame queue
+//   flow workers (N): flow + seeds for frame t from frames (t, t+1)
+//   bricker thread: restores frame order → Bricker → brick queue → next_brick()
+//
+// Queue policies (STYLE.md): the frame queue drops the oldest frame when the
+// source is live or paced at real time and the workers lag (counted as
+// dropped), and blocks for files read as fast as possible (no loss); the
+// result and brick queues block, since a gap would corrupt the volume.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "vvr/config/result.hpp"
+#include "vvr/config/settings.hpp"
+#include "vvr/pipeline/bounded_queue.hpp"
+#include "vvr/pipeline/brick.hpp"
+#include "vvr/pipeline/preprocess.hpp"
+#include "vvr/pipeline/source.hpp"
+
+namespace vvr::pipeline {
+
+struct PipelineOptions {
+    config::PipelineSettings pipeline;
+    config::Pacing pace = config::Pacing::fast;
+    std::int64_t max_frames = 0;  // stop after this many source frames (0: no limit)
+};
+
+struct PipelineStats {
+    std::uint64_t frames_in = 0;   // frames read from the source
+    std::uint64_t dropped = 0;     // frames dropped because the workers lagged
+    std::uint64_t frames_out = 0;  // frames delivered in bricks
+    std::uint64_t bricks = 0;
+    double flow_ms_per_frame = 0.0;  // mean time of one flow estimate
+    double brick_latency_ms = 0.0;   // last brick: from its newest frame's ingest to brick done
+};
+
+class Pipeline {
+  public:
+    // Prepares the stages; no thread runs until start().
+    static Result<std::unique_ptr<Pipeline>> create(std::unique_ptr<Source> source,
+                                                    const PipelineOptions& options);
+    ~Pipeline();  // stops and joins
+
+    Pipeline(const Pipeline&) = delete;
+    Pipeline& operator=(const Pipeline&) = delete;
+
+    const SourceInfo& source_info() const { return source_->info(); }
+    cv::Size working_size() const { return preprocessor_.size(); }
+    int frames_per_brick() const { return frames_per_brick_; }
+    bool drops_when_behind() const { return frame_policy_ == Overflow::drop_oldest; }
+
+    void start();
+
+    // Waits for the next completed brick; std::nullopt at the end of the
+    // stream or after stop(). Then status() tells whether the stream failed.
+    std::optional<BrickPtr> next_brick();
+
+    // Asks every thread to finish and joins them. Idempotent.
+    void stop();
+
+    // The source's error, if reading failed.
+    Status status() const;
+    PipelineStats stats() const;
+
+  private:
+    struct FlowJob {
+        PreparedFramePtr frame;
+        PreparedFramePtr next;  // null for the last frame of the stream
+    };
+    struct Numbered {
+        std::uint64_t index;
+        FieldFramePtr frame;
+    };
+
+    Pipeline(std::unique_ptr<Source> source, const PipelineOptions& options,
+             Preprocessor preprocessor);
+
+    void run_source();
+    void run_worker();
+    void run_bricker();
+
+    std::unique_ptr<Source> source_;
+    PipelineOptions options_;
+    Preprocessor preprocessor_;  // used by the source thread only
+    int frames_per_brick_;
+    Overflow frame_policy_;
+
+    BoundedQueue<FlowJob> jobs_;
+    BoundedQueue<Numbered> results_;
+    BoundedQueue<BrickPtr> bricks_;
+
+    std::thread source_thread_;
+    std::vector<std::thread> workers_;
+    std::thread bricker_thread_;
+    std::atomic<bool> stop_{false};
+    std::atomic<int> workers_running_{0};
+    bool started_ = false;
+
+    mutable std::mutex mu_;
+    Status status_;                  // guarded by mu_
+    std::uint64_t frames_in_ = 0;    // guarded by mu_
+    std::uint64_t frames_out_ = 0;   // guarded by mu_
+    std::uint64_t bricks_out_ = 0;   // guarded by mu_
+    double flow_ms_total_ = 0.0;     // guarded by mu_
+    std::uint64_t flow_count_ = 0;   // guarded by mu_
+    double brick_latency_ms_ = 0.0;  // guarded by mu_
+};
+
+}  // namespace vvr::pipeline

@@ -1,0 +1,53 @@
+#pragma once
+
+// Where frames come from. One interface for files, synthetic scenes and
+// (later) cameras; open_source() parses the input syntax shared by every
+// command:
+//   PATH                              a video file or an image sequence (dir/frame_%04d.png)
+//   synthetic:NAME[?key=value&...]    a synthetic scene (synthetic.hpp)
+//   v4l2:/dev/videoN                  a V4L2 camera
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+
+#include "vvr/config/result.hpp"
+#include "vvr/config/settings.hpp"
+#include "vvr/pipeline/frame.hpp"
+
+namespace vvr::pipeline {
+
+struct SourceInfo {
+    std::string name;  // the input as the user gave it
+    int width = 0;     // frame size as the source delivers it
+    int height = 0;
+    double fps = 0.0;
+    std::optional<std::int64_t> frame_count;  // when known (files, scenes; not when looping)
+    bool live = false;  // frames arrive at their own pace and are dropped when the pipeline lags
+};
+
+// Thread-compatible: one thread (the pipeline's source thread) calls next().
+class Source {
+  public:
+    virtual ~Source() = default;
+
+    virtual const SourceInfo& info() const = 0;
+
+    // The next frame at the source's size, with seq and timestamp_s set;
+    // std::nullopt at the end of the stream (a clean end, not an error).
+    // An error names the source and the frame.
+    virtual Result<std::optional<Frame>> next() = 0;
+};
+
+Result<std::unique_ptr<Source>> open_source(std::string_view input,
+                                            const config::InputSettings& settings);
+
+// The pieces of open_source(), for tests and for callers that know the kind.
+Result<std::unique_ptr<Source>> open_file_source(const std::string& path,
+                                                 const config::InputSettings& settings);
+Result<std::unique_ptr<Source>> open_synthetic_source(std::string_view spec,
+                                                      const config::InputSettings& settings);
+
+}  // namespace vvr::pipeline

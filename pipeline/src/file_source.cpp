@@ -1,0 +1,164 @@
+// Video files and image sequences through OpenCV's videoio (FFmpeg and the
+// image-sequence backend).
+
+#include <cmath>
+#include <filesystem>
+
+#include <spdlog/spdlog.h>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "vvr/pipeline/source.hpp"
+
+namespace vvr::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+bool is_image_sequence(const std::string& path) { return path.find('%') != std::string::npos; }
+
+class FileSource final : public Source {
+  public:
+    static Result<std::unique_ptr<Source>> open(const std::string& path,
+                                                const config::InputSettings& settings) {
+        auto source = std::unique_ptr<FileSource>(new FileSource(path, settings));
+        if (Status s = source->open_capture(); !s) return s.error();
+        // Decode one frame now: a file OpenCV "opens" may still hold no video.
+        auto first = source->read_frame();
+        if (!first) return first.error();
+        if (!first->has_value()) return input_error(path + ": no decodable video frames");
+        source->pending_ = std::move(*first);
+        const cv::Mat& colour = source->pending_->colour;
+        source->info_.width = colour.cols;
+        source->info_.height = colour.rows;
+        std::unique_ptr<Source> out = std::move(source);
+        return out;
+    }
+
+    const SourceInfo& info() const override { return info_; }
+
+    Result<std::optional<Frame>> next() override {
+        if (pending_) {
+            std::optional<Frame> frame = std::move(pending_);
+            pending_.reset();
+            return frame;
+        }
+        auto frame = read_frame();
+        if (!frame || frame->has_value() || !settings_.loop || frames_this_pass_ == 0) return frame;
+        // End of a pass while looping: start again; seq and time go on.
+        if (Status s = open_capture(); !s) return s.error();
+        return read_frame();
+    }
+
+  private:
+    FileSource(std::string path, const config::InputSettings& settings)
+        : path_(std::move(path)), settings_(settings) {
+        info_.name = path_;
+    }
+
+    Status open_capture() {
+        frames_this_pass_ = 0;
+        if (!is_image_sequence(path_)) {
+            std::error_code ec;
+            const auto status = fs::status(path_, ec);
+            if (!fs::exists(status)) return input_error(path_ + ": no such file");
+            if (fs::is_directory(status)) {
+                return input_error(path_ +
+                                   ": is a directory (for an image sequence give a "
+                                   "pattern such as " +
+                                   path_ + "/frame_%04d.png)");
+            }
+            if (fs::is_regular_file(status) && fs::file_size(path_, ec) == 0) {
+                return input_error(path_ + ": file is empty");
+            }
+        }
+        capture_.release();
+        const int api = is_image_sequence(path_) ? cv::CAP_IMAGES : cv::CAP_ANY;
+        try {
+            if (!capture_.open(path_, api)) {
+                return input_error(path_ + (is_image_sequence(path_)
+                                                ? ": no images match this pattern"
+                                                : ": cannot decode (not a video or image "
+                                                  "file OpenCV/FFmpeg can read)"));
+            }
+        } catch (const cv::Exception& e) {
+            return input_error(path_ + ": cannot open: " + e.what());
+        }
+        if (!fps_known_) {
+            const double fps = capture_.get(cv::CAP_PROP_FPS);
+            if (std::isfinite(fps) && fps > 0.0 && fps <= 1000.0) {
+                info_.fps = fps;
+            } else {
+                info_.fps = settings_.fallback_fps;
+                spdlog::info("{}: no frame rate in the file; using {} fps", path_, info_.fps);
+            }
+            const double count = capture_.get(cv::CAP_PROP_FRAME_COUNT);
+            if (!settings_.loop && std::isfinite(count) && count > 0) {
+                info_.frame_count = static_cast<std::int64_t>(count);
+            }
+            fps_known_ = true;
+        }
+        return {};
+    }
+
+    Result<std::optional<Frame>> read_frame() {
+        cv::Mat image;
+        try {
+            if (!capture_.read(image) || image.empty()) return std::optional<Frame>{};
+        } catch (const cv::Exception& e) {
+            return input_error(path_ + ": frame " + std::to_string(seq_) + ": " + e.what());
+        }
+        Frame frame;
+        frame.seq = seq_;
+        frame.timestamp_s = static_cast<double>(seq_) / info_.fps;
+        switch (image.channels()) {
+            case 1:
+                frame.grey = image;
+                cv::cvtColor(image, frame.colour, cv::COLOR_GRAY2BGR);
+                break;
+            case 3:
+                frame.colour = image;
+                cv::cvtColor(image, frame.grey, cv::COLOR_BGR2GRAY);
+                break;
+            case 4:
+                cv::cvtColor(image, frame.colour, cv::COLOR_BGRA2BGR);
+                cv::cvtColor(frame.colour, frame.grey, cv::COLOR_BGR2GRAY);
+                break;
+            default:
+                return input_error(path_ + ": frame " + std::to_string(seq_) + ": " +
+                                   std::to_string(image.channels()) + " channels not supported");
+        }
+        if (frame.colour.depth() != CV_8U) {
+            return input_error(path_ + ": frame " + std::to_string(seq_) +
+                               ": only 8-bit video is supported");
+        }
+        if (info_.width != 0 &&
+            (frame.colour.cols != info_.width || frame.colour.rows != info_.height)) {
+            return input_error(path_ + ": frame " + std::to_string(seq_) + ": size changed from " +
+                               std::to_string(info_.width) + "x" + std::to_string(info_.height) +
+                               " to " + std::to_string(frame.colour.cols) + "x" +
+                               std::to_string(frame.colour.rows));
+        }
+        ++seq_;
+        ++frames_this_pass_;
+        return std::optional<Frame>(std::move(frame));
+    }
+
+    std::string path_;
+    config::InputSettings settings_;
+    SourceInfo info_;
+    cv::VideoCapture capture_;
+    std::optional<Frame> pending_;  // the frame decoded by open()
+    std::int64_t seq_ = 0;
+    std::int64_t frames_this_pass_ = 0;
+    bool fps_known_ = false;
+};
+
+}  // namespace
+
+Result<std::unique_ptr<Source>> open_file_source(const std::string& path,
+                                                 const config::InputSettings& settings) {
+    return FileSource::open(path, settings);
+}
+
+}  // namespace vvr::pipeline

@@ -1,0 +1,82 @@
+#include "vvr/pipeline/source.hpp"
+
+#include <filesystem>
+
+#include <opencv2/imgproc.hpp>
+
+#include "vvr/pipeline/synthetic.hpp"
+
+namespace vvr::pipeline {
+namespace {
+
+constexpr std::string_view kSyntheticPrefix = "synthetic:";
+constexpr std::string_view kV4l2Prefix = "v4l2:";
+
+// Frames of a synthetic scene; loops when asked, otherwise ends after the scene.
+class SyntheticSource final : public Source {
+  public:
+    SyntheticSource(std::unique_ptr<SyntheticScene> scene, std::string name, bool loop)
+        : scene_(std::move(scene)), loop_(loop) {
+        const SceneParams& p = scene_->params();
+        info_.name = std::move(name);
+        info_.width = p.width;
+        info_.height = p.height;
+        info_.fps = p.fps;
+        if (!loop_) info_.frame_count = scene_->frame_count();
+    }
+
+    const SourceInfo& info() const override { return info_; }
+
+    Result<std::optional<Frame>> next() override {
+        if (!loop_ && seq_ >= scene_->frame_count()) return std::optional<Frame>{};
+        Frame frame;
+        frame.seq = seq_;
+        frame.timestamp_s = static_cast<double>(seq_) / info_.fps;
+        scene_->render(seq_ % scene_->frame_count(), frame.colour);
+        cv::cvtColor(frame.colour, frame.grey, cv::COLOR_BGR2GRAY);
+        ++seq_;
+        return std::optional<Frame>(std::move(frame));
+    }
+
+  private:
+    std::unique_ptr<SyntheticScene> scene_;
+    SourceInfo info_;
+    bool loop_;
+    std::int64_t seq_ = 0;
+};
+
+Result<std::unique_ptr<Source>> open_v4l2(std::string_view input) {
+    const std::string device(input.substr(kV4l2Prefix.size()));
+    if (device.empty()) {
+        return usage_error(std::string(input) + ": expected a device path, e.g. v4l2:/dev/video0");
+    }
+    std::error_code ec;
+    if (!std::filesystem::exists(device, ec)) {
+        return input_error(std::string(input) + ": no such device");
+    }
+    return input_error(std::string(input) + ": V4L2 capture is not supported yet");
+}
+
+}  // namespace
+
+Result<std::unique_ptr<Source>> open_synthetic_source(std::string_view spec,
+                                                      const config::InputSettings& settings) {
+    auto scene = parse_synthetic_scene(spec);
+    if (!scene) return scene.error();
+    std::unique_ptr<Source> source = std::make_unique<SyntheticSource>(
+        std::move(scene).value(), std::string(kSyntheticPrefix) + std::string(spec), settings.loop);
+    return source;
+}
+
+Result<std::unique_ptr<Source>> open_source(std::string_view input,
+                                            const config::InputSettings& settings) {
+    if (input.empty())
+        return usage_error("input: empty; expected a file, synthetic:NAME or v4l2:DEVICE");
+    if (input.starts_with(kSyntheticPrefix)) {
+        return open_synthetic_source(input.substr(kSyntheticPrefix.size()), settings);
+    }
+    if (input.starts_with(kV4l2Prefix)) return open_v4l2(input);
+    return open_file_source(std::string(input), settings);
+}
+
+}  // namespace vvr::pipeline
