@@ -73,7 +73,9 @@ class FileSource final : public Source {
             }
         }
         capture_.release();
-        const int api = is_image_sequence(path_) ? cv::CAP_IMAGES : cv::CAP_ANY;
+        // FFmpeg decodes every container we care about; letting OpenCV probe
+        // its other backends (GStreamer) only adds their error spew.
+        const int api = is_image_sequence(path_) ? cv::CAP_IMAGES : cv::CAP_FFMPEG;
         try {
             if (!capture_.open(path_, api)) {
                 return input_error(path_ + (is_image_sequence(path_)
@@ -85,7 +87,8 @@ class FileSource final : public Source {
             return input_error(path_ + ": cannot open: " + e.what());
         }
         if (!fps_known_) {
-            const double fps = capture_.get(cv::CAP_PROP_FPS);
+            // Image sequences have no frame rate (OpenCV reports 1 fps for them).
+            const double fps = is_image_sequence(path_) ? 0.0 : capture_.get(cv::CAP_PROP_FPS);
             if (std::isfinite(fps) && fps > 0.0 && fps <= 1000.0) {
                 info_.fps = fps;
             } else {

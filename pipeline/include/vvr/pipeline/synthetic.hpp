@@ -3,7 +3,50 @@
 // Deterministic synthetic scenes with exact ground truth (flow and stage per
 // frame), for tests, benchmarks and the demo. A scene is a pure function of
 // its parameters and the frame index: rendering frame t twice gives the same
-// image, and frames may be rendered in any order.
+// image, and frames may be rendered in any order, from any thread (all
+// methods are const and share no mutable state).
+//
+// Scenes (spec "NAME?key=value&...", see parse_synthetic_scene):
+//
+//   translate  A band-limited texture (random sinusoids, wavelengths 6..96 px)
+//              filling the frame, moving at (vx, vy) px/frame (defaults 0.5,
+//              0.25; |v| <= 32). Sampled in continuous coordinates, so frame
+//              t + k is exactly frame t shifted by k (vx, vy) (bit-exact when
+//              that shift is whole pixels and noise = 0). Default 4 s.
+//   rotate     A textured disc of `radius` px (default 0.4 * min(width,
+//              height)) centred at ((width - 1) / 2, (height - 1) / 2), pixel
+//              centres at integer coordinates, spinning at `omega` rad/frame
+//              (default: the rim moves 1 px/frame; positive turns clockwise on
+//              screen, y pointing down) over a static textured background.
+//              Default 4 s.
+//   left-box   A figure walks in from the left carrying a box, stops, lowers
+//              the box to the floor, walks round behind it and leaves on the
+//              right; the box stays. Default 40 s.
+//   fall       A figure walks in from the left, falls (turns 90 degrees about
+//              its front foot in 1 s, speeding up: the head reaches 11 px/frame
+//              at 288 lines and 25 fps), lies still, gets up (2 s), walks out
+//              to the right. Default 30 s.
+//
+// translate and rotate: stage(t) = moving for t < frame_count() - 1 (still when
+// the velocity is zero). left-box and fall tell a story of fixed-speed motions
+// (walking 0.2 * height px/s: 2.3 px/frame at 288 lines and 25 fps; sizes
+// scale with the height) and pauses; `seconds` stretches or shrinks the pauses
+// only, and a duration too short for the motions is an error. Timelines at the
+// defaults (384x288, 25 fps), [from, to) in seconds:
+//   left-box (40 s): 0-4.24 empty, 4.24-4.76 entering, 4.76-7.16 moving,
+//     7.16-10.28 still, 10.28-11.28 moving (box lowered), 11.28-14.40 still,
+//     14.40-18.36 moving (round the box), 18.36-18.88 exiting,
+//     18.88-40 object_left.
+//   fall (30 s): 0-2.12 empty, 2.12-2.64 entering, 2.64-4.36 moving,
+//     4.36-5.92 still, 5.92-6.92 moving (fall), 6.92-15.24 still (lying),
+//     15.24-17.24 moving (getting up), 17.24-18.80 still, 18.80-23.20 moving,
+//     23.20-23.72 exiting, 23.72-30 empty.
+// Stage rule, for every scene and frame: stage(t) is entering, moving or
+// exiting exactly when true_flow(t) is non-zero somewhere, and then something
+// figure-sized moves by >= 1 px (at 25 fps; speeds are per second). Otherwise
+// frame t+1 is frame t but for noise, except the frame before `entering`,
+// whose successor shows the first step (~1 frame of motion) of the figure at
+// the border.
 
 #include <cstdint>
 #include <map>
@@ -29,52 +72,75 @@ enum class Stage {
 
 const char* to_string(Stage stage);
 
+// True for entering, moving and exiting: something moves between t and t+1.
+inline bool is_motion(Stage stage) {
+    return stage == Stage::entering || stage == Stage::moving || stage == Stage::exiting;
+}
+
 struct SceneParams {
-    int width = 384;
-    int height = 288;
-    double fps = 25.0;
-    double seconds = 0.0;      // 0: the scene's own default duration
-    double noise = 0.0;        // standard deviation of additive Gaussian noise, grey levels
-    std::uint64_t seed = 1;    // texture and noise
-    // Scene-specific parameters (e.g. "vx", "vy" for translate, "omega" for rotate),
-    // validated by the scene's factory.
+    int width = 384;         // [16, 4096]
+    int height = 288;        // [16, 4096]
+    double fps = 25.0;       // (0, 240]
+    double seconds = 0.0;    // (0, 36000]; 0: the scene's own default duration
+    double noise = 0.0;      // [0, 100]: σ of additive Gaussian noise, grey levels
+    std::uint64_t seed = 1;  // textures and noise
+    // Scene-specific parameters ("vx", "vy" for translate; "omega", "radius"
+    // for rotate), validated by the scene's factory; absent means default.
     std::map<std::string, double> extra;
 };
 
 class SyntheticScene {
-public:
+  public:
     virtual ~SyntheticScene() = default;
 
     virtual std::string_view name() const = 0;
+    // Validated parameters: seconds is the actual duration, never 0.
     const SceneParams& params() const { return params_; }
+    // round(seconds * fps)
     std::int64_t frame_count() const { return frame_count_; }
 
-    // Frame t (0 <= t < frame_count()) as BGR CV_8UC3, noise included.
+    // Frame t (0 <= t < frame_count()) as BGR CV_8UC3, noise included. The
+    // noise is one Gaussian value per pixel added to all three channels, so
+    // the grey image carries noise of σ = params().noise; it is a function of
+    // (seed, t, pixel) only.
     virtual void render(std::int64_t t, cv::Mat& bgr) const = 0;
+
+    // The scene without anything that ever moves and without noise: the
+    // empty-scene reference frame R of SPEC §2 (translate, where everything
+    // moves: frame 0 without noise). BGR CV_8UC3.
+    virtual void render_empty(cv::Mat& bgr) const = 0;
 
     // True flow from frame t to frame t+1, anchored at frame t's pixels:
     // the point p of frame t is at p + flow(p) in frame t+1. CV_32FC2, pixels
-    // per frame, zero where nothing moves. Pixels of t that are hidden in t+1
-    // carry the motion of the surface they show.
+    // per frame, zero where nothing moves and for the last frame. A pixel
+    // touched by a moving shape (anti-aliased edge included) carries that
+    // shape's motion; pixels of t that are hidden in t+1 carry the motion of
+    // the surface they show.
     virtual void true_flow(std::int64_t t, cv::Mat& flow) const = 0;
 
     // Pixels where true_flow is meaningful for scoring (CV_8UC1, 255 = valid):
-    // excludes pixels near occlusion boundaries and image borders.
+    // excludes a band of 2 px + the largest displacement in the frame around
+    // shape outlines (occlusions, mixed pixels) and a border of 4 px (translate:
+    // 4 px + the speed).
     virtual void valid_mask(std::int64_t t, cv::Mat& mask) const = 0;
 
     virtual Stage stage(std::int64_t t) const = 0;
 
-protected:
+  protected:
     SceneParams params_;
     std::int64_t frame_count_ = 0;
 };
 
-// Scene names: "left-box", "fall", "translate", "rotate".
+// Scene names: "left-box", "fall", "translate", "rotate". Errors are
+// usage_error, "synthetic:NAME: ..." naming each bad parameter, its value and
+// the expected range.
 Result<std::unique_ptr<SyntheticScene>> make_synthetic_scene(std::string_view name,
-                                                              const SceneParams& params);
+                                                             const SceneParams& params);
 
-// Parses "NAME?key=value&..." (the part after "synthetic:"). Errors name the
-// parameter and the spec.
+// Parses "NAME?key=value&..." (the part after "synthetic:"), e.g.
+// "left-box?width=384&height=288&fps=25&seconds=40&noise=2&seed=7". Common
+// keys: width, height, fps, seconds, noise, seed; scene keys as above.
+// Errors are usage_error, "synthetic:SPEC: ...", listing every problem.
 Result<std::unique_ptr<SyntheticScene>> parse_synthetic_scene(std::string_view spec);
 
 }  // namespace vvr::pipeline
