@@ -31,6 +31,7 @@ void read_pyramid(ObjectReader r, HsPyramidSettings& out) {
     r.integer("iterations", out.iterations, {1, 10000});
     r.integer("finest_iterations", out.finest_iterations, {0, 10000});
     r.number("alpha2", out.alpha2, {0.0, 1e6, true, false});
+    r.number("finest_alpha2", out.finest_alpha2, {0.0, 1e6, true, false});
     r.integer("median", out.median, {0, 5});
     if (out.median != 0 && out.median != 3 && out.median != 5) {
         r.error("median", "must be 0 (off), 3 or 5, got " + std::to_string(out.median));

@@ -854,6 +854,11 @@ class StoryScene final : public SyntheticScene {
             if (cut && leg == Leg::out) return Stage::exiting;
             return Stage::moving;
         }
+        // Something comes into view by t+1: nothing of frame t moves (its
+        // true flow is zero), but the operator sees the figure appear.
+        if (!figure_seen && figure_moves && figure_.visible(figure_pose(b), size)) {
+            return Stage::entering;
+        }
         if (figure_seen) return Stage::still;
         return box_seen ? Stage::object_left : Stage::empty;
     }

@@ -18,14 +18,14 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct Run {
+struct CommandResult {
     int rc = -1;
     std::string output;  // stdout and stderr
 };
 
-Run run(const std::string& args) {
+CommandResult run(const std::string& args) {
     const std::string command = std::string(VVR_EXE) + " " + args + " 2>&1";
-    Run r;
+    CommandResult r;
     FILE* pipe = popen(command.c_str(), "r");
     if (!pipe) return r;
     char buffer[4096];
@@ -52,10 +52,10 @@ class VvrCli : public ::testing::Test {
 };
 
 TEST_F(VvrCli, VersionAndHelp) {
-    const Run version = run("--version");
+    const CommandResult version = run("--version");
     EXPECT_EQ(version.rc, 0);
     EXPECT_NE(version.output.find("vvr 0."), std::string::npos) << version.output;
-    const Run help = run("--help");
+    const CommandResult help = run("--help");
     EXPECT_EQ(help.rc, 0);
     EXPECT_NE(help.output.find("process"), std::string::npos);
     EXPECT_NE(help.output.find("flow"), std::string::npos);
@@ -67,32 +67,32 @@ TEST_F(VvrCli, UsageErrorsExitTwo) {
     EXPECT_EQ(run("frobnicate").rc, 2);
     EXPECT_EQ(run("process").rc, 2);
     EXPECT_EQ(run("process synthetic:left-box --flow lucas").rc, 2);
-    const Run bad_param = run("process 'synthetic:left-box?widht=100'");
+    const CommandResult bad_param = run("process 'synthetic:left-box?widht=100'");
     EXPECT_EQ(bad_param.rc, 2);
     EXPECT_NE(bad_param.output.find("widht"), std::string::npos) << bad_param.output;
 }
 
 TEST_F(VvrCli, ConfigErrorsExitTwoAndNameTheKey) {
     std::ofstream(path("bad.json")) << R"({"pipeline": {"flow": {"iterations": 0}, "wrkers": 2}})";
-    const Run r = run("process synthetic:translate --config " + path("bad.json"));
+    const CommandResult r = run("process synthetic:translate --config " + path("bad.json"));
     EXPECT_EQ(r.rc, 2);
     EXPECT_NE(r.output.find("/pipeline/flow/iterations: must be in [1, 10000], got 0"),
               std::string::npos)
         << r.output;
     EXPECT_NE(r.output.find("/pipeline/wrkers: unknown key"), std::string::npos) << r.output;
-    const Run missing = run("process synthetic:translate --config " + path("none.json"));
+    const CommandResult missing = run("process synthetic:translate --config " + path("none.json"));
     EXPECT_EQ(missing.rc, 1);
     EXPECT_NE(missing.output.find(path("none.json")), std::string::npos);
 }
 
 TEST_F(VvrCli, BadInputsExitOneAndNameTheFile) {
-    const Run missing = run("process " + path("missing.avi"));
+    const CommandResult missing = run("process " + path("missing.avi"));
     EXPECT_EQ(missing.rc, 1);
     EXPECT_NE(missing.output.find(path("missing.avi") + ": no such file"), std::string::npos)
         << missing.output;
 
     std::ofstream(path("empty.mp4")).close();
-    const Run empty = run("process " + path("empty.mp4"));
+    const CommandResult empty = run("process " + path("empty.mp4"));
     EXPECT_EQ(empty.rc, 1);
     EXPECT_NE(empty.output.find(path("empty.mp4") + ": file is empty"), std::string::npos);
 
@@ -100,17 +100,17 @@ TEST_F(VvrCli, BadInputsExitOneAndNameTheFile) {
     std::ofstream noise(path("noise.avi"), std::ios::binary);
     for (int i = 0; i < 100000; ++i) noise.put(static_cast<char>(rng()));
     noise.close();
-    const Run random = run("process " + path("noise.avi"));
+    const CommandResult random = run("process " + path("noise.avi"));
     EXPECT_EQ(random.rc, 1);
     EXPECT_NE(random.output.find(path("noise.avi") + ": "), std::string::npos) << random.output;
 
-    const Run camera = run("process v4l2:/dev/video-missing");
+    const CommandResult camera = run("process v4l2:/dev/video-missing");
     EXPECT_EQ(camera.rc, 1);
     EXPECT_NE(camera.output.find("v4l2:/dev/video-missing: no such device"), std::string::npos);
 }
 
 TEST_F(VvrCli, ProcessLeftBoxSeedsFollowTheStory) {
-    const Run r = run("process synthetic:left-box --no-progress --out " + dir_.string());
+    const CommandResult r = run("process synthetic:left-box --no-progress --out " + dir_.string());
     ASSERT_EQ(r.rc, 0) << r.output;
     std::ifstream in(path("summary.json"));
     ASSERT_TRUE(in) << "no summary.json";
@@ -175,7 +175,7 @@ TEST_F(VvrCli, ProcessLeftBoxSeedsFollowTheStory) {
 }
 
 TEST_F(VvrCli, ProcessHonoursFlags) {
-    const Run r =
+    const CommandResult r =
         run("process 'synthetic:translate?seconds=2' --json --brick-seconds 0.5 "
             "--max-frames 30 --flow hs");
     ASSERT_EQ(r.rc, 0) << r.output;
@@ -198,7 +198,7 @@ TEST_F(VvrCli, FlowWritesMiddleburyFile) {
     (*scene)->render(1, b);
     ASSERT_TRUE(cv::imwrite(path("a.png"), a));
     ASSERT_TRUE(cv::imwrite(path("b.png"), b));
-    const Run r = run("flow " + path("a.png") + " " + path("b.png") + " --out " + path("ab.flo"));
+    const CommandResult r = run("flow " + path("a.png") + " " + path("b.png") + " --out " + path("ab.flo"));
     ASSERT_EQ(r.rc, 0) << r.output;
     // Middlebury .flo: "PIEH", width, height, then u, v float pairs.
     std::ifstream in(path("ab.flo"), std::ios::binary);

@@ -275,7 +275,21 @@ void expect_stage_rule(const SyntheticScene& s) {
         const FlowStats st = flow_stats(flow);
         const bool last = t + 1 == s.frame_count();
         if (!last) s.render(t + 1, next);
-        if (is_motion(s.stage(t))) {
+        const bool appears = is_motion(s.stage(t)) && st.max == 0.0;
+        if (appears) {
+            // The first entering frame: nothing is in view yet; only the step
+            // of what comes into view at t+1 differs, at the border.
+            ASSERT_EQ(s.stage(t), Stage::entering);
+            ASSERT_FALSE(last);
+            ASSERT_TRUE(t == 0 || !is_motion(s.stage(t - 1)));
+            s.true_flow(t + 1, flow);
+            cv::absdiff(prev, next, diff);
+            cv::cvtColor(diff, changed, cv::COLOR_BGR2GRAY);
+            const cv::Rect r = cv::boundingRect(changed);
+            ASSERT_GT(r.area(), 0);
+            ASSERT_TRUE(r.x == 0 || r.x + r.width == prev.cols) << r;
+            ASSERT_LE(r.width, std::ceil(flow_stats(flow).max) + 1) << r;
+        } else if (is_motion(s.stage(t))) {
             ASSERT_GE(st.max, 1.0);
             ASSERT_GE(st.moving, 150);
             if (s.stage(t) == Stage::moving) {
@@ -284,15 +298,7 @@ void expect_stage_rule(const SyntheticScene& s) {
             ASSERT_FALSE(same(prev, next));
         } else {
             ASSERT_EQ(st.max, 0.0);
-            if (!last && s.stage(t + 1) == Stage::entering) {
-                // Only the step of what comes into view at t+1 differs.
-                s.true_flow(t + 1, flow);
-                cv::absdiff(prev, next, diff);
-                cv::cvtColor(diff, changed, cv::COLOR_BGR2GRAY);
-                const cv::Rect r = cv::boundingRect(changed);
-                ASSERT_TRUE(r.x == 0 || r.x + r.width == prev.cols) << r;
-                ASSERT_LE(r.width, std::ceil(flow_stats(flow).max) + 1) << r;
-            } else if (!last) {
+            if (!last) {
                 ASSERT_TRUE(same(prev, next));
             }
         }

@@ -33,20 +33,20 @@
 // scale with the height) and pauses; `seconds` stretches or shrinks the pauses
 // only, and a duration too short for the motions is an error. Timelines at the
 // defaults (384x288, 25 fps), [from, to) in seconds:
-//   left-box (40 s): 0-4.24 empty, 4.24-4.76 entering, 4.76-7.16 moving,
+//   left-box (40 s): 0-4.20 empty, 4.20-4.76 entering, 4.76-7.16 moving,
 //     7.16-10.28 still, 10.28-11.28 moving (box lowered), 11.28-14.40 still,
 //     14.40-18.36 moving (round the box), 18.36-18.88 exiting,
 //     18.88-40 object_left.
-//   fall (30 s): 0-2.12 empty, 2.12-2.64 entering, 2.64-4.36 moving,
+//   fall (30 s): 0-2.08 empty, 2.08-2.64 entering, 2.64-4.36 moving,
 //     4.36-5.92 still, 5.92-6.92 moving (fall), 6.92-15.24 still (lying),
 //     15.24-17.24 moving (getting up), 17.24-18.80 still, 18.80-23.20 moving,
 //     23.20-23.72 exiting, 23.72-30 empty.
 // Stage rule, for every scene and frame: stage(t) is entering, moving or
-// exiting exactly when true_flow(t) is non-zero somewhere, and then something
-// figure-sized moves by >= 1 px (at 25 fps; speeds are per second). Otherwise
-// frame t+1 is frame t but for noise, except the frame before `entering`,
-// whose successor shows the first step (~1 frame of motion) of the figure at
-// the border.
+// exiting exactly when frame t+1 differs from frame t (but for noise): then
+// true_flow(t) is non-zero somewhere and something figure-sized moves by
+// >= 1 px (at 25 fps; speeds are per second), except on the first entering
+// frame, where nothing is in view yet (true_flow(t) is zero) and frame t+1
+// shows the first step of the figure at the border.
 
 #include <cstdint>
 #include <map>

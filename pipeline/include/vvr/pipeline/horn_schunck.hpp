@@ -1,0 +1,183 @@
+#pragma once
+
+// Horn–Schunck optical flow (SPEC §2), our own implementation.
+//
+//   u^{k+1} = ū^k − I_x (I_x ū^k + I_y v̄^k + I_t) / (α² + I_x² + I_y²), same for v,
+//
+// from u⁰ = v⁰ = 0; ū, v̄ with the Horn–Schunck weights (1/6 edge neighbours,
+// 1/12 diagonals) and replicated borders. Derivatives from the two frames:
+// I_x, I_y are central differences of the mean of `prev` and `next`,
+// I_t = next − prev (a symmetric estimate: both frames contribute to the
+// gradient, and no frame is favoured). Presmoothing is the caller's job.
+//
+// Thread-compatible: one workspace per calling thread. The workspace owns the
+// buffers (reused across calls, no per-pixel allocation) and, for threads > 1,
+// a small persistent team of worker threads that spin briefly between
+// iterations and block when idle.
+
+#include <cstddef>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "vvr/config/settings.hpp"
+
+namespace vvr::pipeline {
+
+// Instruction set of the hot kernels. `automatic` picks the best one the CPU
+// supports at run time; the others exist so tests can check every copy.
+enum class HsIsa { automatic, generic, avx2, avx512 };
+
+const char* to_string(HsIsa isa);
+
+// The copy `automatic` resolves to on this CPU.
+HsIsa hs_best_isa();
+
+// Whether this CPU can run `isa` (always true for automatic and generic).
+bool hs_isa_supported(HsIsa isa);
+
+struct HornSchunckParams {
+    float alpha2 = 100.0f;  // α², intensities 0..255 (SPEC §2 default)
+    int iterations = 60;    // SPEC §2 default
+    HsIsa isa = HsIsa::automatic;
+};
+
+// A flow field as two CV_32FC1 planes u and v whose rows are padded to a
+// multiple of 16 floats and 64-byte aligned, the layout of the SIMD kernels.
+// The views u() and v() show only the size() pixels; the padding stays finite.
+class FlowPlanes {
+  public:
+    FlowPlanes() = default;
+    FlowPlanes(FlowPlanes&&) noexcept = default;
+    FlowPlanes& operator=(FlowPlanes&&) noexcept = default;
+
+    // Contents undefined (padding zero); keeps the storage when it is large enough.
+    void create(cv::Size size);
+    void set_zero();
+
+    cv::Size size() const { return u_.size(); }
+    bool empty() const { return u_.empty(); }
+    cv::Mat& u() { return u_; }
+    cv::Mat& v() { return v_; }
+    const cv::Mat& u() const { return u_; }
+    const cv::Mat& v() const { return v_; }
+
+    // From and to CV_32FC2 (u, v) pairs.
+    void from_interleaved(const cv::Mat& flow);
+    void to_interleaved(cv::Mat& flow) const;
+
+    friend void swap(FlowPlanes& a, FlowPlanes& b) noexcept {
+        std::swap(a.data_, b.data_);
+        std::swap(a.capacity_, b.capacity_);
+        std::swap(a.u_, b.u_);
+        std::swap(a.v_, b.v_);
+    }
+
+  private:
+    struct Free {
+        void operator()(float* p) const;
+    };
+    std::unique_ptr<float[], Free> data_;
+    std::size_t capacity_ = 0;  // floats
+    cv::Mat u_, v_;             // views into data_
+};
+
+class HornSchunckWorkspace {
+  public:
+    // threads: participants in one estimate, the caller included; 0 = one per core.
+    explicit HornSchunckWorkspace(int threads = 1);
+    ~HornSchunckWorkspace();
+    HornSchunckWorkspace(const HornSchunckWorkspace&) = delete;
+    HornSchunckWorkspace& operator=(const HornSchunckWorkspace&) = delete;
+
+    int threads() const;
+
+    // Runs fn(row_begin, row_end) on disjoint bands covering [0, rows), one per
+    // participating thread (fewer for small images of `cols` columns); returns
+    // when all are done.
+    template <typename F>
+    void parallel_rows(int rows, int cols, F&& fn) {
+        run_rows(
+            rows, cols, [](void* f, int r0, int r1) { (*static_cast<F*>(f))(r0, r1); }, &fn);
+    }
+
+    struct Impl;
+
+  private:
+    void run_rows(int rows, int cols, void (*call)(void*, int, int), void* fn);
+    std::unique_ptr<Impl> impl_;
+    friend Impl& workspace_impl(HornSchunckWorkspace& ws);
+};
+
+// Flow from `prev` to `next` (same size, both CV_8UC1 or both CV_32FC1,
+// intensities 0..255), anchored at `prev`'s pixels: `flow` becomes CV_32FC2,
+// pixels per frame.
+void horn_schunck(const cv::Mat& prev, const cv::Mat& next, cv::Mat& flow,
+                  const HornSchunckParams& params, HornSchunckWorkspace& ws);
+
+// One warping step of coarse-to-fine Horn–Schunck. `next_warped` is `next`
+// sampled at p + w0(p), where w0 = `flow` on entry (CV_32FC2, prev's size).
+// The data term is linearised around w0 and the smoothness term acts on the
+// total flow, so the iteration is the one of SPEC §2 with
+// I_t' = I_t − I_x u0 − I_y v0, started from w0. Pixels whose p + w0(p) lies
+// outside the image get no data term (the warped sample is made up there).
+// On return `flow` holds the total flow.
+void horn_schunck_warped(const cv::Mat& prev, const cv::Mat& next_warped, cv::Mat& flow,
+                         const HornSchunckParams& params, HornSchunckWorkspace& ws);
+
+// The same on planes, as the coarse-to-fine loop keeps them.
+void horn_schunck_warped(const cv::Mat& prev, const cv::Mat& next_warped, FlowPlanes& flow,
+                         const HornSchunckParams& params, HornSchunckWorkspace& ws);
+
+// Building blocks of hs-pyramid (in hs_pyramid.cpp), public so tests can
+// check them against plain references.
+
+// `image` (CV_32FC1) sampled bilinearly at p + flow(p); coordinates are clamped
+// to the image (replicated border). `warped` becomes CV_32FC1 of flow's size.
+void warp_bilinear(const cv::Mat& image, const FlowPlanes& flow, cv::Mat& warped,
+                   HornSchunckWorkspace& ws, HsIsa isa = HsIsa::automatic);
+
+// Median filter of each flow plane, replicated border. aperture 3: the 3×3
+// median; aperture 5: the median of the 9 samples at offsets {−2, 0, 2}² (a
+// 5×5 support, dilated 3×3), which is as accurate as the full 5×5 median on
+// our flow tests at a fraction of its cost. `out` must not be `in`.
+void median_filter(const FlowPlanes& in, FlowPlanes& out, int aperture, HornSchunckWorkspace& ws,
+                   HsIsa isa = HsIsa::automatic);
+
+// Bilinear upsampling of a coarser flow to `size`, scaled to the finer pixels
+// (the pixel-centre convention of cv::resize).
+void upsample_flow(const FlowPlanes& coarse, cv::Size size, FlowPlanes& fine,
+                   HornSchunckWorkspace& ws);
+
+// Coarse-to-fine Horn–Schunck with warping ("hs-pyramid"): the single-scale
+// scheme only holds for motions of about a pixel per frame. A Gaussian pyramid
+// of both frames; from the coarsest level down, `next` is warped by the current
+// flow (bilinear), horn_schunck_warped() refines it, and a median filter on the
+// flow between warps removes the outliers that linearisation leaves. The flow
+// is upsampled (and scaled) from level to level. Thread-compatible.
+class HsPyramid {
+  public:
+    // threads: as for HornSchunckWorkspace.
+    HsPyramid(const config::HsPyramidSettings& settings, int threads, HsIsa isa = HsIsa::automatic);
+
+    // Same contract as horn_schunck(): CV_8UC1 or CV_32FC1 frames of one size,
+    // `flow` becomes CV_32FC2 from prev to next.
+    void compute(const cv::Mat& prev, const cv::Mat& next, cv::Mat& flow);
+
+    // Pyramid levels used for frames of `size` (1 = finest only).
+    int levels_for(cv::Size size) const;
+
+  private:
+    config::HsPyramidSettings settings_;
+    HsIsa isa_;
+    HornSchunckWorkspace hs_;
+    std::vector<cv::Mat> prev_;  // prev_[0] is the finest level, as float
+    std::vector<cv::Mat> next_;
+    std::vector<FlowPlanes> flow_;  // flow per level
+    FlowPlanes smooth_;
+    cv::Mat warped_;
+};
+
+}  // namespace vvr::pipeline
