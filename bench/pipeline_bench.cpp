@@ -57,7 +57,8 @@ void run_pipeline(benchmark::State& state, const std::string& input, config::Flo
         while (auto brick = (*pipe)->next_brick()) frames += (*brick)->frame_count;
         (*pipe)->stop();
     }
-    state.counters["frames_per_s"] = benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
+    state.counters["frames_per_s"] =
+        benchmark::Counter(static_cast<double>(frames), benchmark::Counter::kIsRate);
     state.counters["x_realtime"] =
         benchmark::Counter(static_cast<double>(frames) / fps, benchmark::Counter::kIsRate);
 }

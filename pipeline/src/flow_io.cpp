@@ -178,3 +178,17 @@ cv::Mat flow_to_colour(const cv::Mat& flow, float max_magnitude) {
 }
 
 }  // namespace vvr::pipeline
+
+namespace vvr::pipeline {
+
+double mean_endpoint_error(const cv::Mat& flow, const cv::Mat& truth, const cv::Mat& valid) {
+    VVR_CHECK(flow.type() == CV_32FC2 && truth.type() == CV_32FC2 && flow.size() == truth.size(),
+              "endpoint error needs two CV_32FC2 fields of one size");
+    cv::Mat channels[2];
+    cv::split(flow - truth, channels);
+    cv::Mat magnitude;
+    cv::magnitude(channels[0], channels[1], magnitude);
+    return cv::mean(magnitude, valid)[0];
+}
+
+}  // namespace vvr::pipeline

@@ -14,7 +14,7 @@
 namespace vvr::pipeline {
 
 class FlowEstimator {
-public:
+  public:
     virtual ~FlowEstimator() = default;
 
     // Flow from `prev` to `next` (same size, CV_8UC1), anchored at `prev`'s

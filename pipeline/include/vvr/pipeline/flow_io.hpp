@@ -1,8 +1,8 @@
 #pragma once
 
-// Flow fields on disk and on screen: Middlebury .flo files and the Middlebury
-// colour-wheel picture (Baker et al., "A Database and Evaluation Methodology
-// for Optical Flow").
+// Flow fields on disk, on screen and scored: Middlebury .flo files, the
+// Middlebury colour-wheel picture and the endpoint error (Baker et al., "A Database and Evaluation
+// Methodology for Optical Flow").
 
 #include <string>
 
@@ -27,5 +27,9 @@ Result<cv::Mat> read_flo(const std::string& path);
 // magnitude in the field), white is no motion; magnitudes beyond the maximum are
 // darkened, unknown vectors (non-finite or above 1e9) are black.
 cv::Mat flow_to_colour(const cv::Mat& flow, float max_magnitude = 0.0f);
+
+// Mean endpoint error |flow − truth| over the pixels where `valid` is non-zero
+// (all pixels if `valid` is empty). Both fields CV_32FC2 of one size.
+double mean_endpoint_error(const cv::Mat& flow, const cv::Mat& truth, const cv::Mat& valid = {});
 
 }  // namespace vvr::pipeline

@@ -143,4 +143,21 @@ Result<std::unique_ptr<SyntheticScene>> make_synthetic_scene(std::string_view na
 // Errors are usage_error, "synthetic:SPEC: ...", listing every problem.
 Result<std::unique_ptr<SyntheticScene>> parse_synthetic_scene(std::string_view spec);
 
+// Two grey frames with the exact flow between them, for scoring flow.
+struct FlowPair {
+    cv::Mat prev;   // CV_8UC1
+    cv::Mat next;   // CV_8UC1
+    cv::Mat truth;  // CV_32FC2, from prev to next, anchored at prev
+    cv::Mat valid;  // CV_8UC1, 255 where truth is meaningful
+};
+
+// Frames t and t+1 of a scene, in grey.
+FlowPair scene_flow_pair(const SyntheticScene& scene, std::int64_t t);
+
+// A natural-looking texture T (1/f-like blurred noise plus soft-edged patches)
+// with prev(p) = T(p + w(p)) and next = T: the flow from prev to next is
+// exactly the smooth field w, of up to about `amplitude` px/frame. The texture's
+// scales grow with the width (reference 384). Deterministic for a `seed`.
+FlowPair warped_texture_pair(cv::Size size, double amplitude, std::uint64_t seed = 7);
+
 }  // namespace vvr::pipeline
