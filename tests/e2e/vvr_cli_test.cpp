@@ -198,7 +198,8 @@ TEST_F(VvrCli, FlowWritesMiddleburyFile) {
     (*scene)->render(1, b);
     ASSERT_TRUE(cv::imwrite(path("a.png"), a));
     ASSERT_TRUE(cv::imwrite(path("b.png"), b));
-    const CommandResult r = run("flow " + path("a.png") + " " + path("b.png") + " --out " + path("ab.flo"));
+    const CommandResult r =
+        run("flow " + path("a.png") + " " + path("b.png") + " --out " + path("ab.flo"));
     ASSERT_EQ(r.rc, 0) << r.output;
     // Middlebury .flo: "PIEH", width, height, then u, v float pairs.
     std::ifstream in(path("ab.flo"), std::ios::binary);

@@ -20,15 +20,15 @@ enum class FlowMethod {
 enum class FlowInput { intensity, object };
 
 struct HsPyramidSettings {
-    int levels = 0;              // 0: as many as keep the coarsest level's short side >= min_size
-    int min_size = 16;           // smallest short side of the coarsest level, pixels
-    int warps = 2;               // warps per level
-    int iterations = 20;         // Horn–Schunck iterations per warp on coarse levels
-    int finest_iterations = 30;  // ... and on the finest level
-    float alpha2 = 40.0f;        // smoothness weight α² on coarse levels (intensities 0..255)
+    int levels = 0;                // 0: as many as keep the coarsest level's short side >= min_size
+    int min_size = 16;             // smallest short side of the coarsest level, pixels
+    int warps = 2;                 // warps per level
+    int iterations = 20;           // Horn–Schunck iterations per warp on coarse levels
+    int finest_iterations = 30;    // ... and on the finest level
+    float alpha2 = 40.0f;          // smoothness weight α² on coarse levels (intensities 0..255)
     float finest_alpha2 = 300.0f;  // ... and on the finest level
-    int median = 5;  // median filter on the flow between warps (0 = off, 3: 3×3,
-                     // 5: the 9 samples at offsets {-2, 0, 2}² of a 5×5 window)
+    int median = 5;                // median filter on the flow between warps (0 = off, 3: 3×3,
+                                   // 5: the 9 samples at offsets {-2, 0, 2}² of a 5×5 window)
 
     bool operator==(const HsPyramidSettings&) const = default;
 };
