@@ -168,7 +168,10 @@ int run_process(const ProcessArgs& args) {
         {"frames", stats.frames_out},
         {"dropped", stats.dropped},
         {"bricks", bricks},
-        {"timing", {{"flow_ms_per_frame", stats.flow_ms_per_frame}, {"total_s", total_s}}},
+        {"timing",
+         {{"flow_ms_per_frame", stats.flow_ms_per_frame},
+          {"brick_latency_ms", stats.brick_latency_ms},
+          {"total_s", total_s}}},
     };
     if (!args.out_dir.empty()) {
         const std::string path = (std::filesystem::path(args.out_dir) / "summary.json").string();
