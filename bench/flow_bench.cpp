@@ -2,13 +2,24 @@
 // hs-pyramid, and OpenCV's DIS (three presets) and Farnebäck, on the same
 // frames. Benchmarks are flow/<method>/<W>x<H>, all cores (OpenCV uses its
 // thread pool, ours the estimator's); flow-1thread/<method>/<W>x<H> are ours on
-// one thread. Counters, mean endpoint errors (px) over the valid pixels:
-// epe_warp on the timed pair, a natural-looking texture warped by a smooth
-// field of up to 3 px/frame (6 at 768×576); epe_translate, the synthetic
-// translation at 2 px/frame; epe_rotate, the rotating disc at 0.05 rad/frame;
-// epe_noisy, the translation with Gaussian noise of 2 grey levels.
+// one thread. Counters, mean endpoint errors (px) over the valid pixels, all
+// frames presmoothed with σ = 1 as in the pipeline:
+//   epe_warp       the timed pair: a natural-looking texture warped by a smooth
+//                  field of up to 3 px/frame (6 at 768×576);
+//   epe_translate  the synthetic translation at 2 px/frame;
+//   epe_rotate     the rotating disc at 0.05 rad/frame;
+//   epe_noisy      the translation with Gaussian noise of 2 grey levels;
+//   epe_layered    two textured objects (a turning ellipse moving 4.7 px/frame,
+//                  a small square moving 7.6) in front of the warped
+//                  background, whose top quarter is almost flat: motion
+//                  boundaries; occluded pixels are not scored;
+//   epe_hard       the layered pair with noise of 3 grey levels and a
+//                  brightness and contrast change (next = 1.03 · next + 4);
+//   epe_bright     the warped texture with noise of 2 and the same change;
+//   epe_mean       the mean of the seven.
+// Motions scale with the width (reference 384).
 //
-//   vvr_bench --benchmark_filter=flow --benchmark_repetitions=5
+//   vvr_bench --benchmark_filter=flow/ --benchmark_repetitions=5
 //             --benchmark_report_aggregates_only=true
 
 #include <benchmark/benchmark.h>
@@ -54,7 +65,7 @@ FlowPair scene(cv::Size size, const std::string& name, std::map<std::string, dou
 
 // The timed pair and the accuracy proxies, made once per size.
 struct Pairs {
-    FlowPair warp, translate, rotate, noisy;
+    FlowPair warp, translate, rotate, noisy, layered, hard, bright;
 };
 
 const Pairs& pairs(cv::Size size) {
@@ -66,6 +77,16 @@ const Pairs& pairs(cv::Size size) {
         p.translate = scene(size, "translate", {{"vx", 1.732}, {"vy", 1.0}});
         p.rotate = scene(size, "rotate", {{"omega", 0.05}});
         p.noisy = scene(size, "translate", {{"vx", 1.732}, {"vy", 1.0}}, 2.0);
+        const double k = size.width / 384.0;
+        vvr::pipeline::LayeredPairParams lp;
+        lp.amplitude *= k;
+        lp.shift *= k;
+        lp.square_shift *= k;
+        const FlowPair layered = vvr::pipeline::layered_texture_pair(size, lp);
+        p.hard = presmoothed(vvr::pipeline::degraded(layered, 3.0, 1.03, 4.0));
+        p.layered = presmoothed(layered);  // last: smooths the frames in place
+        p.bright = presmoothed(vvr::pipeline::degraded(
+            vvr::pipeline::warped_texture_pair(size, 3.0 * k), 2.0, 1.03, 4.0));
         it = cache.emplace(size.width, std::move(p)).first;
     }
     return it->second;
@@ -76,12 +97,20 @@ using Compute = std::function<void(const cv::Mat&, const cv::Mat&, cv::Mat&)>;
 void run(benchmark::State& state, cv::Size size, const Compute& compute) {
     const Pairs& p = pairs(size);
     cv::Mat flow;
+    double sum = 0.0;
+    int count = 0;
     for (const auto& [name, pair] :
          {std::pair{"epe_translate", &p.translate}, std::pair{"epe_rotate", &p.rotate},
-          std::pair{"epe_noisy", &p.noisy}, std::pair{"epe_warp", &p.warp}}) {
+          std::pair{"epe_noisy", &p.noisy}, std::pair{"epe_warp", &p.warp},
+          std::pair{"epe_layered", &p.layered}, std::pair{"epe_hard", &p.hard},
+          std::pair{"epe_bright", &p.bright}}) {
         compute(pair->prev, pair->next, flow);
-        state.counters[name] = vvr::pipeline::mean_endpoint_error(flow, pair->truth, pair->valid);
+        const double epe = vvr::pipeline::mean_endpoint_error(flow, pair->truth, pair->valid);
+        state.counters[name] = epe;
+        sum += epe;
+        ++count;
     }
+    state.counters["epe_mean"] = sum / count;
     for (auto _ : state) {
         compute(p.warp.prev, p.warp.next, flow);
         benchmark::DoNotOptimize(flow.data);

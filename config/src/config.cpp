@@ -2,6 +2,7 @@
 
 #include <fstream>
 #include <sstream>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -27,15 +28,26 @@ void read_object_field(ObjectReader r, ObjectFieldSettings& out) {
 void read_pyramid(ObjectReader r, HsPyramidSettings& out) {
     r.integer("levels", out.levels, {0, 12});
     r.integer("min_size", out.min_size, {4, 1024});
+    r.integer("max_size", out.max_size, {0, 100000});
     r.integer("warps", out.warps, {1, 10});
+    r.integer("finest_warps", out.finest_warps, {1, 10});
     r.integer("iterations", out.iterations, {1, 10000});
     r.integer("finest_iterations", out.finest_iterations, {0, 10000});
     r.number("alpha2", out.alpha2, {0.0, 1e6, true, false});
     r.number("finest_alpha2", out.finest_alpha2, {0.0, 1e6, true, false});
+    r.integer("wide_median", out.wide_median, {0, 15});
+    if (out.wide_median != 0 && (out.wide_median < 3 || out.wide_median % 2 == 0)) {
+        r.error("wide_median",
+                "must be 0 (off) or odd, 3..15, got " + std::to_string(out.wide_median));
+    }
     r.integer("median", out.median, {0, 5});
     if (out.median != 0 && out.median != 3 && out.median != 5) {
         r.error("median", "must be 0 (off), 3 or 5, got " + std::to_string(out.median));
     }
+    r.number("highpass_sigma", out.highpass_sigma, {0.0, 3.0});
+    r.number("data_eps", out.data_eps, {0.0, 255.0});
+    r.number("edge_kappa", out.edge_kappa, {0.0, 255.0});
+    r.number("flow_eps", out.flow_eps, {0.0, 100.0});
     r.finish();
 }
 

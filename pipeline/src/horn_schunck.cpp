@@ -16,6 +16,10 @@
 //   they block.
 // - The row kernels are compiled for AVX-512, AVX2+FMA and the baseline and the
 //   best one is picked at run time (no -march=native in the shipped build).
+// - hs-pyramid's variant (horn_schunck_warped with edge weights) has a second
+//   row kernel: a weighted mean of the four edge neighbours, with the fixed
+//   planes (coefficients, weights) in half precision where the CPU converts
+//   it, as that loop is bound by its loads.
 
 #include "vvr/pipeline/horn_schunck.hpp"
 
@@ -53,7 +57,46 @@ struct Vec {
     typedef float F __attribute__((vector_size(4 * N), aligned(4), may_alias));
     typedef std::int32_t I __attribute__((vector_size(4 * N), aligned(4), may_alias));
     typedef std::uint8_t U8 __attribute__((vector_size(N), aligned(1), may_alias));
+    typedef std::uint16_t H __attribute__((vector_size(2 * N), aligned(2), may_alias));
 };
+
+// Storage of the planes that stay fixed during the weighted iteration
+// (coefficients and edge weights): half precision where the instruction set
+// converts it (F16C with AVX2, AVX-512), which halves the loads that bound
+// that loop; float otherwise. Half keeps ~5e-4 relative precision, far below
+// what matters for flow. The conversions are inline assembly, as GCC
+// scalarises vector conversions of _Float16 and its intrinsics cannot be
+// inlined into these target-neutral bodies.
+#if defined(__x86_64__) || defined(__i386__)
+template <int N>
+using Store = std::conditional_t<(N >= 8), std::uint16_t, float>;
+#else
+template <int N>
+using Store = float;
+#endif
+
+template <int N>
+[[gnu::always_inline]] inline void load_stored(typename Vec<N>::F& v, const Store<N>* p) {
+    if constexpr (std::is_same_v<Store<N>, float>) {
+        v = *reinterpret_cast<const typename Vec<N>::F*>(p);
+    } else if constexpr (N == 16) {
+        asm("vcvtph2ps %1, %g0" : "=v"(v) : "m"(*reinterpret_cast<const typename Vec<N>::H*>(p)));
+    } else {
+        static_assert(N == 8);
+        asm("vcvtph2ps %1, %t0" : "=v"(v) : "m"(*reinterpret_cast<const typename Vec<N>::H*>(p)));
+    }
+}
+template <int N>
+[[gnu::always_inline]] inline void store_stored(Store<N>* p, const typename Vec<N>::F& v) {
+    if constexpr (std::is_same_v<Store<N>, float>) {
+        *reinterpret_cast<typename Vec<N>::F*>(p) = v;
+    } else if constexpr (N == 16) {
+        asm("vcvtps2ph $0, %g1, %0" : "=m"(*reinterpret_cast<typename Vec<N>::H*>(p)) : "v"(v));
+    } else {
+        static_assert(N == 8);
+        asm("vcvtps2ph $0, %t1, %0" : "=m"(*reinterpret_cast<typename Vec<N>::H*>(p)) : "v"(v));
+    }
+}
 
 // Helpers take vectors by reference: a vector passed by value to a function
 // without the wide target would change the ABI (GCC's -Wpsabi), even though
@@ -176,19 +219,90 @@ template <int N>
     hs_update<N>(lu, cu, ru, lv, cv, rv, um + x, vm + x, e + x, f + x, g + x, uo + x, vo + x);
 }
 
+// One iteration of one row with weighted smoothness (hs-pyramid): the mean
+// of the four edge neighbours weighted by the edge weights, ū = iw·Σ w_j u_j
+// with iw = 1/Σ w_j, then the update of hs_update. `wr` holds the weights of
+// the edges to the right neighbours of row y (column w − 1 and the padding
+// zero), `wdu` and `wd` those of the edges down from rows y − 1 and y (zero
+// where there is no such row). Columns past w get finite junk, as above.
+template <int N>
+[[gnu::always_inline]] inline void hs_weighted_row_body(
+    const float* __restrict uu, const float* __restrict um, const float* __restrict ud,
+    const float* __restrict vu, const float* __restrict vm, const float* __restrict vd,
+    const void* wr_, const void* wdu_, const void* wd_, const void* iw_, const void* e_,
+    const void* f_, const void* g_, float* __restrict uo, float* __restrict vo, int w) {
+    using F = typename Vec<N>::F;
+    using S = Store<N>;
+    using Lanes = std::make_index_sequence<N>;
+    const S* __restrict wr = static_cast<const S*>(wr_);
+    const S* __restrict wdu = static_cast<const S*>(wdu_);
+    const S* __restrict wd = static_cast<const S*>(wd_);
+    const S* __restrict iw = static_cast<const S*>(iw_);
+    const S* __restrict e = static_cast<const S*>(e_);
+    const S* __restrict f = static_cast<const S*>(f_);
+    const S* __restrict g = static_cast<const S*>(g_);
+    F pu = F{}, pv = F{}, pw = F{};  // the vectors left of x (column −1: weight 0)
+    F cu = VVR_LD(um), cv = VVR_LD(vm), cw;
+    load_stored<N>(cw, wr);
+    for (int x = 0; x < w; x += N) {
+        // Right of the last vector: anything finite, as column w − 1 has no
+        // right edge (weight zero).
+        const bool more = x + N < w;
+        const F nu = more ? VVR_LD(um + x + N) : cu;
+        const F nv = more ? VVR_LD(vm + x + N) : cv;
+        F nw{};
+        if (more) load_stored<N>(nw, wr + x + N);
+        F lu, lv, lw, ru, rv;
+        shift_left_neighbours<N>(lu, pu, cu, Lanes{});
+        shift_left_neighbours<N>(lv, pv, cv, Lanes{});
+        shift_left_neighbours<N>(lw, pw, cw, Lanes{});
+        shift_right_neighbours<N>(ru, cu, nu, Lanes{});
+        shift_right_neighbours<N>(rv, cv, nv, Lanes{});
+        F up, down, inv, ev, fv, gv;
+        load_stored<N>(up, wdu + x);
+        load_stored<N>(down, wd + x);
+        load_stored<N>(inv, iw + x);
+        load_stored<N>(ev, e + x);
+        load_stored<N>(fv, f + x);
+        load_stored<N>(gv, g + x);
+        // Keep these in registers: GCC would fold each use into a memory
+        // operand, loading them twice (loads bound this loop).
+        asm("" : "+v"(up), "+v"(down), "+v"(inv), "+v"(ev), "+v"(fv));
+        const F ub = ((cw * ru + lw * lu) + (up * VVR_LD(uu + x) + down * VVR_LD(ud + x))) * inv;
+        const F vb = ((cw * rv + lw * lv) + (up * VVR_LD(vu + x) + down * VVR_LD(vd + x))) * inv;
+        const F t = ev * ub + (fv * vb + gv);
+        VVR_ST(uo + x, ub - ev * t);
+        VVR_ST(vo + x, vb - fv * t);
+        pu = cu;
+        pv = cv;
+        pw = cw;
+        cu = nu;
+        cv = nv;
+        cw = nw;
+    }
+}
+
 // Coefficients of one row from the frames' rows y−1, y, y+1 (clamped by the
 // caller): e = I_x s, f = I_y s, g = I_t s, s = 1/√(α² + I_x² + I_y²). With
 // u0/v0 (warped variant) the data term is linearised around the initial flow,
 // I_t' = I_t − I_x u0 − I_y v0, and pixels warped from outside the image get
 // s = 0 (no data term). Padding columns [w, stride) become 0. `tmp` holds
-// 3·(stride + 32) floats.
+// 3·(stride + 32) floats. Warped only: eps > 0 scales α² by the Charbonnier
+// factor √(r² + ε²)/ε of the residual r = I_t (robust data term); with edge
+// weights (`wr`: right edges of row y, `wd`: down edges of row y, `wu`: down
+// edges of row y − 1, zeros for row 0) α² is scaled by the pixel's mean edge
+// weight, and e, f, g, 1/Σw and copies of the right and down weights go to
+// the six Store rows `stored` instead of e, f, g.
 template <int N, typename T, bool kWarped>
 [[gnu::always_inline]] inline void coeff_row_body(
     const T* __restrict pu, const T* __restrict pm, const T* __restrict pd, const T* __restrict nu,
     const T* __restrict nm, const T* __restrict nd, const float* __restrict u0,
-    const float* __restrict v0, float y, float xmax, float ymax, float alpha2, float* __restrict e,
-    float* __restrict f, float* __restrict g, float* __restrict tmp, int w, int stride) {
+    const float* __restrict v0, float y, float xmax, float ymax, float alpha2, float eps,
+    const float* __restrict wr, const float* __restrict wd, const float* __restrict wu,
+    void* const* stored, float* __restrict e, float* __restrict f, float* __restrict g,
+    float* __restrict tmp, int w, int stride) {
     using F = typename Vec<N>::F;
+    using S = Store<N>;
     float* __restrict ms = tmp + 16;               // prev + next, row y, padded
     float* __restrict dy = tmp + stride + 48;      // (prev + next)(y+1) − (prev + next)(y−1)
     float* __restrict it = tmp + 2 * stride + 80;  // next − prev
@@ -218,12 +332,49 @@ template <int N, typename T, bool kWarped>
     // I_x = (M(x+1) − M(x−1))/2 with M = (prev + next)/2, hence the 1/4.
     F lane{};
     for (int i = 0; i < N; ++i) lane[i] = static_cast<float>(i);
+    F pw{};  // right weights of the previous vector (column −1: none)
     for (x = 0; x < w; x += N) {
         const F ix = 0.25f * (VVR_LD(ms + x + 1) - VVR_LD(ms + x - 1));
         const F iy = 0.25f * VVR_LD(dy + x);
         F itv = VVR_LD(it + x);
         F s;
-        rsqrt<N>(s, ix * ix + iy * iy + alpha2);
+        F a2 = F{} + alpha2;
+        if constexpr (kWarped) {
+            // Weighted smoothness: the pixel's smoothness weight is its edges'
+            // mean, and the row kernel needs the inverse of their sum.
+            if (wr) {
+                const F cw = VVR_LD(wr + x);
+                F lw;
+                shift_left_neighbours<N>(lw, pw, cw, std::make_index_sequence<N>{});
+                pw = cw;
+                const F dw = VVR_LD(wd + x);
+                const F sum = (cw + lw) + (dw + VVR_LD(wu + x));
+                a2 = a2 * (0.25f * sum);
+                store_stored<N>(static_cast<S*>(stored[3]) + x, 1.0f / (sum + 1e-30f));
+                store_stored<N>(static_cast<S*>(stored[4]) + x, cw);
+                store_stored<N>(static_cast<S*>(stored[5]) + x, dw);
+            }
+            // Robust data term: the residual r at the linearisation point
+            // weighs the data term by ε/√(r² + ε²) (Charbonnier, lagged), the
+            // same as α² multiplied by √(r² + ε²)/ε.
+            if (eps > 0.0f) {
+                const F r2 = itv * itv + eps * eps;
+                F rs;
+                rsqrt<N>(rs, r2);
+                rsqrt<N>(s, ix * ix + iy * iy + a2 * (r2 * rs) * (1.0f / eps));
+            } else {
+                rsqrt<N>(s, ix * ix + iy * iy + a2);
+            }
+        } else {
+            (void)eps;
+            (void)wr;
+            (void)wd;
+            (void)wu;
+            (void)stored;
+            (void)pw;
+            (void)a2;
+            rsqrt<N>(s, ix * ix + iy * iy + alpha2);
+        }
         if constexpr (kWarped) {
             const F uv = VVR_LD(u0 + x);
             const F vv = VVR_LD(v0 + x);
@@ -243,11 +394,24 @@ template <int N, typename T, bool kWarped>
             (void)ymax;
             (void)lane;
         }
-        VVR_ST(e + x, ix * s);
-        VVR_ST(f + x, iy * s);
-        VVR_ST(g + x, itv * s);
+        if (kWarped && wr) {
+            store_stored<N>(static_cast<S*>(stored[0]) + x, ix * s);
+            store_stored<N>(static_cast<S*>(stored[1]) + x, iy * s);
+            store_stored<N>(static_cast<S*>(stored[2]) + x, itv * s);
+        } else {
+            VVR_ST(e + x, ix * s);
+            VVR_ST(f + x, iy * s);
+            VVR_ST(g + x, itv * s);
+        }
     }
-    for (x = w; x < stride; ++x) e[x] = f[x] = g[x] = 0.0f;
+    if (kWarped && wr) {
+        for (int k = 0; k < 6; ++k) {
+            S* row = static_cast<S*>(stored[k]);
+            for (x = w; x < stride; ++x) row[x] = S{};
+        }
+    } else {
+        for (x = w; x < stride; ++x) e[x] = f[x] = g[x] = 0.0f;
+    }
 }
 // Interleaved (u, v) pairs to planes and back, for the CV_32FC2 flow at the
 // interface; whole vectors, then a scalar tail.
@@ -298,12 +462,18 @@ using HsRowFn = void (*)(const float*, const float*, const float*, const float*,
                          const float*, const float*, const float*, const float*, float*, float*,
                          int);
 
+using HsWeightedRowFn = void (*)(const float*, const float*, const float*, const float*,
+                                 const float*, const float*, const void*, const void*, const void*,
+                                 const void*, const void*, const void*, const void*, float*, float*,
+                                 int);
+
 using SplitRowFn = void (*)(const float*, float*, float*, int);
 using MergeRowFn = void (*)(const float*, const float*, float*, int);
 
 template <typename T>
 using CoeffRowFn = void (*)(const T*, const T*, const T*, const T*, const T*, const T*,
-                            const float*, const float*, float, float, float, float, float*, float*,
+                            const float*, const float*, float, float, float, float, float,
+                            const float*, const float*, const float*, void* const*, float*, float*,
                             float*, float*, int, int);
 
 // One copy of every kernel per instruction set; ATTR is its target attribute.
@@ -312,6 +482,12 @@ using CoeffRowFn = void (*)(const T*, const T*, const T*, const T*, const T*, co
                               const float* vm, const float* vd, const float* e, const float* f,    \
                               const float* g, float* uo, float* vo, int w) {                       \
         hs_row_body<N>(uu, um, ud, vu, vm, vd, e, f, g, uo, vo, w);                                \
+    }                                                                                              \
+    ATTR void hs_weighted_row_##SUFFIX(                                                            \
+        const float* uu, const float* um, const float* ud, const float* vu, const float* vm,       \
+        const float* vd, const void* wr, const void* wdu, const void* wd, const void* iw,          \
+        const void* e, const void* f, const void* g, float* uo, float* vo, int w) {                \
+        hs_weighted_row_body<N>(uu, um, ud, vu, vm, vd, wr, wdu, wd, iw, e, f, g, uo, vo, w);      \
     }                                                                                              \
     ATTR void split_row_##SUFFIX(const float* src, float* u, float* v, int w) {                    \
         split_row_body<N>(src, u, v, w, std::make_index_sequence<N>{});                            \
@@ -322,10 +498,11 @@ using CoeffRowFn = void (*)(const T*, const T*, const T*, const T*, const T*, co
     template <typename T, bool kWarped>                                                            \
     ATTR void coeff_row_##SUFFIX(const T* pu, const T* pm, const T* pd, const T* nu, const T* nm,  \
                                  const T* nd, const float* u0, const float* v0, float y,           \
-                                 float xmax, float ymax, float alpha2, float* e, float* f,         \
-                                 float* g, float* tmp, int w, int stride) {                        \
-        coeff_row_body<N, T, kWarped>(pu, pm, pd, nu, nm, nd, u0, v0, y, xmax, ymax, alpha2, e, f, \
-                                      g, tmp, w, stride);                                          \
+                                 float xmax, float ymax, float alpha2, float eps, const float* wr, \
+                                 const float* wd, const float* wu, void* const* stored, float* e,  \
+                                 float* f, float* g, float* tmp, int w, int stride) {              \
+        coeff_row_body<N, T, kWarped>(pu, pm, pd, nu, nm, nd, u0, v0, y, xmax, ymax, alpha2, eps,  \
+                                      wr, wd, wu, stored, e, f, g, tmp, w, stride);                \
     }
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -346,6 +523,8 @@ HsIsa resolve_isa(HsIsa isa) {
 
 struct Kernels {
     HsRowFn row;
+    HsWeightedRowFn weighted_row;
+    std::size_t stored_bytes;  // element size of the weighted iteration's fixed planes
     CoeffRowFn<std::uint8_t> coeff_u8;
     CoeffRowFn<float> coeff_f32;
     CoeffRowFn<std::uint8_t> coeff_u8_warped;
@@ -354,23 +533,24 @@ struct Kernels {
     MergeRowFn merge;
 };
 
-#define VVR_HS_KERNELS(SUFFIX)                                                        \
-    Kernels {                                                                         \
-        hs_row_##SUFFIX, coeff_row_##SUFFIX<std::uint8_t, false>,                     \
-            coeff_row_##SUFFIX<float, false>, coeff_row_##SUFFIX<std::uint8_t, true>, \
-            coeff_row_##SUFFIX<float, true>, split_row_##SUFFIX, merge_row_##SUFFIX   \
+#define VVR_HS_KERNELS(SUFFIX, N)                                                      \
+    Kernels {                                                                          \
+        hs_row_##SUFFIX, hs_weighted_row_##SUFFIX, sizeof(Store<N>),                   \
+            coeff_row_##SUFFIX<std::uint8_t, false>, coeff_row_##SUFFIX<float, false>, \
+            coeff_row_##SUFFIX<std::uint8_t, true>, coeff_row_##SUFFIX<float, true>,   \
+            split_row_##SUFFIX, merge_row_##SUFFIX                                     \
     }
 
 Kernels kernels_for(HsIsa isa) {
     switch (resolve_isa(isa)) {
 #if VVR_HS_X86
         case HsIsa::avx512:
-            return VVR_HS_KERNELS(avx512);
+            return VVR_HS_KERNELS(avx512, 16);
         case HsIsa::avx2:
-            return VVR_HS_KERNELS(avx2);
+            return VVR_HS_KERNELS(avx2, 8);
 #endif
         default:
-            return VVR_HS_KERNELS(generic);
+            return VVR_HS_KERNELS(generic, 4);
     }
 }
 #undef VVR_HS_KERNELS
@@ -423,11 +603,13 @@ class SpinBudget {
 };
 
 // Barrier waits adapt (above). Idle waits between calls spin a fixed while:
-// long enough to catch the next call of a coarse-to-fine sequence, short
-// enough not to hold a core between frames; that a frame's wait ends blocked
-// says nothing about contention, so it does not adapt.
+// long enough to catch the next call of a coarse-to-fine sequence (1 ms
+// covers hs-pyramid's coarsest levels, which run on one thread; a blocked
+// worker takes tens of microseconds to wake), short enough not to hold a core
+// between frames (2.5% of a 25 fps frame interval); that a frame's wait ends
+// blocked says nothing about contention, so it does not adapt.
 constexpr int kBarrierSpinUs = 300;
-constexpr std::chrono::microseconds kIdleSpin{100};
+constexpr std::chrono::microseconds kIdleSpin{1000};
 
 // A non-owning reference to a callable taking the participant index: the job
 // lives on the caller's stack for the duration of run(), so nothing is allocated.
@@ -533,8 +715,8 @@ class ThreadTeam {
 // keep a pass's rows in L1 at 384 px; deeper wavefronts spill it and lose.
 constexpr int kLevelsPerPass = 2;
 // Bands below this are not worth a thread.
-constexpr int kMinRowsPerThread = 16;
-constexpr int kMinPixelsPerThread = 4096;
+constexpr int kMinRowsPerThread = 8;
+constexpr int kMinPixelsPerThread = 2048;
 
 constexpr std::size_t kAlign = 64;
 
@@ -596,7 +778,8 @@ struct HornSchunckWorkspace::Impl {
     explicit Impl(int threads) : team(threads) {}
 
     ThreadTeam team;
-    FloatBuffer planes;                // e, f, g, then two (u, v) pairs for the passes
+    FloatBuffer planes;                // e, f, g, two (u, v) pairs for the passes, weighted planes
+    FloatBuffer zero_row;              // the down weights above the first row
     std::vector<FloatBuffer> scratch;  // per thread: ring rows and tmp rows
     FlowPlanes staging;                // planes of the CV_32FC2 entry points
 };
@@ -673,8 +856,9 @@ CoeffRowFn<T> coeff_kernel(const Kernels& k, bool warped) {
 // start planes: a copy of the initial flow (warped variant) or zero.
 template <typename T>
 void prepare_band(const Kernels& k, const cv::Mat& prev, const cv::Mat& next,
-                  const FlowPlanes* initial, float alpha2, const Geometry& geo, float* e, float* f,
-                  float* g, float* start, float* tmp, int r0, int r1) {
+                  const FlowPlanes* initial, const FlowPlanes* weights, float alpha2, float eps,
+                  const Geometry& geo, float* e, float* f, float* g, std::byte* stored,
+                  const float* zero_row, float* start, float* tmp, int r0, int r1) {
     const CoeffRowFn<T> fn = coeff_kernel<T>(k, initial != nullptr);
     const int h = geo.h;
     const int w = geo.w;
@@ -695,9 +879,18 @@ void prepare_band(const Kernels& k, const cv::Mat& prev, const cv::Mat& next,
                 std::fill_n(sv, geo.stride, 0.0f);
             }
         }
+        const float* wr = weights ? weights->u().ptr<float>(y) : nullptr;
+        const float* wd = weights ? weights->v().ptr<float>(y) : nullptr;
+        const float* wu = weights && y > 0 ? weights->v().ptr<float>(y - 1) : zero_row;
+        // Weighted: e, f, g, 1/Σw and the right and down weights, stored.
+        void* rows[6];
+        if (weights) {
+            for (std::size_t p = 0; p < 6; ++p)
+                rows[p] = stored + (p * geo.plane + o) * k.stored_bytes;
+        }
         fn(prev.ptr<T>(yu), prev.ptr<T>(y), prev.ptr<T>(yd), next.ptr<T>(yu), next.ptr<T>(y),
            next.ptr<T>(yd), ur, vr, static_cast<float>(y), static_cast<float>(w - 1),
-           static_cast<float>(h - 1), alpha2, e + o, f + o, g + o, tmp, w,
+           static_cast<float>(h - 1), alpha2, eps, wr, wd, wu, rows, e + o, f + o, g + o, tmp, w,
            static_cast<int>(geo.stride));
     }
 }
@@ -706,14 +899,17 @@ void prepare_band(const Kernels& k, const cv::Mat& prev, const cv::Mat& next,
 // `result` (may be `initial`); with `interleaved` the result is also written
 // there as CV_32FC2.
 void run_horn_schunck(const cv::Mat& prev, const cv::Mat& next, const FlowPlanes* initial,
-                      FlowPlanes& result, cv::Mat* interleaved, const HornSchunckParams& params,
-                      HornSchunckWorkspace::Impl& ws) {
+                      const FlowPlanes* weights, FlowPlanes& result, cv::Mat* interleaved,
+                      const HornSchunckParams& params, HornSchunckWorkspace::Impl& ws) {
     VVR_CHECK(!prev.empty() && prev.size() == next.size(), "frames must be non-empty and equal");
     VVR_CHECK(prev.type() == next.type() && (prev.type() == CV_8UC1 || prev.type() == CV_32FC1),
               "frames must both be CV_8UC1 or both CV_32FC1");
-    VVR_CHECK(params.iterations >= 0 && params.alpha2 > 0.0f);
+    VVR_CHECK(params.iterations >= 0 && params.alpha2 > 0.0f && params.robust_eps >= 0.0f);
     VVR_CHECK(!initial || initial->size() == prev.size(),
               "initial flow must have the frames' size");
+
+    VVR_CHECK(!weights || (initial && weights->size() == prev.size()),
+              "smoothness weights are for the warped variant, of the frames' size");
 
     const Kernels k = kernels_for(params.isa);
     Geometry geo;
@@ -726,11 +922,16 @@ void run_horn_schunck(const cv::Mat& prev, const cv::Mat& next, const FlowPlanes
     if (interleaved) interleaved->create(prev.size(), CV_32FC2);
 
     // e, f, g, then (u, v) twice: the passes ping-pong between them and the
-    // last one writes `result`.
-    float* const e = ws.planes.reserve(7 * geo.plane);
+    // last one writes `result`; then, for weighted smoothness, the six
+    // planes of Store type that replace e, f, g (see prepare_band).
+    float* const e = ws.planes.reserve((weights ? 13 : 7) * geo.plane);
     float* const f = e + geo.plane;
     float* const g = e + 2 * geo.plane;
     float* const pass_planes[2] = {e + 3 * geo.plane, e + 5 * geo.plane};
+    std::byte* const stored = reinterpret_cast<std::byte*>(e + 7 * geo.plane);
+    const std::size_t sb = k.stored_bytes;
+    const float* const zero_row = ws.zero_row.reserve(geo.stride);
+    std::fill_n(ws.zero_row.data(), geo.stride, 0.0f);
     float* const result_planes[2] = {result.u().ptr<float>(), result.v().ptr<float>()};
 
     const int active = active_threads(ws.team.size(), geo.h, geo.w);
@@ -745,6 +946,7 @@ void run_horn_schunck(const cv::Mat& prev, const cv::Mat& next, const FlowPlanes
 
     const int iterations = params.iterations;
     const float alpha2 = params.alpha2;
+    const float eps = initial ? params.robust_eps : 0.0f;
     // With two passes or more the first can read the initial flow in place
     // (the last one, which writes `result`, comes after a barrier); with one
     // pass it is copied first, as the pass may write the same planes.
@@ -764,10 +966,11 @@ void run_horn_schunck(const cv::Mat& prev, const cv::Mat& next, const FlowPlanes
         float* tmp = ring + ring_floats;
         float* start = read_initial ? nullptr : pass_planes[0];
         if (prev.type() == CV_8UC1) {
-            prepare_band<std::uint8_t>(k, prev, next, initial, alpha2, geo, e, f, g, start, tmp, b0,
-                                       b1);
+            prepare_band<std::uint8_t>(k, prev, next, initial, weights, alpha2, eps, geo, e, f, g,
+                                       stored, zero_row, start, tmp, b0, b1);
         } else {
-            prepare_band<float>(k, prev, next, initial, alpha2, geo, e, f, g, start, tmp, b0, b1);
+            prepare_band<float>(k, prev, next, initial, weights, alpha2, eps, geo, e, f, g, stored,
+                                zero_row, start, tmp, b0, b1);
         }
         // Everything reads `initial` before this barrier or in the first pass,
         // and writes `result` only in the last pass after another barrier, so
@@ -815,6 +1018,20 @@ void run_horn_schunck(const cv::Mat& prev, const cv::Mat& next, const FlowPlanes
                     const int ru = std::max(r - 1, 0);
                     const int rd = std::min(r + 1, h - 1);
                     const std::size_t o = static_cast<std::size_t>(r) * stride;
+                    if (weights) {
+                        auto plane = [&](std::size_t p, std::size_t off) -> const void* {
+                            return stored + (p * geo.plane + off) * sb;
+                        };
+                        // Down weights of the row above; above row 0, zeros
+                        // (zero bits are 0 in float and half alike).
+                        const void* up = r > 0 ? plane(5, o - stride) : zero_row;
+                        k.weighted_row(urow(j - 1, ru), urow(j - 1, r), urow(j - 1, rd),
+                                       vrow(j - 1, ru), vrow(j - 1, r), vrow(j - 1, rd),
+                                       plane(4, o), up, plane(5, o), plane(3, o), plane(0, o),
+                                       plane(1, o), plane(2, o), const_cast<float*>(urow(j, r)),
+                                       const_cast<float*>(vrow(j, r)), w);
+                        continue;
+                    }
                     k.row(urow(j - 1, ru), urow(j - 1, r), urow(j - 1, rd), vrow(j - 1, ru),
                           vrow(j - 1, r), vrow(j - 1, rd), e + o, f + o, g + o,
                           const_cast<float*>(urow(j, r)), const_cast<float*>(vrow(j, r)), w);
@@ -906,7 +1123,7 @@ void HornSchunckWorkspace::run_rows(int rows, int cols, void (*call)(void*, int,
 void horn_schunck(const cv::Mat& prev, const cv::Mat& next, cv::Mat& flow,
                   const HornSchunckParams& params, HornSchunckWorkspace& ws) {
     HornSchunckWorkspace::Impl& impl = workspace_impl(ws);
-    run_horn_schunck(prev, next, nullptr, impl.staging, &flow, params, impl);
+    run_horn_schunck(prev, next, nullptr, nullptr, impl.staging, &flow, params, impl);
 }
 
 void horn_schunck_warped(const cv::Mat& prev, const cv::Mat& next_warped, cv::Mat& flow,
@@ -915,12 +1132,13 @@ void horn_schunck_warped(const cv::Mat& prev, const cv::Mat& next_warped, cv::Ma
               "initial flow must be CV_32FC2 of the frames' size");
     HornSchunckWorkspace::Impl& impl = workspace_impl(ws);
     impl.staging.from_interleaved(flow);
-    run_horn_schunck(prev, next_warped, &impl.staging, impl.staging, &flow, params, impl);
+    run_horn_schunck(prev, next_warped, &impl.staging, nullptr, impl.staging, &flow, params, impl);
 }
 
 void horn_schunck_warped(const cv::Mat& prev, const cv::Mat& next_warped, FlowPlanes& flow,
-                         const HornSchunckParams& params, HornSchunckWorkspace& ws) {
-    run_horn_schunck(prev, next_warped, &flow, flow, nullptr, params, workspace_impl(ws));
+                         const HornSchunckParams& params, HornSchunckWorkspace& ws,
+                         const FlowPlanes* weights) {
+    run_horn_schunck(prev, next_warped, &flow, weights, flow, nullptr, params, workspace_impl(ws));
 }
 
 }  // namespace vvr::pipeline

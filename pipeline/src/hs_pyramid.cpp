@@ -5,6 +5,7 @@
 // compiled per instruction set as in horn_schunck.cpp.
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <utility>
@@ -207,6 +208,119 @@ template <int N, typename T, std::size_t... I>
     }
 }
 
+// One row of the high-pass of an image (structure–texture split): the row
+// minus its Gaussian blur, a separable kernel k[0..r] (k[0] the centre) of
+// radius r ≤ kMaxRadius. `rows` are the source rows y − r .. y + r (clamped by
+// the caller), rows[r] the row itself; `tmp` holds w + 2·kMaxRadius + 2N + 32
+// floats.
+constexpr int kMaxRadius = 8;
+constexpr float kMaxHighpassSigma = 3.0f;  // radius ⌈2.5σ⌉ <= kMaxRadius
+constexpr int kMaxMedian = 15;             // median apertures: tmp rows pad 16 columns
+
+template <int N, int R>
+[[gnu::always_inline]] inline void highpass_row_body(const float* const* rows, const float* k,
+                                                     float* __restrict out, float* __restrict tmp,
+                                                     int w) {
+    using F = typename Vec<N>::F;
+    float* __restrict c = tmp + kMaxRadius + 16;
+    const float* mid = rows[R];
+    int x = 0;
+    for (; x + N <= w; x += N) {
+        F s = k[0] * VVR_LD(mid + x);
+        for (int i = 1; i <= R; ++i)
+            s += k[i] * (VVR_LD(rows[R - i] + x) + VVR_LD(rows[R + i] + x));
+        VVR_ST(c + x, s);
+    }
+    for (; x < w; ++x) {
+        float s = k[0] * mid[x];
+        for (int i = 1; i <= R; ++i) s += k[i] * (rows[R - i][x] + rows[R + i][x]);
+        c[x] = s;
+    }
+    for (int i = 1; i <= R; ++i) {  // replicated columns
+        c[-i] = c[0];
+        c[w - 1 + i] = c[w - 1];
+    }
+    for (x = 0; x + N <= w; x += N) {
+        F s = k[0] * VVR_LD(c + x);
+        for (int i = 1; i <= R; ++i) s += k[i] * (VVR_LD(c + x - i) + VVR_LD(c + x + i));
+        VVR_ST(out + x, VVR_LD(mid + x) - s);
+    }
+    for (; x < w; ++x) {
+        float s = k[0] * c[x];
+        for (int i = 1; i <= R; ++i) s += k[i] * (c[x - i] + c[x + i]);
+        out[x] = mid[x] - s;
+    }
+}
+
+// The radius as a compile-time constant, so the taps stay in registers.
+template <int N, int R = 1>
+[[gnu::always_inline]] inline void highpass_row_dispatch(const float* const* rows, const float* k,
+                                                         int r, float* out, float* tmp, int w) {
+    if constexpr (R < kMaxRadius) {
+        if (r != R) return highpass_row_dispatch<N, R + 1>(rows, k, r, out, tmp, w);
+    }
+    highpass_row_body<N, R>(rows, k, out, tmp, w);
+}
+
+// 1/√d for d > 0 (bit-trick estimate and two Newton steps, ~5e-6 relative):
+// enough for weights.
+template <int N>
+[[gnu::always_inline]] inline void rsqrt_approx(typename Vec<N>::F& y,
+                                                const typename Vec<N>::F& d) {
+    using F = typename Vec<N>::F;
+    typedef std::int32_t I __attribute__((vector_size(4 * N), aligned(4), may_alias));
+    y = (F)(0x5f375a86 - ((I)d >> 1));
+    const F half = d * 0.5f;
+    y = y * (1.5f - half * y * y);
+    y = y * (1.5f - half * y * y);
+}
+
+// Edge weights of one row (see smoothness_weights): `i0`, `i1` the image rows
+// y and y + 1, `u0`, `v0`, `u1`, `v1` the flow rows; `right` gets w values
+// (the last 0), `down` w values (all 0 when `last_row`).
+template <int N>
+[[gnu::always_inline]] inline void weights_row_body(
+    const float* __restrict i0, const float* __restrict i1, const float* __restrict u0,
+    const float* __restrict v0, const float* __restrict u1, const float* __restrict v1, float ik2,
+    float eps, bool last_row, float* __restrict right, float* __restrict down, int w) {
+    using F = typename Vec<N>::F;
+    const float e2 = eps * eps;
+    auto weight = [&](F& out, const F& di, const F& du, const F& dv) {
+        out = 1.0f / (1.0f + ik2 * (di * di));
+        if (eps > 0.0f) {
+            F r;
+            rsqrt_approx<N>(r, du * du + dv * dv + e2);
+            out = out * (eps * r);
+        }
+    };
+    auto weight1 = [&](float di, float du, float dv) {
+        float out = 1.0f / (1.0f + ik2 * di * di);
+        if (eps > 0.0f) out *= eps / std::sqrt(du * du + dv * dv + e2);
+        return out;
+    };
+    int x = 0;
+    for (; x + N < w; x += N) {
+        F r;
+        weight(r, VVR_LD(i0 + x + 1) - VVR_LD(i0 + x), VVR_LD(u0 + x + 1) - VVR_LD(u0 + x),
+               VVR_LD(v0 + x + 1) - VVR_LD(v0 + x));
+        VVR_ST(right + x, r);
+    }
+    for (; x + 1 < w; ++x)
+        right[x] = weight1(i0[x + 1] - i0[x], u0[x + 1] - u0[x], v0[x + 1] - v0[x]);
+    right[w - 1] = 0.0f;
+    if (last_row) {
+        for (x = 0; x < w; ++x) down[x] = 0.0f;
+        return;
+    }
+    for (x = 0; x + N <= w; x += N) {
+        F d;
+        weight(d, VVR_LD(i1 + x) - VVR_LD(i0 + x), VVR_LD(u1 + x) - VVR_LD(u0 + x),
+               VVR_LD(v1 + x) - VVR_LD(v0 + x));
+        VVR_ST(down + x, d);
+    }
+    for (; x < w; ++x) down[x] = weight1(i1[x] - i0[x], u1[x] - u0[x], v1[x] - v0[x]);
+}
+
 #undef VVR_LD
 #undef VVR_ST
 
@@ -347,21 +461,33 @@ using PyrDownRowFn = void (*)(const T*, const T*, const T*, const T*, const T*, 
                               int);
 using MedianRowFn = void (*)(const float*, const float*, const float*, float*, float*, int, int);
 using UpsampleRowFn = void (*)(const float*, const float*, bool, float*, float*, int);
+using HighpassRowFn = void (*)(const float* const*, const float*, int, float*, float*, int);
+using WeightsRowFn = void (*)(const float*, const float*, const float*, const float*, const float*,
+                              const float*, float, float, bool, float*, float*, int);
 
-#define VVR_PYR_DEFINE_KERNELS(SUFFIX, ATTR, N)                                               \
-    ATTR void median_row_##SUFFIX(const float* up, const float* mid, const float* down,       \
-                                  float* out, float* tmp, int w, int d) {                     \
-        median_row_body<N>(up, mid, down, out, tmp, w, d);                                    \
-    }                                                                                         \
-    template <typename T>                                                                     \
-    ATTR void pyr_down_row_##SUFFIX(const T* r0, const T* r1, const T* r2, const T* r3,       \
-                                    const T* r4, float* out, float* tmp, int w, int ow) {     \
-        pyr_down_row_body<N, T>(r0, r1, r2, r3, r4, out, tmp, w, ow,                          \
-                                std::make_index_sequence<N>{});                               \
-    }                                                                                         \
-    ATTR void upsample_row_##SUFFIX(const float* a, const float* b, bool average, float* out, \
-                                    float* tmp, int cw) {                                     \
-        upsample_row_body<N>(a, b, average, out, tmp, cw, std::make_index_sequence<N>{});     \
+#define VVR_PYR_DEFINE_KERNELS(SUFFIX, ATTR, N)                                                  \
+    ATTR void median_row_##SUFFIX(const float* up, const float* mid, const float* down,          \
+                                  float* out, float* tmp, int w, int d) {                        \
+        median_row_body<N>(up, mid, down, out, tmp, w, d);                                       \
+    }                                                                                            \
+    template <typename T>                                                                        \
+    ATTR void pyr_down_row_##SUFFIX(const T* r0, const T* r1, const T* r2, const T* r3,          \
+                                    const T* r4, float* out, float* tmp, int w, int ow) {        \
+        pyr_down_row_body<N, T>(r0, r1, r2, r3, r4, out, tmp, w, ow,                             \
+                                std::make_index_sequence<N>{});                                  \
+    }                                                                                            \
+    ATTR void upsample_row_##SUFFIX(const float* a, const float* b, bool average, float* out,    \
+                                    float* tmp, int cw) {                                        \
+        upsample_row_body<N>(a, b, average, out, tmp, cw, std::make_index_sequence<N>{});        \
+    }                                                                                            \
+    ATTR void highpass_row_##SUFFIX(const float* const* rows, const float* k, int r, float* out, \
+                                    float* tmp, int w) {                                         \
+        highpass_row_dispatch<N>(rows, k, r, out, tmp, w);                                       \
+    }                                                                                            \
+    ATTR void weights_row_##SUFFIX(const float* i0, const float* i1, const float* u0,            \
+                                   const float* v0, const float* u1, const float* v1, float ik2, \
+                                   float eps, bool last_row, float* right, float* down, int w) { \
+        weights_row_body<N>(i0, i1, u0, v0, u1, v1, ik2, eps, last_row, right, down, w);         \
     }
 
 #if defined(__x86_64__) || defined(__i386__)
@@ -386,6 +512,8 @@ struct PyrKernels {
     WarpRowFn warp;
     PyrDownRowFn<float> pyr_down_f32;
     PyrDownRowFn<std::uint8_t> pyr_down_u8;
+    HighpassRowFn highpass;
+    WeightsRowFn weights;
 };
 
 PyrKernels pyr_kernels(HsIsa isa) {
@@ -394,15 +522,30 @@ PyrKernels pyr_kernels(HsIsa isa) {
     switch (isa) {
 #if VVR_PYR_X86
         case HsIsa::avx512:
-            return {median_row_avx512, upsample_row_avx512, warp_row_avx512,
-                    pyr_down_row_avx512<float>, pyr_down_row_avx512<std::uint8_t>};
+            return {median_row_avx512,
+                    upsample_row_avx512,
+                    warp_row_avx512,
+                    pyr_down_row_avx512<float>,
+                    pyr_down_row_avx512<std::uint8_t>,
+                    highpass_row_avx512,
+                    weights_row_avx512};
         case HsIsa::avx2:
-            return {median_row_avx2, upsample_row_avx2, warp_row_avx2, pyr_down_row_avx2<float>,
-                    pyr_down_row_avx2<std::uint8_t>};
+            return {median_row_avx2,
+                    upsample_row_avx2,
+                    warp_row_avx2,
+                    pyr_down_row_avx2<float>,
+                    pyr_down_row_avx2<std::uint8_t>,
+                    highpass_row_avx2,
+                    weights_row_avx2};
 #endif
         default:
-            return {median_row_generic, upsample_row_generic, warp_row_generic,
-                    pyr_down_row_generic<float>, pyr_down_row_generic<std::uint8_t>};
+            return {median_row_generic,
+                    upsample_row_generic,
+                    warp_row_generic,
+                    pyr_down_row_generic<float>,
+                    pyr_down_row_generic<std::uint8_t>,
+                    highpass_row_generic,
+                    weights_row_generic};
     }
 }
 
@@ -420,37 +563,101 @@ float* thread_scratch(std::size_t n) {
 
 namespace {
 
+// The operations on the two frames come in pairs, done in one parallel run
+// (each run wakes the workspace's threads).
+struct FramePair {
+    const cv::Mat* src[2];
+    cv::Mat* dst[2];
+};
+
 // One pyramid level down, rows in parallel: cv::pyrDown's kernel (our border
 // is replicated; the reflected one of OpenCV makes no difference to flow).
-void pyr_down(const cv::Mat& src, cv::Mat& dst, HornSchunckWorkspace& ws, HsIsa isa) {
-    VVR_CHECK(src.type() == CV_8UC1 || src.type() == CV_32FC1);
+void pyr_down(const FramePair& frames, HornSchunckWorkspace& ws, HsIsa isa) {
     const PyrKernels k = pyr_kernels(isa);
-    const int w = src.cols;
-    const int h = src.rows;
-    const cv::Size ds = half(src.size());
-    dst.create(ds, CV_32FC1);
+    const cv::Mat& first = *frames.src[0];
+    VVR_CHECK(first.type() == CV_8UC1 || first.type() == CV_32FC1);
+    const int w = first.cols;
+    const int h = first.rows;
+    const cv::Size ds = half(first.size());
+    for (cv::Mat* dst : frames.dst) dst->create(ds, CV_32FC1);
     ws.parallel_rows(ds.height, ds.width, [&](int r0, int r1) {
         float* tmp = thread_scratch(3 * (static_cast<std::size_t>(w) + 64));
-        for (int j = r0; j < r1; ++j) {
-            int r[5];
-            for (int i = 0; i < 5; ++i) r[i] = std::clamp(2 * j + i - 2, 0, h - 1);
-            if (src.type() == CV_8UC1) {
-                k.pyr_down_u8(src.ptr<std::uint8_t>(r[0]), src.ptr<std::uint8_t>(r[1]),
-                              src.ptr<std::uint8_t>(r[2]), src.ptr<std::uint8_t>(r[3]),
-                              src.ptr<std::uint8_t>(r[4]), dst.ptr<float>(j), tmp, w, ds.width);
-            } else {
-                k.pyr_down_f32(src.ptr<float>(r[0]), src.ptr<float>(r[1]), src.ptr<float>(r[2]),
-                               src.ptr<float>(r[3]), src.ptr<float>(r[4]), dst.ptr<float>(j), tmp,
-                               w, ds.width);
+        for (int f = 0; f < 2; ++f) {
+            const cv::Mat& src = *frames.src[f];
+            cv::Mat& dst = *frames.dst[f];
+            for (int j = r0; j < r1; ++j) {
+                int r[5];
+                for (int i = 0; i < 5; ++i) r[i] = std::clamp(2 * j + i - 2, 0, h - 1);
+                if (src.type() == CV_8UC1) {
+                    k.pyr_down_u8(src.ptr<std::uint8_t>(r[0]), src.ptr<std::uint8_t>(r[1]),
+                                  src.ptr<std::uint8_t>(r[2]), src.ptr<std::uint8_t>(r[3]),
+                                  src.ptr<std::uint8_t>(r[4]), dst.ptr<float>(j), tmp, w, ds.width);
+                } else {
+                    k.pyr_down_f32(src.ptr<float>(r[0]), src.ptr<float>(r[1]), src.ptr<float>(r[2]),
+                                   src.ptr<float>(r[3]), src.ptr<float>(r[4]), dst.ptr<float>(j),
+                                   tmp, w, ds.width);
+                }
             }
         }
     });
 }
 
-void to_float(const cv::Mat& src, cv::Mat& dst, HornSchunckWorkspace& ws) {
-    dst.create(src.size(), CV_32FC1);
-    ws.parallel_rows(src.rows, src.cols, [&](int r0, int r1) {
-        src.rowRange(r0, r1).convertTo(dst.rowRange(r0, r1), CV_32F);
+// dst = src − (src blurred by a Gaussian of σ), replicated border.
+void highpass(const FramePair& frames, float sigma, HornSchunckWorkspace& ws, HsIsa isa) {
+    const HighpassRowFn fn = pyr_kernels(isa).highpass;
+    const int r = std::clamp(static_cast<int>(std::ceil(2.5f * sigma)), 1, kMaxRadius);
+    float k[kMaxRadius + 1];
+    float sum = 0.0f;
+    for (int i = 0; i <= r; ++i) {
+        k[i] = std::exp(-0.5f * static_cast<float>(i * i) / (sigma * sigma));
+        sum += i == 0 ? k[i] : 2.0f * k[i];
+    }
+    for (int i = 0; i <= r; ++i) k[i] /= sum;
+    const int w = frames.src[0]->cols;
+    const int h = frames.src[0]->rows;
+    for (int f = 0; f < 2; ++f) frames.dst[f]->create(frames.src[f]->size(), CV_32FC1);
+    ws.parallel_rows(h, w, [&](int r0, int r1) {
+        float* tmp = thread_scratch(static_cast<std::size_t>(w) + 2 * kMaxRadius + 96);
+        const float* rows[2 * kMaxRadius + 1];
+        for (int f = 0; f < 2; ++f) {
+            const cv::Mat& src = *frames.src[f];
+            for (int y = r0; y < r1; ++y) {
+                for (int i = -r; i <= r; ++i) {
+                    rows[i + r] = src.ptr<float>(std::clamp(y + i, 0, h - 1));
+                }
+                fn(rows, k, r, frames.dst[f]->ptr<float>(y), tmp, w);
+            }
+        }
+    });
+}
+
+void to_float(const FramePair& frames, HornSchunckWorkspace& ws) {
+    for (int f = 0; f < 2; ++f) frames.dst[f]->create(frames.src[f]->size(), CV_32FC1);
+    const cv::Mat& first = *frames.src[0];
+    ws.parallel_rows(first.rows, first.cols, [&](int r0, int r1) {
+        for (int f = 0; f < 2; ++f) {
+            frames.src[f]->rowRange(r0, r1).convertTo(frames.dst[f]->rowRange(r0, r1), CV_32F);
+        }
+    });
+}
+
+// Edge weights of the weighted smoothness term (horn_schunck_warped): the
+// image-driven factor 1/(1 + (ΔI/κ)²) of `image` (κ > 0) times the
+// Charbonnier factor ε/√(|Δw|² + ε²) of `flow` (ε > 0).
+void smoothness_weights(const cv::Mat& image, float kappa, const FlowPlanes& flow, float eps,
+                        FlowPlanes& out, HornSchunckWorkspace& ws, HsIsa isa) {
+    const WeightsRowFn fn = pyr_kernels(isa).weights;
+    const int w = flow.size().width;
+    const int h = flow.size().height;
+    out.create(flow.size());
+    const float ik2 = kappa > 0.0f ? 1.0f / (kappa * kappa) : 0.0f;
+    ws.parallel_rows(h, w, [&](int r0, int r1) {
+        for (int y = r0; y < r1; ++y) {
+            const int yd = std::min(y + 1, h - 1);
+            fn(image.ptr<float>(y), image.ptr<float>(yd), flow.u().ptr<float>(y),
+               flow.v().ptr<float>(y), flow.u().ptr<float>(yd), flow.v().ptr<float>(yd), ik2, eps,
+               y + 1 == h, out.u().ptr<float>(y), out.v().ptr<float>(y), w);
+        }
     });
 }
 
@@ -476,7 +683,8 @@ void warp_bilinear(const cv::Mat& image, const FlowPlanes& flow, cv::Mat& warped
 
 void median_filter(const FlowPlanes& in, FlowPlanes& out, int aperture, HornSchunckWorkspace& ws,
                    HsIsa isa) {
-    VVR_CHECK(aperture == 3 || aperture == 5, "median aperture must be 3 or 5");
+    VVR_CHECK(aperture >= 3 && aperture % 2 == 1 && aperture <= kMaxMedian,
+              "median aperture must be odd, 3..15");
     VVR_CHECK(&in != &out && !in.empty());
     const PyrKernels k = pyr_kernels(isa);
     const int d = aperture / 2;
@@ -529,11 +737,18 @@ void upsample_flow(const FlowPlanes& coarse, cv::Size size, FlowPlanes& fine,
 
 HsPyramid::HsPyramid(const config::HsPyramidSettings& settings, int threads, HsIsa isa)
     : settings_(settings), isa_(isa), hs_(threads) {
-    VVR_CHECK(settings.levels >= 0 && settings.min_size >= 1 && settings.warps >= 1 &&
-              settings.iterations >= 0 && settings.finest_iterations >= 0 &&
-              settings.alpha2 > 0.0f && settings.finest_alpha2 > 0.0f);
+    VVR_CHECK(settings.levels >= 0 && settings.min_size >= 1 && settings.max_size >= 0 &&
+              settings.warps >= 1 && settings.finest_warps >= 1 && settings.iterations >= 0 &&
+              settings.finest_iterations >= 0 && settings.alpha2 > 0.0f &&
+              settings.finest_alpha2 > 0.0f && settings.highpass_sigma >= 0.0f &&
+              settings.highpass_sigma <= kMaxHighpassSigma && settings.data_eps >= 0.0f &&
+              settings.edge_kappa >= 0.0f && settings.flow_eps >= 0.0f);
     VVR_CHECK(settings.median == 0 || settings.median == 3 || settings.median == 5,
               "median aperture must be 0, 3 or 5");
+    VVR_CHECK(
+        settings.wide_median == 0 || (settings.wide_median % 2 == 1 && settings.wide_median >= 3 &&
+                                      settings.wide_median <= kMaxMedian),
+        "wide median aperture must be 0 or odd, 3..15");
 }
 
 int HsPyramid::levels_for(cv::Size size) const {
@@ -551,18 +766,39 @@ void HsPyramid::compute(const cv::Mat& prev, const cv::Mat& next, cv::Mat& flow)
               "frames must be non-empty, of one size, both CV_8UC1 or both CV_32FC1");
     const int levels = levels_for(prev.size());
     const auto n = static_cast<std::size_t>(levels);
-    prev_.resize(n);
-    next_.resize(n);
+    // Buffers per level, so that each keeps its size from frame to frame.
+    for (auto* v : {&prev_, &next_, &hp_prev_, &hp_next_, &warped_}) v->resize(n);
     flow_.resize(n);
-    to_float(prev, prev_[0], hs_);
-    to_float(next, next_[0], hs_);
+    smooth_.resize(n);
+    to_float({{&prev, &next}, {&prev_[0], &next_[0]}}, hs_);
     for (std::size_t l = 1; l < n; ++l) {
-        pyr_down(prev_[l - 1], prev_[l], hs_, isa_);
-        pyr_down(next_[l - 1], next_[l], hs_, isa_);
+        pyr_down({{&prev_[l - 1], &next_[l - 1]}, {&prev_[l], &next_[l]}}, hs_, isa_);
     }
+    // Levels larger than max_size are only upsampled to (like DIS's finest
+    // scale): at 768×576 the flow is solved at 384×288.
+    std::size_t solved = 0;  // finest level that is solved
+    while (settings_.max_size > 0 && solved + 1 < n &&
+           std::max(prev_[solved].cols, prev_[solved].rows) > settings_.max_size) {
+        ++solved;
+    }
+    // Structure–texture split: the flow is estimated on the frames minus their
+    // blur (per level, so every level keeps its band), where a change of
+    // brightness or contrast between the frames, shading and slow gradients
+    // no longer violate the brightness constancy of the data term.
+    const bool highpassed = settings_.highpass_sigma > 0.0f;
+    if (highpassed) {
+        for (std::size_t l = solved; l < n; ++l) {
+            highpass({{&prev_[l], &next_[l]}, {&hp_prev_[l], &hp_next_[l]}},
+                     settings_.highpass_sigma, hs_, isa_);
+        }
+    }
+    const std::vector<cv::Mat>& prev_in = highpassed ? hp_prev_ : prev_;
+    const std::vector<cv::Mat>& next_in = highpassed ? hp_next_ : next_;
+    const bool weighted = settings_.edge_kappa > 0.0f || settings_.flow_eps > 0.0f;
 
     HornSchunckParams params;
     params.isa = isa_;
+    params.robust_eps = settings_.data_eps;
     for (int l = levels - 1; l >= 0; --l) {
         const auto li = static_cast<std::size_t>(l);
         FlowPlanes& f = flow_[li];
@@ -572,20 +808,35 @@ void HsPyramid::compute(const cv::Mat& prev, const cv::Mat& next, cv::Mat& flow)
         } else {
             upsample_flow(flow_[li + 1], prev_[li].size(), f, hs_);
         }
+        if (li < solved) continue;
         // Coarse levels find the large motions with little smoothing; the
         // finest level smooths more, which averages out the noise of the
         // (8-bit) data term there.
-        params.iterations = l == 0 ? settings_.finest_iterations : settings_.iterations;
-        params.alpha2 = l == 0 ? settings_.finest_alpha2 : settings_.alpha2;
+        const bool finest = l == 0;
+        params.iterations = finest ? settings_.finest_iterations : settings_.iterations;
+        params.alpha2 = finest ? settings_.finest_alpha2 : settings_.alpha2;
         if (params.iterations == 0) continue;
-        for (int k = 0; k < settings_.warps; ++k) {
-            warp_bilinear(next_[li], f, warped_, hs_, isa_);
-            horn_schunck_warped(prev_[li], warped_, f, params, hs_);
-            // At the finest level one median after the last warp is as
-            // accurate as one per warp (flow tests), and cheaper.
-            if (settings_.median == 0 || (l == 0 && k + 1 < settings_.warps)) continue;
-            median_filter(f, smooth_, settings_.median, hs_, isa_);
-            swap(f, smooth_);
+        const int warps = finest ? settings_.finest_warps : settings_.warps;
+        for (int k = 0; k < warps; ++k) {
+            cv::Mat& warped = warped_[li];
+            warp_bilinear(next_in[li], f, warped, hs_, isa_);
+            // Edge weights from the current flow (lagged robust smoothness)
+            // and the reference frame's edges.
+            if (weighted) {
+                smoothness_weights(prev_in[li], settings_.edge_kappa, f, settings_.flow_eps,
+                                   weights_, hs_, isa_);
+            }
+            horn_schunck_warped(prev_in[li], warped, f, params, hs_,
+                                weighted ? &weights_ : nullptr);
+            // The median between warps removes what linearisation leaves (on
+            // coarse levels, where the motion boundaries form, after every
+            // warp; at the finest level after the last one only).
+            if (finest && k + 1 < warps) continue;
+            for (const int aperture : {settings_.wide_median, settings_.median}) {
+                if (aperture == 0) continue;
+                median_filter(f, smooth_[li], aperture, hs_, isa_);
+                swap(f, smooth_[li]);
+            }
         }
     }
     flow_[0].to_interleaved(flow);

@@ -54,10 +54,12 @@ FlowPair warped_texture(double amplitude) {
     return presmoothed(warped_texture_pair({384, 288}, amplitude));
 }
 
-double run(FlowMethod method, const FlowPair& p, int threads = 1) {
+double run(FlowMethod method, const FlowPair& p, int threads = 1,
+           const config::HsPyramidSettings& pyramid = {}) {
     config::FlowSettings s;
     s.method = method;
     s.threads = threads;
+    s.pyramid = pyramid;
     cv::Mat flow;
     make_flow_estimator(s)->compute(p.prev, p.next, flow);
     EXPECT_EQ(flow.type(), CV_32FC2);
@@ -147,7 +149,83 @@ TEST(FlowEstimatorTest, ReferenceMethodsAtTheSizesTheySurvive) {
     // only the working resolutions are used here.
     const FlowPair p = scene_pair("translate", {{"vx", 1.5}, {"vy", -0.5}}, {768, 576});
     EXPECT_LT(run(FlowMethod::dis, p), 0.2);
-    EXPECT_LT(run(FlowMethod::hs_pyramid, p, 0), 0.05);  // threads = one per core
+    // hs-pyramid solves the full size by default; solving at most 512 px wide
+    // (here at 384×288) and upsampling is faster and less accurate.
+    const double solved = run(FlowMethod::hs_pyramid, p, 0);  // threads = one per core
+    EXPECT_LT(solved, 0.05);
+    config::HsPyramidSettings capped;
+    capped.max_size = 512;
+    const double upsampled = run(FlowMethod::hs_pyramid, p, 0, capped);
+    EXPECT_LT(upsampled, 0.12);
+    EXPECT_LT(solved, upsampled);
+}
+
+// --- The harder proxies: what real pairs have and the smooth ones lack ------
+
+FlowPair layered(cv::Size size = {384, 288}) {
+    LayeredPairParams params;
+    const double k = size.width / 384.0;
+    params.amplitude *= k;
+    params.shift *= k;
+    params.square_shift *= k;
+    return layered_texture_pair(size, params);
+}
+
+// The generator's truth and valid mask: where valid, prev's pixel is found in
+// next at p + truth(p) (up to the cubic resampling and rounding); the mask
+// leaves out the pixels that next no longer shows, where that fails.
+TEST(SyntheticPairsTest, LayeredTruthHoldsOnValidPixelsAndOcclusionsAreExcluded) {
+    const FlowPair p = layered();
+    cv::Mat map(p.truth.size(), CV_32FC2);
+    for (int y = 0; y < map.rows; ++y) {
+        for (int x = 0; x < map.cols; ++x) {
+            const auto f = p.truth.at<cv::Vec2f>(y, x);
+            map.at<cv::Vec2f>(y, x) = {static_cast<float>(x) + f[0], static_cast<float>(y) + f[1]};
+        }
+    }
+    cv::Mat next_f, prev_f, back;
+    p.next.convertTo(next_f, CV_32F);
+    p.prev.convertTo(prev_f, CV_32F);
+    cv::remap(next_f, back, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    const cv::Mat error = cv::abs(back - prev_f);
+    EXPECT_LT(cv::mean(error, p.valid)[0], 0.6);
+    // Away from the border, what is left out (outlines and the pixels that
+    // next no longer shows) is where the truth does not explain next.
+    const cv::Rect inner(8, 8, map.cols - 16, map.rows - 16);
+    const cv::Mat left_out = (p.valid == 0)(inner);
+    const double left_out_error = cv::mean(error(inner), left_out)[0];
+    EXPECT_GT(left_out_error, 4.0);
+    // Most of the frame is scored.
+    EXPECT_GT(cv::countNonZero(p.valid), static_cast<int>(map.total() / 2));
+}
+
+TEST(FlowAccuracyTest, PyramidAtMotionBoundariesAndOcclusions) {
+    const FlowPair p = presmoothed(layered());
+    const double pyramid = run(FlowMethod::hs_pyramid, p);
+    EXPECT_LT(pyramid, 0.45);
+    // The robust terms and the wide median are what make the difference:
+    // the plain coarse-to-fine scheme smears the boundaries.
+    config::HsPyramidSettings plain;
+    plain.highpass_sigma = 0.0f;
+    plain.data_eps = plain.edge_kappa = plain.flow_eps = 0.0f;
+    plain.wide_median = 0;
+    plain.alpha2 = 40.0f;
+    plain.finest_alpha2 = 300.0f;
+    EXPECT_LT(pyramid, 0.8 * run(FlowMethod::hs_pyramid, p, 1, plain));
+}
+
+TEST(FlowAccuracyTest, PyramidWithNoiseAndBrightnessChange) {
+    // next = 1.03 · T + 4 and noise of 2 grey levels: brightness constancy no
+    // longer holds on the frames, only on their high-passed versions.
+    const FlowPair p = presmoothed(degraded(warped_texture_pair({384, 288}, 3.0), 2.0, 1.03, 4.0));
+    const double pyramid = run(FlowMethod::hs_pyramid, p);
+    EXPECT_LT(pyramid, 0.15);
+    config::HsPyramidSettings no_highpass;
+    no_highpass.highpass_sigma = 0.0f;
+    EXPECT_GT(run(FlowMethod::hs_pyramid, p, 1, no_highpass), 3.0 * pyramid);
+    // All of it at once: layers, occlusions, noise of 3 grey levels, brightness.
+    const FlowPair hard = presmoothed(degraded(layered(), 3.0, 1.03, 4.0));
+    EXPECT_LT(run(FlowMethod::hs_pyramid, hard, 2), 0.6);
 }
 
 }  // namespace

@@ -250,6 +250,126 @@ TEST(HornSchunckTest, WarpedVariantMatchesNaiveLoop) {
     }
 }
 
+// The weighted variant (hs-pyramid) written out directly, in double: the data
+// term of naive_horn_schunck linearised around `initial`, made robust by the
+// Charbonnier factor of the residual next − prev (eps > 0), and the smoothness
+// term over the four edge neighbours with the given edge weights.
+cv::Mat naive_weighted(const cv::Mat& prev, const cv::Mat& next, float alpha2, int iterations,
+                       const cv::Mat& initial, const cv::Mat& right, const cv::Mat& down,
+                       float eps) {
+    const int w = prev.cols;
+    const int h = prev.rows;
+    auto at = [&](const cv::Mat& m, int y, int x) {
+        return static_cast<double>(m.at<float>(std::clamp(y, 0, h - 1), std::clamp(x, 0, w - 1)));
+    };
+    cv::Mat ix(h, w, CV_64F), iy(h, w, CV_64F), it(h, w, CV_64F), lambda(h, w, CV_64F);
+    cv::Mat u(h, w, CV_64F), v(h, w, CV_64F);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            auto mean = [&](int yy, int xx) { return 0.5 * (at(prev, yy, xx) + at(next, yy, xx)); };
+            const double gx = 0.5 * (mean(y, x + 1) - mean(y, x - 1));
+            const double gy = 0.5 * (mean(y + 1, x) - mean(y - 1, x));
+            const double r = at(next, y, x) - at(prev, y, x);
+            const auto f = initial.at<cv::Vec2f>(y, x);
+            u.at<double>(y, x) = f[0];
+            v.at<double>(y, x) = f[1];
+            const double wx = x + static_cast<double>(f[0]);
+            const double wy = y + static_cast<double>(f[1]);
+            const double data = (wx < 0 || wx > w - 1 || wy < 0 || wy > h - 1) ? 0.0 : 1.0;
+            ix.at<double>(y, x) = gx * data;
+            iy.at<double>(y, x) = gy * data;
+            it.at<double>(y, x) = (r - gx * f[0] - gy * f[1]) * data;
+            double sum = 0.0;
+            if (x + 1 < w) sum += right.at<float>(y, x);
+            if (x > 0) sum += right.at<float>(y, x - 1);
+            if (y + 1 < h) sum += down.at<float>(y, x);
+            if (y > 0) sum += down.at<float>(y - 1, x);
+            const double psi = eps > 0.0f ? std::sqrt(r * r + double{eps} * eps) / eps : 1.0;
+            lambda.at<double>(y, x) = alpha2 * sum / 4.0 * psi;
+        }
+    }
+    for (int k = 0; k < iterations; ++k) {
+        cv::Mat un(h, w, CV_64F), vn(h, w, CV_64F);
+        for (int y = 0; y < h; ++y) {
+            for (int x = 0; x < w; ++x) {
+                double su = 0.0, sv = 0.0, sw = 0.0;
+                auto add = [&](double weight, int yy, int xx) {
+                    su += weight * u.at<double>(yy, xx);
+                    sv += weight * v.at<double>(yy, xx);
+                    sw += weight;
+                };
+                if (x + 1 < w) add(right.at<float>(y, x), y, x + 1);
+                if (x > 0) add(right.at<float>(y, x - 1), y, x - 1);
+                if (y + 1 < h) add(down.at<float>(y, x), y + 1, x);
+                if (y > 0) add(down.at<float>(y - 1, x), y - 1, x);
+                const double ub = sw > 0.0 ? su / sw : 0.0;
+                const double vb = sw > 0.0 ? sv / sw : 0.0;
+                const double gx = ix.at<double>(y, x), gy = iy.at<double>(y, x);
+                const double t = (gx * ub + gy * vb + it.at<double>(y, x)) /
+                                 (lambda.at<double>(y, x) + gx * gx + gy * gy);
+                un.at<double>(y, x) = ub - gx * t;
+                vn.at<double>(y, x) = vb - gy * t;
+            }
+        }
+        u = un;
+        v = vn;
+    }
+    cv::Mat out(h, w, CV_32FC2);
+    for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+            out.at<cv::Vec2f>(y, x) = {static_cast<float>(u.at<double>(y, x)),
+                                       static_cast<float>(v.at<double>(y, x))};
+        }
+    }
+    return out;
+}
+
+TEST(HornSchunckTest, WeightedRobustVariantMatchesNaiveLoop) {
+    for (const cv::Size size : {cv::Size(1, 1), cv::Size(23, 19), cv::Size(96, 64)}) {
+        const cv::Mat a = texture(size, 13);
+        const cv::Mat b = texture(size, 14);
+        const cv::Mat initial = smooth_flow(size, 3.0);
+        // Edge weights in [0.05, 1], none across the last column and row.
+        FlowPlanes weights;
+        weights.create(size);
+        cv::RNG rng(6);
+        rng.fill(weights.u(), cv::RNG::UNIFORM, 0.05, 1.0);
+        rng.fill(weights.v(), cv::RNG::UNIFORM, 0.05, 1.0);
+        weights.u().col(size.width - 1).setTo(0.0f);
+        weights.v().row(size.height - 1).setTo(0.0f);
+        for (const float eps : {0.0f, 4.0f}) {
+            const cv::Mat expected =
+                naive_weighted(a, b, 100.0f, 25, initial, weights.u(), weights.v(), eps);
+            // Weights and robustness change the result (the test can tell).
+            if (size.width > 1) {
+                EXPECT_GT(max_abs_diff(expected, naive_horn_schunck(a, b, 100.0f, 25, initial)),
+                          0.05);
+            }
+            const double scale = cv::norm(expected, cv::NORM_INF);
+            for (const int threads : {1, 2}) {
+                HornSchunckWorkspace ws(threads);
+                for (const HsIsa isa : supported_isas()) {
+                    SCOPED_TRACE(std::to_string(size.width) + " eps=" + std::to_string(eps) +
+                                 " threads=" + std::to_string(threads) + " isa=" + to_string(isa));
+                    HornSchunckParams params{100.0f, 25, isa};
+                    params.robust_eps = eps;
+                    FlowPlanes planes;
+                    planes.from_interleaved(initial);
+                    horn_schunck_warped(a, b, planes, params, ws, &weights);
+                    cv::Mat flow;
+                    planes.to_interleaved(flow);
+                    // AVX2 and AVX-512 keep the fixed planes in half precision
+                    // (11 significant bits): errors relative to the flow.
+                    const double tolerance = isa == HsIsa::generic
+                                                 ? kTolerance * std::max(1.0, scale)
+                                                 : 3e-3 * scale + kTolerance;
+                    EXPECT_LT(max_abs_diff(flow, expected), tolerance);
+                }
+            }
+        }
+    }
+}
+
 TEST(FlowPlanesTest, InterleavedRoundTrip) {
     const cv::Mat flow = smooth_flow({37, 5}, 2.0);
     FlowPlanes planes;
@@ -333,22 +453,27 @@ TEST(PyramidBlocksTest, MedianMatchesReference) {
                 cv::medianBlur(channels[static_cast<std::size_t>(c)], expected, 3);
                 EXPECT_EQ(max_abs_diff(c == 0 ? out.u() : out.v(), expected), 0.0);
             }
-            // Aperture 5: the median of the nine samples at offsets {-2, 0, 2}².
-            median_filter(in, out, 5, ws, isa);
-            for (int y = 0; y < size.height; ++y) {
-                for (int x = 0; x < size.width; ++x) {
-                    for (int c = 0; c < 2; ++c) {
-                        std::vector<float> s;
-                        for (int dy = -2; dy <= 2; dy += 2) {
-                            for (int dx = -2; dx <= 2; dx += 2) {
-                                s.push_back(
-                                    flow.at<cv::Vec2f>(std::clamp(y + dy, 0, size.height - 1),
-                                                       std::clamp(x + dx, 0, size.width - 1))[c]);
+            // Apertures 5 and up: the median of the nine samples at offsets
+            // {-d, 0, d}², d = aperture / 2.
+            for (const int aperture : {5, 11, 15}) {
+                median_filter(in, out, aperture, ws, isa);
+                const int d = aperture / 2;
+                for (int y = 0; y < size.height; ++y) {
+                    for (int x = 0; x < size.width; ++x) {
+                        for (int c = 0; c < 2; ++c) {
+                            std::vector<float> s;
+                            for (int dy = -d; dy <= d; dy += d) {
+                                for (int dx = -d; dx <= d; dx += d) {
+                                    s.push_back(flow.at<cv::Vec2f>(
+                                        std::clamp(y + dy, 0, size.height - 1),
+                                        std::clamp(x + dx, 0, size.width - 1))[c]);
+                                }
                             }
+                            std::nth_element(s.begin(), s.begin() + 4, s.end());
+                            const cv::Mat& plane = c == 0 ? out.u() : out.v();
+                            ASSERT_EQ(plane.at<float>(y, x), s[4])
+                                << x << "," << y << " aperture " << aperture;
                         }
-                        std::nth_element(s.begin(), s.begin() + 4, s.end());
-                        const cv::Mat& plane = c == 0 ? out.u() : out.v();
-                        ASSERT_EQ(plane.at<float>(y, x), s[4]) << x << "," << y;
                     }
                 }
             }
@@ -397,11 +522,16 @@ TEST(HsPyramidTest, ThreadsGiveIdenticalResults) {
     HsPyramid(settings, 2).compute(a8, b8, two);
     ASSERT_EQ(one.type(), CV_32FC2);
     EXPECT_EQ(max_abs_diff(one, two), 0.0);
-    // Every kernel copy agrees closely (FMA contraction differs between them).
+    // Every kernel copy agrees closely. They differ in FMA contraction and in
+    // the precision of the weighted iteration's fixed planes (half with AVX2
+    // and AVX-512, float in the generic copy), which the median filters and
+    // the robust weights can turn into a few larger local differences.
     for (const HsIsa isa : supported_isas()) {
         cv::Mat other;
         HsPyramid(settings, 2, isa).compute(a8, b8, other);
-        EXPECT_LT(max_abs_diff(one, other), 1e-3) << to_string(isa);
+        cv::Mat diff = cv::abs(one - other);
+        EXPECT_LT(cv::mean(diff.reshape(1))[0], 5e-3) << to_string(isa);
+        EXPECT_LT(max_abs_diff(one, other), 0.5) << to_string(isa);
     }
 }
 

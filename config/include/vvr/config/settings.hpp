@@ -20,15 +20,32 @@ enum class FlowMethod {
 enum class FlowInput { intensity, object };
 
 struct HsPyramidSettings {
-    int levels = 0;                // 0: as many as keep the coarsest level's short side >= min_size
-    int min_size = 16;             // smallest short side of the coarsest level, pixels
-    int warps = 2;                 // warps per level
-    int iterations = 20;           // Horn–Schunck iterations per warp on coarse levels
-    int finest_iterations = 30;    // ... and on the finest level
-    float alpha2 = 40.0f;          // smoothness weight α² on coarse levels (intensities 0..255)
-    float finest_alpha2 = 300.0f;  // ... and on the finest level
-    int median = 5;                // median filter on the flow between warps (0 = off, 3: 3×3,
-                                   // 5: the 9 samples at offsets {-2, 0, 2}² of a 5×5 window)
+    int levels = 0;              // 0: as many as keep the coarsest level's short side >= min_size
+    int min_size = 16;           // smallest short side of the coarsest level, pixels
+    int max_size = 0;            // levels with a longer side are upsampled to, not solved (0: none)
+    int warps = 2;               // warps per level on coarse levels
+    int finest_warps = 1;        // ... and on the finest level
+    int iterations = 20;         // iterations per warp on coarse levels
+    int finest_iterations = 10;  // ... and on the finest level (0: upsample the next level only)
+    float alpha2 = 4.0f;         // smoothness weight α² on coarse levels (grey levels²)
+    float finest_alpha2 = 40.0f;  // ... and on the finest level
+    // Median filters of the flow after every warp (at the finest level after
+    // the last one only), each the median of the 9 samples at offsets
+    // {-d, 0, d}², d = aperture / 2: first a wide one (0 = off, odd 3..15)
+    // against the errors linearisation leaves near motion boundaries, then
+    // `median` (0 = off, 3 or 5) for the outliers left after it.
+    int wide_median = 11;
+    int median = 5;
+    // Structure–texture split: the frames minus their Gaussian blur of this σ
+    // (px, on every level); 0 = off.
+    float highpass_sigma = 2.0f;
+    // Robust data term: Charbonnier ε of the residual, grey levels; 0 = quadratic.
+    float data_eps = 6.0f;
+    // Image-driven smoothness: the edge between two pixels whose (high-passed)
+    // grey levels differ by c weighs 1/(1 + (c/κ)²); 0 = off.
+    float edge_kappa = 3.0f;
+    // Robust smoothness: Charbonnier ε of the flow differences, px/frame; 0 = quadratic.
+    float flow_eps = 0.05f;
 
     bool operator==(const HsPyramidSettings&) const = default;
 };

@@ -42,6 +42,8 @@ struct HornSchunckParams {
     float alpha2 = 100.0f;  // α², intensities 0..255 (SPEC §2 default)
     int iterations = 60;    // SPEC §2 default
     HsIsa isa = HsIsa::automatic;
+    // horn_schunck_warped() only: > 0 makes the data term robust (see there).
+    float robust_eps = 0.0f;
 };
 
 // A flow field as two CV_32FC1 planes u and v whose rows are padded to a
@@ -127,9 +129,16 @@ void horn_schunck(const cv::Mat& prev, const cv::Mat& next, cv::Mat& flow,
 void horn_schunck_warped(const cv::Mat& prev, const cv::Mat& next_warped, cv::Mat& flow,
                          const HornSchunckParams& params, HornSchunckWorkspace& ws);
 
-// The same on planes, as the coarse-to-fine loop keeps them.
+// The same on planes, as the coarse-to-fine loop keeps them. With `weights`
+// the smoothness term is a weighted one over the four edge neighbours: the
+// edge between p and q costs α² w_pq |w(p) − w(q)|² / 4, so weights of 1
+// everywhere give the Horn–Schunck-like 4-neighbour scheme with the same α².
+// weights->u()(y, x) is the weight of the edge from (x, y) to (x + 1, y),
+// weights->v()(y, x) that of the edge to (x, y + 1); they must be zero where
+// that neighbour does not exist (last column, last row) and non-negative.
 void horn_schunck_warped(const cv::Mat& prev, const cv::Mat& next_warped, FlowPlanes& flow,
-                         const HornSchunckParams& params, HornSchunckWorkspace& ws);
+                         const HornSchunckParams& params, HornSchunckWorkspace& ws,
+                         const FlowPlanes* weights = nullptr);
 
 // Building blocks of hs-pyramid (in hs_pyramid.cpp), public so tests can
 // check them against plain references.
@@ -140,9 +149,10 @@ void warp_bilinear(const cv::Mat& image, const FlowPlanes& flow, cv::Mat& warped
                    HornSchunckWorkspace& ws, HsIsa isa = HsIsa::automatic);
 
 // Median filter of each flow plane, replicated border. aperture 3: the 3×3
-// median; aperture 5: the median of the 9 samples at offsets {−2, 0, 2}² (a
-// 5×5 support, dilated 3×3), which is as accurate as the full 5×5 median on
-// our flow tests at a fraction of its cost. `out` must not be `in`.
+// median; odd apertures 5..15: the median of the 9 samples at offsets
+// {−d, 0, d}², d = aperture / 2 (a dilated 3×3), which is as accurate as the
+// full median of that support on our flow tests at a fraction of its cost.
+// `out` must not be `in`.
 void median_filter(const FlowPlanes& in, FlowPlanes& out, int aperture, HornSchunckWorkspace& ws,
                    HsIsa isa = HsIsa::automatic);
 
@@ -152,11 +162,18 @@ void upsample_flow(const FlowPlanes& coarse, cv::Size size, FlowPlanes& fine,
                    HornSchunckWorkspace& ws);
 
 // Coarse-to-fine Horn–Schunck with warping ("hs-pyramid"): the single-scale
-// scheme only holds for motions of about a pixel per frame. A Gaussian pyramid
-// of both frames; from the coarsest level down, `next` is warped by the current
-// flow (bilinear), horn_schunck_warped() refines it, and a median filter on the
-// flow between warps removes the outliers that linearisation leaves. The flow
-// is upsampled (and scaled) from level to level. Thread-compatible.
+// scheme only holds for motions of about a pixel per frame, and real frame
+// pairs break brightness constancy and smoothness. A Gaussian pyramid of both
+// frames, each level high-passed (frame minus its blur: a structure–texture
+// split that drops brightness and contrast changes); from the coarsest level
+// down, `next` is warped by the current flow (bilinear), horn_schunck_warped()
+// refines it with a robust (Charbonnier, lagged) data term and a weighted
+// smoothness term whose edge weights fall across image edges and flow
+// discontinuities (image-driven and Charbonnier, lagged), and median filters
+// of the flow between warps remove what linearisation leaves near motion
+// boundaries. The flow is upsampled (and scaled) from level to level; levels
+// larger than max_size are only upsampled to. See config::HsPyramidSettings.
+// Thread-compatible.
 class HsPyramid {
   public:
     // threads: as for HornSchunckWorkspace.
@@ -173,11 +190,12 @@ class HsPyramid {
     config::HsPyramidSettings settings_;
     HsIsa isa_;
     HornSchunckWorkspace hs_;
-    std::vector<cv::Mat> prev_;  // prev_[0] is the finest level, as float
-    std::vector<cv::Mat> next_;
-    std::vector<FlowPlanes> flow_;  // flow per level
-    FlowPlanes smooth_;
-    cv::Mat warped_;
+    // Per level (index 0 is the finest), so each buffer keeps its size.
+    std::vector<cv::Mat> prev_, next_;        // the pyramids, as float
+    std::vector<cv::Mat> hp_prev_, hp_next_;  // their high-passed levels
+    std::vector<cv::Mat> warped_;             // next warped by the flow
+    std::vector<FlowPlanes> flow_, smooth_;   // the flow, and the median's output
+    FlowPlanes weights_;
 };
 
 }  // namespace vvr::pipeline

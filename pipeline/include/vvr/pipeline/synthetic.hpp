@@ -160,4 +160,46 @@ FlowPair scene_flow_pair(const SyntheticScene& scene, std::int64_t t);
 // scales grow with the width (reference 384). Deterministic for a `seed`.
 FlowPair warped_texture_pair(cv::Size size, double amplitude, std::uint64_t seed = 7);
 
+// The natural-looking texture of warped_texture_pair (CV_32FC1, mean about 128,
+// grey levels may leave 0..255), its scales growing with the width (reference 384).
+cv::Mat natural_texture(cv::Size size, std::uint64_t seed);
+
+// What real frame pairs have and the smooth proxies lack: moving objects in
+// front of a moving background, hence motion discontinuities and occlusions.
+struct LayeredPairParams {
+    // Background: the smooth field of warped_texture_pair, up to `amplitude` px/frame.
+    double amplitude = 3.0;
+    // Objects in front, both textured with `foreground`'s pixels at their frame-t
+    // place: a large ellipse (centre and radii as fractions of the size) that
+    // moves by `shift` px/frame and turns by `rotation` rad/frame about its
+    // centre, and a small fast square (side a fraction of the width).
+    cv::Point2d ellipse_centre{0.62, 0.55};
+    cv::Point2d ellipse_radii{0.2, 0.27};
+    cv::Point2d shift{-4.0, 2.5};
+    double rotation = 0.03;
+    cv::Point2d square_centre{0.25, 0.3};
+    double square_side = 0.07;
+    cv::Point2d square_shift{7.0, 3.0};  // 0 side: no square
+};
+
+// Frames of `background` and `foreground` (CV_32FC1 or CV_8UC1 of the same
+// size, grey levels) layered as above. The truth at a pixel of prev is the
+// motion of the topmost layer that covers it (alpha >= 1/2); valid excludes
+// a border of 4 px + the largest displacement, the anti-aliased object edges
+// (and 1 px around them), and the pixels of prev that are hidden in next
+// (occluded by an object above them) or move out of the frame.
+FlowPair layered_pair(const cv::Mat& background, const cv::Mat& foreground,
+                      const LayeredPairParams& params);
+
+// layered_pair of two natural textures (seeds `seed`, `seed` + 1), a quarter
+// of the background (a top band) almost flat, as sky or walls are.
+FlowPair layered_texture_pair(cv::Size size, const LayeredPairParams& params = {},
+                              std::uint64_t seed = 11);
+
+// The pair with sensor-like changes: next = gain · next + bias (a global
+// brightness and contrast change), then independent Gaussian noise of σ =
+// `noise` grey levels in both frames, rounded to 8 bits. Deterministic for a seed.
+FlowPair degraded(FlowPair pair, double noise, double gain = 1.0, double bias = 0.0,
+                  std::uint64_t seed = 3);
+
 }  // namespace vvr::pipeline
