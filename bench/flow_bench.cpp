@@ -2,8 +2,9 @@
 // hs-pyramid, and OpenCV's DIS (three presets) and Farnebäck, on the same
 // frames. Benchmarks are flow/<method>/<W>x<H>, all cores (OpenCV uses its
 // thread pool, ours the estimator's); flow-1thread/<method>/<W>x<H> are ours on
-// one thread. Counters, mean endpoint errors (px) over the valid pixels, all
-// frames presmoothed with σ = 1 as in the pipeline:
+// one thread; flow-isa/hs-<isa>/<W>x<H> is Horn–Schunck on all cores with one
+// kernel copy forced (the portable build picks the best at run time). Counters, mean endpoint
+// errors (px) over the valid pixels, all frames presmoothed with σ = 1 as in the pipeline:
 //   epe_warp       the timed pair: a natural-looking texture warped by a smooth
 //                  field of up to 3 px/frame (6 at 768×576);
 //   epe_translate  the synthetic translation at 2 px/frame;
@@ -30,6 +31,7 @@
 #include <memory>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -37,6 +39,7 @@
 
 #include "vvr/pipeline/flow.hpp"
 #include "vvr/pipeline/flow_io.hpp"
+#include "vvr/pipeline/horn_schunck.hpp"
 #include "vvr/pipeline/synthetic.hpp"
 
 namespace {
@@ -126,6 +129,16 @@ Compute ours(FlowMethod method, int threads) {
     return [e](const cv::Mat& a, const cv::Mat& b, cv::Mat& f) { e->compute(a, b, f); };
 }
 
+// The paper's Horn–Schunck with one kernel copy forced, for CPUs without AVX-512.
+Compute hs_isa(vvr::pipeline::HsIsa isa) {
+    auto workspace = std::make_shared<vvr::pipeline::HornSchunckWorkspace>(0);
+    vvr::pipeline::HornSchunckParams params;
+    params.isa = isa;
+    return [workspace, params](const cv::Mat& a, const cv::Mat& b, cv::Mat& f) {
+        vvr::pipeline::horn_schunck(a, b, f, params, *workspace);
+    };
+}
+
 Compute dis(int preset) {
     cv::Ptr<cv::DISOpticalFlow> d = cv::DISOpticalFlow::create(preset);
     return [d](const cv::Mat& a, const cv::Mat& b, cv::Mat& f) {
@@ -153,7 +166,15 @@ void register_all() {
             {"flow-1thread/hs/", [] { return ours(FlowMethod::hs, 1); }},
             {"flow-1thread/hs-pyramid/", [] { return ours(FlowMethod::hs_pyramid, 1); }},
         };
-        for (const auto& [name, make] : methods) {
+        std::vector<std::pair<std::string, std::function<Compute()>>> all(std::begin(methods),
+                                                                          std::end(methods));
+        using vvr::pipeline::HsIsa;
+        for (const HsIsa isa : {HsIsa::generic, HsIsa::avx2, HsIsa::avx512}) {
+            if (!vvr::pipeline::hs_isa_supported(isa)) continue;
+            all.emplace_back(std::string("flow-isa/hs-") + vvr::pipeline::to_string(isa) + "/",
+                             [isa] { return hs_isa(isa); });
+        }
+        for (const auto& [name, make] : all) {
             benchmark::RegisterBenchmark(
                 (name + wh).c_str(),
                 [size, make](benchmark::State& state) { run(state, size, make()); })
