@@ -16,6 +16,13 @@ packages=(
     libgtest-dev
     libgmock-dev
     libbenchmark-dev
+    libglm-dev
+    libegl-dev
+    libopengl-dev
+    libgl-dev
+    libegl-mesa0
+    libgl1-mesa-dri
+    glslang-tools
 )
 
 missing=()
