@@ -78,7 +78,80 @@ void read_seeds(ObjectReader r, SeedSettings& out) {
     r.finish();
 }
 
+void read_transfer_function(ObjectReader r, TransferFunctionSettings& out) {
+    r.choice("preset", out.preset,
+             {{"grey", std::string("grey")},
+              {"objects", std::string("objects")},
+              {"heat", std::string("heat")}});
+    std::vector<ControlPoint> points;
+    const bool given = r.objects("points", 2, 256, [&points](ObjectReader& p) {
+        ControlPoint c;
+        const Range unit{0.0, 1.0};
+        p.number("value", c.value, unit);
+        p.number("r", c.r, unit);
+        p.number("g", c.g, unit);
+        p.number("b", c.b, unit);
+        p.number("a", c.a, unit);
+        points.push_back(c);
+    });
+    if (given) {
+        for (std::size_t i = 1; i < points.size(); ++i) {
+            if (!(points[i].value > points[i - 1].value)) {
+                r.errors().add(r.pointer() + "/points/" + std::to_string(i) + "/value",
+                               "control point values must increase, got " +
+                                   std::to_string(points[i].value) + " after " +
+                                   std::to_string(points[i - 1].value));
+            }
+        }
+        out.points = std::move(points);
+    }
+    r.finish();
+}
+
+void read_horseshoe(ObjectReader r, HorseshoeSettings& out) {
+    r.number("r_min", out.r_min, {0.0, 1000.0, true, false});
+    r.number("r_max", out.r_max, {0.0, 1000.0, true, false});
+    r.number("y_s", out.y_s, {0.0, 1000.0});
+    if (!(out.r_max > out.r_min)) {
+        r.error("r_max", "must be greater than r_min (" + std::to_string(out.r_min) + "), got " +
+                             std::to_string(out.r_max));
+    }
+    r.finish();
+}
+
+void read_camera(ObjectReader r, CameraSettings& out) {
+    r.number("azimuth_deg", out.azimuth_deg, {-360.0, 360.0});
+    r.number("elevation_deg", out.elevation_deg, {-90.0, 90.0});
+    r.number("distance", out.distance, {0.0, 10000.0});
+    r.number("fov_deg", out.fov_deg, {1.0, 170.0});
+    r.finish();
+}
+
 }  // namespace
+
+void read_render_settings(ObjectReader& r, RenderSettings& out) {
+    r.integer("width", out.width, {16, 8192});
+    r.integer("height", out.height, {16, 8192});
+    r.integer("bricks", out.bricks, {1, 64});
+    r.choice("layout", out.layout, {{"horseshoe", Layout::horseshoe}, {"box", Layout::box}});
+    r.choice("field", out.field,
+             {{"intensity", RenderField::intensity},
+              {"object", RenderField::object},
+              {"flow", RenderField::flow}});
+    r.number("flow_max", out.flow_max, {0.0, 1000.0, true, false});
+    read_transfer_function(r.object("transfer_function"), out.transfer_function);
+    r.choice(
+        "span", out.span,
+        {{"none", SpanMode::none}, {"static", SpanMode::fixed}, {"dynamic", SpanMode::dynamic}});
+    r.number("span_interval_s", out.span_interval_s, {0.0, 3600.0, true, false});
+    read_horseshoe(r.object("horseshoe"), out.horseshoe);
+    read_camera(r.object("camera"), out.camera);
+    r.numbers("background", out.background, {0.0, 1.0});
+    r.number("samples_per_voxel", out.samples_per_voxel, {0.0, 16.0, true, false});
+    r.number("early_termination", out.early_termination, {0.0, 1.0, true, false});
+    r.boolean("empty_space_skipping", out.empty_space_skipping);
+    r.finish();
+}
 
 void read_input_settings(ObjectReader& r, InputSettings& out) {
     r.boolean("loop", out.loop);
@@ -144,6 +217,8 @@ Result<VvrConfig> parse_config(std::string_view text, std::string_view origin) {
     read_input_settings(input, config.input);
     auto pipeline = root.object("pipeline");
     read_pipeline_settings(pipeline, config.pipeline);
+    auto render = root.object("render");
+    read_render_settings(render, config.render);
     root.finish();
     if (!errors.empty()) {
         return usage_error(std::string(origin) + ": invalid config:\n" + errors.joined());

@@ -188,6 +188,51 @@ int ObjectReader::read_choice(std::string_view key, const std::vector<std::strin
     return static_cast<int>(it - names.begin());
 }
 
+bool ObjectReader::read_numbers(std::string_view key, double* out, std::size_t n, Range range) {
+    const nlohmann::json* v = array_of(key, n, n);
+    if (!v) return false;
+    bool ok = true;
+    for (std::size_t i = 0; i < n; ++i) {
+        const nlohmann::json& e = (*v)[i];
+        const std::string pointer = child(key) + "/" + std::to_string(i);
+        if (!e.is_number()) {
+            errors_.add(pointer, "expected a number, got " + describe_json(e));
+            ok = false;
+        } else if (!std::isfinite(e.get<double>()) || !in_range(e.get<double>(), range)) {
+            errors_.add(pointer, "must be in " + describe_range(range) + ", got " + e.dump());
+            ok = false;
+        } else {
+            out[i] = e.get<double>();
+        }
+    }
+    return ok;
+}
+
+const nlohmann::json* ObjectReader::array_of(std::string_view key, std::size_t min_size,
+                                             std::size_t max_size) {
+    const nlohmann::json* v = find(key);
+    if (!v) return nullptr;
+    const std::string size = min_size == max_size
+                                 ? std::to_string(min_size)
+                                 : std::to_string(min_size) + " to " + std::to_string(max_size);
+    if (!v->is_array()) {
+        errors_.add(child(key), "expected an array of " + size + ", got " + describe_json(*v));
+        return nullptr;
+    }
+    if (v->size() < min_size || v->size() > max_size) {
+        errors_.add(child(key), "expected an array of " + size + ", got " +
+                                    std::to_string(v->size()) + " elements");
+        return nullptr;
+    }
+    return v;
+}
+
+std::size_t ObjectReader::array_size(const nlohmann::json& array) { return array.size(); }
+
+const nlohmann::json& ObjectReader::array_element(const nlohmann::json& array, std::size_t i) {
+    return array[i];
+}
+
 ObjectReader ObjectReader::object(std::string_view key) {
     const nlohmann::json* v = find(key);
     return ObjectReader(v ? *v : empty_object(), child(key), errors_);

@@ -156,3 +156,57 @@ TEST(Config, MissingFileIsAnInputErrorNamingIt) {
 
 }  // namespace
 }  // namespace vvr::config
+
+namespace vvr::config {
+namespace {
+
+TEST(RenderConfig, ReadsArraysAndControlPoints) {
+    auto result = parse_config(R"({"render": {
+        "layout": "box", "field": "flow", "span": "dynamic", "background": [1, 0.5, 0],
+        "horseshoe": {"r_min": 0.5, "r_max": 3},
+        "transfer_function": {"points": [{"value": 0, "a": 0},
+                                         {"value": 0.5, "r": 1, "g": 0.5, "a": 0.25},
+                                         {"value": 1, "r": 1, "g": 1, "b": 1, "a": 1}]}}})",
+                               "t.json");
+    ASSERT_TRUE(result.ok()) << result.error().message;
+    const RenderSettings& r = result->render;
+    EXPECT_EQ(r.layout, Layout::box);
+    EXPECT_EQ(r.field, RenderField::flow);
+    EXPECT_EQ(r.span, SpanMode::dynamic);
+    EXPECT_EQ(r.background, (std::array<float, 3>{1.0f, 0.5f, 0.0f}));
+    EXPECT_FLOAT_EQ(r.horseshoe.r_max, 3.0f);
+    ASSERT_EQ(r.transfer_function.points.size(), 3u);
+    EXPECT_FLOAT_EQ(r.transfer_function.points[1].g, 0.5f);
+    EXPECT_FLOAT_EQ(r.transfer_function.points[1].a, 0.25f);
+}
+
+TEST(RenderConfig, ArrayAndCrossFieldErrorsNameTheElement) {
+    auto result = parse_config(R"({"render": {
+        "background": [1, 2],
+        "horseshoe": {"r_min": 2, "r_max": 1},
+        "camera": {"elevation_deg": 100},
+        "transfer_function": {"preset": "rainbow",
+                              "points": [{"value": 0.5}, {"value": 0.2, "a": 7}, {"vlue": 1}]}}})",
+                               "t.json");
+    ASSERT_FALSE(result.ok());
+    const std::string& e = result.error().message;
+    for (const char* expected : {
+             "/render/background: expected an array of 3, got 2 elements",
+             "/render/horseshoe/r_max: must be greater than r_min",
+             "/render/camera/elevation_deg: must be in [-90, 90], got 100",
+             "/render/transfer_function/preset: expected one of \"grey\", \"objects\", \"heat\"",
+             "/render/transfer_function/points/1/a: must be in [0, 1], got 7",
+             "/render/transfer_function/points/1/value: control point values must increase",
+             "/render/transfer_function/points/2/vlue: unknown key",
+         }) {
+        EXPECT_NE(e.find(expected), std::string::npos) << expected << "\nnot in\n" << e;
+    }
+    auto wrong = parse_config(R"({"render": {"background": [0, "x", 1]}})", "t.json");
+    ASSERT_FALSE(wrong.ok());
+    EXPECT_NE(wrong.error().message.find("/render/background/1: expected a number, got string"),
+              std::string::npos)
+        << wrong.error().message;
+}
+
+}  // namespace
+}  // namespace vvr::config

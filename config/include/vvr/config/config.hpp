@@ -25,6 +25,7 @@ Result<VvrConfig> load_config_file(const std::string& path);
 // Section readers, shared by every executable's config (vvr, vvrd).
 void read_input_settings(ObjectReader& reader, InputSettings& out);
 void read_pipeline_settings(ObjectReader& reader, PipelineSettings& out);
+void read_render_settings(ObjectReader& reader, RenderSettings& out);
 
 // Parses JSON text with syntax errors reported as "origin:line:column: message".
 Result<nlohmann::json> parse_json_text(std::string_view text, std::string_view origin);

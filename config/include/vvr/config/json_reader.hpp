@@ -5,6 +5,8 @@
 // [1, 10000], got 0"); reading goes on after an error so all problems are
 // reported at once. Unknown keys and wrong types are errors, never defaulted.
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <initializer_list>
 #include <string>
@@ -58,6 +60,30 @@ class ObjectReader {
         if (i >= 0) out = (choices.begin() + i)->second;
     }
 
+    // An array of exactly out.size() numbers, each in range.
+    template <std::size_t N>
+    void numbers(std::string_view key, std::array<float, N>& out, Range range) {
+        double values[N];
+        if (read_numbers(key, values, N, range)) {
+            for (std::size_t i = 0; i < N; ++i) out[i] = static_cast<float>(values[i]);
+        }
+    }
+
+    // An array of objects with [min_size, max_size] elements: calls
+    // element(reader) for each, the reader's pointer ending in the index.
+    // Returns false (and reports) if the key holds something else.
+    template <typename F>
+    bool objects(std::string_view key, std::size_t min_size, std::size_t max_size, F&& element) {
+        const nlohmann::json* v = array_of(key, min_size, max_size);
+        if (!v) return false;
+        for (std::size_t i = 0; i < array_size(*v); ++i) {
+            ObjectReader r(array_element(*v, i), child(key) + "/" + std::to_string(i), errors_);
+            element(r);
+            r.finish();
+        }
+        return true;
+    }
+
     // A nested object; a missing key gives a reader over an empty object.
     ObjectReader object(std::string_view key);
 
@@ -67,10 +93,16 @@ class ObjectReader {
     void finish();
 
     const std::string& pointer() const { return pointer_; }
+    ErrorList& errors() { return errors_; }
 
   private:
     const nlohmann::json* find(std::string_view key);
     int read_choice(std::string_view key, const std::vector<std::string_view>& names);
+    bool read_numbers(std::string_view key, double* out, std::size_t n, Range range);
+    const nlohmann::json* array_of(std::string_view key, std::size_t min_size,
+                                   std::size_t max_size);
+    static std::size_t array_size(const nlohmann::json& array);
+    static const nlohmann::json& array_element(const nlohmann::json& array, std::size_t i);
     std::string child(std::string_view key) const;
 
     const nlohmann::json& object_;

@@ -4,8 +4,10 @@
 // overridden by command-line flags. Defaults here are the documented defaults
 // of config/vvr.json. Runtime state never lives here.
 
+#include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace vvr::config {
 
@@ -116,9 +118,84 @@ struct InputSettings {
     bool operator==(const InputSettings&) const = default;
 };
 
+// --- Rendering (SPEC §3) ---------------------------------------------------
+
+enum class Layout {
+    horseshoe,  // Eq. 1: time bends around a half circle
+    box,        // the undistorted volume (identity mapping, scaled)
+};
+
+// The scalar field the volume shows.
+enum class RenderField {
+    intensity,  // grey frames
+    object,     // |I − R|
+    flow,       // flow magnitude, 0..flow_max px/frame
+};
+
+enum class SpanMode {
+    none,
+    fixed,    // colour frames at each visible brick's first frame and at the newest frame
+    dynamic,  // colour frames every span_interval_s, travelling with their frames
+};
+
+struct ControlPoint {
+    float value = 0.0f;  // field value in [0, 1]
+    float r = 0.0f;      // colour in [0, 1]
+    float g = 0.0f;
+    float b = 0.0f;
+    float a = 0.0f;  // opacity per voxel in [0, 1]
+
+    bool operator==(const ControlPoint&) const = default;
+};
+
+struct TransferFunctionSettings {
+    std::string preset = "objects";    // grey, objects, heat; ignored when points are given
+    std::vector<ControlPoint> points;  // piecewise linear, values increasing
+
+    bool operator==(const TransferFunctionSettings&) const = default;
+};
+
+struct HorseshoeSettings {
+    float r_min = 1.0f;  // inner radius (x_C = 0)
+    float r_max = 2.0f;  // outer radius (x_C = 1)
+    float y_s = 0.0f;    // height (y_C = 1); 0: (r_max − r_min) · frame height / width
+
+    bool operator==(const HorseshoeSettings&) const = default;
+};
+
+struct CameraSettings {
+    float azimuth_deg = 0.0f;     // about the vertical axis; 0 looks at the open end
+    float elevation_deg = 30.0f;  // above the horizontal plane
+    float distance = 0.0f;        // from the target; 0: fit the whole volume in view
+    float fov_deg = 40.0f;        // vertical field of view
+
+    bool operator==(const CameraSettings&) const = default;
+};
+
+struct RenderSettings {
+    int width = 800;  // image size, pixels
+    int height = 600;
+    int bricks = 5;  // k visible bricks (m frames each, from the pipeline)
+    Layout layout = Layout::horseshoe;
+    RenderField field = RenderField::object;
+    float flow_max = 4.0f;  // px/frame shown as the top of the flow field's range
+    TransferFunctionSettings transfer_function;
+    SpanMode span = SpanMode::fixed;
+    double span_interval_s = 1.0;  // dynamic span spacing
+    HorseshoeSettings horseshoe;
+    CameraSettings camera;
+    std::array<float, 3> background = {0.08f, 0.08f, 0.1f};  // RGB in [0, 1]
+    float samples_per_voxel = 1.0f;                          // ray sampling density
+    float early_termination = 0.98f;                         // stop a ray at this opacity
+    bool empty_space_skipping = true;  // used where the transfer function leaves space empty
+
+    bool operator==(const RenderSettings&) const = default;
+};
+
 struct VvrConfig {
     InputSettings input;
     PipelineSettings pipeline;
+    RenderSettings render;
 
     bool operator==(const VvrConfig&) const = default;
 };
