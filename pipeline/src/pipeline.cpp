@@ -144,7 +144,7 @@ void Pipeline::run_worker() {
         out->index = static_cast<std::int64_t>(index);
         out->object = work.frame->object;
         const auto t0 = Clock::now();
-        if (work.next) {
+        if (work.next && options_.compute_flow) {
             flow->compute(work.frame->flow_input, work.next->flow_input, out->flow);
         } else {
             out->flow = cv::Mat::zeros(work.frame->flow_input.size(), CV_32FC2);

@@ -154,6 +154,21 @@ TEST(Pipeline, DownscalesToTheWorkingSize) {
     EXPECT_EQ(frames[0]->object.size(), cv::Size(384, 288));
 }
 
+TEST(Pipeline, WithoutFlowFramesHaveZeroFlowAndNoSeeds) {
+    auto o = options(config::FlowMethod::hs, 2);
+    o.compute_flow = false;
+    auto pipe = Pipeline::create(synthetic("translate?seconds=0.4&vx=2"), o);
+    ASSERT_TRUE(pipe.ok());
+    const auto frames = frames_of(run_all(**pipe));
+    ASSERT_EQ(frames.size(), 10u);
+    for (const auto& f : frames) {
+        EXPECT_EQ(f->flow.size(), cv::Size(384, 288));
+        EXPECT_EQ(cv::countNonZero(f->flow.reshape(1)), 0);
+        EXPECT_TRUE(f->seeds.empty());
+        EXPECT_FALSE(f->object.empty());
+    }
+}
+
 TEST(WorkingSize, FitsKeepingAspectAndNeverUpscales) {
     EXPECT_EQ(working_size({1920, 1080}, 384, 288), cv::Size(384, 216));
     EXPECT_EQ(working_size({640, 480}, 384, 288), cv::Size(384, 288));

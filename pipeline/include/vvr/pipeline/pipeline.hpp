@@ -32,6 +32,7 @@ struct PipelineOptions {
     config::PipelineSettings pipeline;
     config::Pacing pace = config::Pacing::fast;
     std::int64_t max_frames = 0;  // stop after this many source frames (0: no limit)
+    bool compute_flow = true;     // false: zero flow and no seeds (for views without flow)
 };
 
 struct PipelineStats {
