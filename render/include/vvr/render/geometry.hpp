@@ -1,0 +1,62 @@
+#pragma once
+
+// Where the video volume sits in space (SPEC §3 "Spaces", Eq. 1) and the
+// orbit camera that looks at it. C-space (x_C, y_C, t_C) ∈ [0,1]³ addresses
+// the visible volume; P-space is the physical space it is drawn in.
+//
+// Conventions: x_C runs along the frame's columns, y_C up its rows (row 0 is
+// y_C = 1), and t_C from the NEWEST frame (0) to the oldest (1). Seen from
+// the default view (in front of the horseshoe's open end) the newest frame
+// is then the face on the right and reads as in the video, not mirrored, and
+// time runs left to right through the horseshoe.
+
+#include <optional>
+
+#include <glm/glm.hpp>
+
+#include "vvr/config/settings.hpp"
+
+namespace vvr::render {
+
+struct VolumeGeometry {
+    config::Layout layout = config::Layout::horseshoe;
+    float r_min = 1.0f;   // horseshoe radii
+    float r_max = 2.0f;
+    float y_s = 0.75f;    // height (y_C = 1)
+    float depth = 4.71f;  // box layout: extent of t_C (the horseshoe's mid arc length)
+    float width = 1.0f;   // box layout: extent of x_C (= r_max − r_min)
+
+    glm::vec3 bounds_min() const;
+    glm::vec3 bounds_max() const;
+};
+
+// y_s = 0 in the settings means: keep the frames' aspect ratio.
+VolumeGeometry make_geometry(const config::RenderSettings& settings, int frame_width,
+                             int frame_height);
+
+// Eq. 1: (−r cos πt_C, y_s y_C, r sin πt_C), r = r_min + Δr x_C; the box
+// layout is (width (1 − x_C), y_s y_C, depth t_C), mirrored in x so that its
+// front face reads as the video from the default view, as the horseshoe's does.
+glm::vec3 c_to_p(const VolumeGeometry& g, const glm::vec3& c);
+
+// The inverse (what the ray caster evaluates per sample); std::nullopt
+// outside the volume.
+std::optional<glm::vec3> p_to_c(const VolumeGeometry& g, const glm::vec3& p);
+
+struct Camera {
+    glm::mat4 view{1.0f};
+    glm::mat4 projection{1.0f};
+    glm::vec3 eye{0.0f};
+    glm::vec3 target{0.0f};
+    float near_plane = 0.1f;
+    float far_plane = 100.0f;
+};
+
+// Orbit camera around the volume's centre: azimuth about the vertical axis (0
+// looks from −z at the open end of the horseshoe, the newest frame on the
+// right; 90 from +x), elevation above the horizon (90: top view, the
+// horseshoe's apex up); distance 0 fits the whole volume.
+Camera orbit_camera(const config::CameraSettings& settings, const VolumeGeometry& g,
+                    float aspect);
+
+}  // namespace vvr::render

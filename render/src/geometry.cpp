@@ -1,0 +1,88 @@
+#include "vvr/render/geometry.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <glm/gtc/matrix_transform.hpp>
+
+namespace vvr::render {
+namespace {
+
+constexpr float kPi = 3.14159265358979f;
+
+}  // namespace
+
+glm::vec3 VolumeGeometry::bounds_min() const {
+    if (layout == config::Layout::box) return {0.0f, 0.0f, 0.0f};
+    return {-r_max, 0.0f, 0.0f};
+}
+
+glm::vec3 VolumeGeometry::bounds_max() const {
+    if (layout == config::Layout::box) return {width, y_s, depth};
+    return {r_max, y_s, r_max};
+}
+
+VolumeGeometry make_geometry(const config::RenderSettings& settings, int frame_width,
+                             int frame_height) {
+    VolumeGeometry g;
+    g.layout = settings.layout;
+    g.r_min = settings.horseshoe.r_min;
+    g.r_max = settings.horseshoe.r_max;
+    g.width = g.r_max - g.r_min;
+    g.y_s = settings.horseshoe.y_s > 0.0f
+                ? settings.horseshoe.y_s
+                : g.width * static_cast<float>(frame_height) / static_cast<float>(frame_width);
+    g.depth = kPi * 0.5f * (g.r_min + g.r_max);
+    return g;
+}
+
+glm::vec3 c_to_p(const VolumeGeometry& g, const glm::vec3& c) {
+    if (g.layout == config::Layout::box) return {g.width * (1.0f - c.x), g.y_s * c.y, g.depth * c.z};
+    const float r = g.r_min + (g.r_max - g.r_min) * c.x;
+    return {-r * std::cos(kPi * c.z), g.y_s * c.y, r * std::sin(kPi * c.z)};
+}
+
+std::optional<glm::vec3> p_to_c(const VolumeGeometry& g, const glm::vec3& p) {
+    glm::vec3 c;
+    if (g.layout == config::Layout::box) {
+        c = {1.0f - p.x / g.width, p.y / g.y_s, p.z / g.depth};
+    } else {
+        if (p.z < 0.0f) return std::nullopt;
+        const float r = std::sqrt(p.x * p.x + p.z * p.z);
+        c = {(r - g.r_min) / (g.r_max - g.r_min), p.y / g.y_s, std::atan2(p.z, -p.x) / kPi};
+    }
+    for (int i = 0; i < 3; ++i) {
+        if (!(c[i] >= 0.0f && c[i] <= 1.0f)) return std::nullopt;
+    }
+    return c;
+}
+
+Camera orbit_camera(const config::CameraSettings& s, const VolumeGeometry& g, float aspect) {
+    Camera cam;
+    const glm::vec3 lo = g.bounds_min();
+    const glm::vec3 hi = g.bounds_max();
+    cam.target = 0.5f * (lo + hi);
+    const float radius = 0.5f * glm::length(hi - lo);
+    const float fov = glm::radians(s.fov_deg);
+    float distance = s.distance;
+    if (distance <= 0.0f) {
+        // The bounding sphere fits the narrower of the two fields of view.
+        const float half = std::min(fov, 2.0f * std::atan(std::tan(0.5f * fov) * aspect)) * 0.5f;
+        distance = radius / std::sin(half);
+    }
+    const float az = glm::radians(s.azimuth_deg);
+    const float el = glm::radians(s.elevation_deg);
+    const glm::vec3 dir(std::sin(az) * std::cos(el), std::sin(el), -std::cos(az) * std::cos(el));
+    cam.eye = cam.target + distance * dir;
+    // Looking straight down, "up" on screen is the horseshoe's far side.
+    const glm::vec3 up = std::abs(std::cos(el)) < 1e-4f
+                             ? glm::vec3(std::sin(az), 0.0f, -std::cos(az)) * -std::sin(el)
+                             : glm::vec3(0.0f, 1.0f, 0.0f);
+    cam.view = glm::lookAt(cam.eye, cam.target, up);
+    cam.near_plane = std::max(1e-3f, distance - 1.5f * radius);
+    cam.far_plane = distance + 1.5f * radius;
+    cam.projection = glm::perspective(fov, aspect, cam.near_plane, cam.far_plane);
+    return cam;
+}
+
+}  // namespace vvr::render

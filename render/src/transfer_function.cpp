@@ -1,0 +1,85 @@
+#include "vvr/render/transfer_function.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+namespace vvr::render {
+
+float TransferFunction::max_opacity(int lo, int hi) const {
+    lo = std::clamp(lo, 0, kSize - 1);
+    hi = std::clamp(hi, 0, kSize - 1);
+    float m = 0.0f;
+    for (int i = lo; i <= hi; ++i) m = std::max(m, rgba[static_cast<std::size_t>(i)][3]);
+    return m;
+}
+
+std::vector<std::uint8_t> TransferFunction::rgba8() const {
+    std::vector<std::uint8_t> out;
+    out.reserve(kSize * 4);
+    for (const auto& e : rgba) {
+        for (float c : e) {
+            out.push_back(static_cast<std::uint8_t>(std::lround(std::clamp(c, 0.0f, 1.0f) * 255.0f)));
+        }
+    }
+    return out;
+}
+
+TransferFunction from_points(const std::vector<config::ControlPoint>& points) {
+    VVR_CHECK(!points.empty(), "a transfer function needs a control point");
+    TransferFunction tf;
+    for (int i = 0; i < TransferFunction::kSize; ++i) {
+        const float v = static_cast<float>(i) / (TransferFunction::kSize - 1);
+        const auto upper = std::find_if(points.begin(), points.end(),
+                                        [v](const config::ControlPoint& p) { return p.value >= v; });
+        config::ControlPoint c;
+        if (upper == points.begin()) {
+            c = points.front();
+        } else if (upper == points.end()) {
+            c = points.back();
+        } else {
+            const auto& a = *(upper - 1);
+            const auto& b = *upper;
+            const float w = (v - a.value) / (b.value - a.value);
+            c = {v, a.r + w * (b.r - a.r), a.g + w * (b.g - a.g), a.b + w * (b.b - a.b),
+                 a.a + w * (b.a - a.a)};
+        }
+        tf.rgba[static_cast<std::size_t>(i)] = {c.r, c.g, c.b, c.a};
+    }
+    return tf;
+}
+
+Result<TransferFunction> preset(std::string_view name) {
+    if (name == "grey") {
+        // Every voxel visible: colour is the grey level, low constant opacity
+        // so the video reads as a translucent block.
+        return from_points({{0.0f, 0.0f, 0.0f, 0.0f, 0.06f}, {1.0f, 1.0f, 1.0f, 1.0f, 0.06f}});
+    }
+    if (name == "objects") {
+        // Object field |I − R| in [0, 1]: noise and shadows below ~0.1 vanish,
+        // objects become opaque orange tubes.
+        return from_points({{0.0f, 0.0f, 0.0f, 0.0f, 0.0f},
+                            {0.10f, 0.9f, 0.5f, 0.2f, 0.0f},
+                            {0.20f, 1.0f, 0.6f, 0.2f, 0.5f},
+                            {0.45f, 1.0f, 0.85f, 0.5f, 0.9f},
+                            {1.0f, 1.0f, 1.0f, 0.9f, 1.0f}});
+    }
+    if (name == "heat") {
+        // Flow magnitude in [0, 1] of flow_max: still transparent, slow blue,
+        // fast red and opaque.
+        return from_points({{0.0f, 0.0f, 0.0f, 0.0f, 0.0f},
+                            {0.06f, 0.1f, 0.2f, 0.9f, 0.0f},
+                            {0.15f, 0.1f, 0.4f, 1.0f, 0.3f},
+                            {0.5f, 1.0f, 0.9f, 0.1f, 0.7f},
+                            {1.0f, 1.0f, 0.1f, 0.05f, 1.0f}});
+    }
+    return usage_error("unknown transfer function preset \"" + std::string(name) +
+                       "\" (expected grey, objects or heat)");
+}
+
+Result<TransferFunction> make_transfer_function(const config::TransferFunctionSettings& settings) {
+    if (!settings.points.empty()) return from_points(settings.points);
+    return preset(settings.preset);
+}
+
+}  // namespace vvr::render

@@ -1,0 +1,70 @@
+// Ray casting of the video volume (SPEC §3 "Volume", "Compositing"): one ray
+// per pixel through the horseshoe (or box), sampled only where it crosses the
+// shell, front-to-back with early termination, stopping at the opaque
+// geometry drawn before (video span), which it is composited over.
+//
+// Defines: LAYOUT_BOX (else horseshoe), SKIP_EMPTY (macro-cell distance field).
+// llvmpipe evaluates both sides of an if, so skipping is a step length, not a
+// branch around the sampling.
+
+#include "volume_space.glsl"
+
+uniform mat4 u_inv_view_proj;
+uniform vec3 u_eye;
+uniform vec4 u_viewport;  // x, y, width, height of the pass, pixels
+
+uniform sampler3D u_volume;  // scalar field; frames along z as a ring (REPEAT)
+uniform float u_z0;          // texture z of the newest frame's newer edge (t_C = 0)
+uniform float u_z_per_t;     // visible frames / ring frames: texture z per unit t_C
+uniform sampler1D u_tf;      // premultiplied RGBA, opacity corrected for u_step
+
+uniform sampler2D u_geom_colour;  // the opaque pass: colour (background where empty)
+uniform sampler2D u_geom_depth;   // ... and depth (1: nothing drawn)
+
+uniform float u_step;   // sample spacing in P-space
+uniform float u_early;  // stop once this opacity is reached
+
+#ifdef SKIP_EMPTY
+uniform sampler3D u_skip;      // per macro-cell: Chebyshev distance to a non-empty cell
+uniform vec3 u_skip_scale;     // volume texture coordinates → macro-cell texture coordinates
+uniform float u_skip_length;   // P-space length one macro-cell covers at least
+#endif
+
+out vec4 frag_colour;
+
+vec3 to_texture(vec3 c) { return vec3(c.x, 1.0 - c.y, u_z0 - c.z * u_z_per_t); }
+
+void main() {
+    vec2 uv = (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw;
+    vec2 ndc = uv * 2.0 - 1.0;
+    vec4 far_point = u_inv_view_proj * vec4(ndc, 1.0, 1.0);
+    vec3 dir = normalize(far_point.xyz / far_point.w - u_eye);
+
+    vec3 behind = texture(u_geom_colour, uv).rgb;
+    float depth = texture(u_geom_depth, uv).r;
+    vec4 hit = u_inv_view_proj * vec4(ndc, depth * 2.0 - 1.0, 1.0);
+    float t_geometry = depth < 1.0 ? dot(hit.xyz / hit.w - u_eye, dir) : 1e30;
+
+    vec2 parts[2];
+    shell_intervals(u_eye, dir, parts[0], parts[1]);
+
+    vec4 sum = vec4(0.0);
+    for (int i = 0; i < 2; ++i) {
+        float t_end = min(parts[i].y, t_geometry);
+        for (float t = parts[i].x + 0.5 * u_step; t < t_end && sum.a < u_early;) {
+            vec3 tc = to_texture(p_to_c(u_eye + t * dir));
+            vec4 s = texture(u_tf, texture(u_volume, tc).r);
+            sum += (1.0 - sum.a) * s;
+#ifdef SKIP_EMPTY
+            float cells = texture(u_skip, tc * u_skip_scale).r * 255.0;
+            t += max(u_step, (cells - 1.0) * u_skip_length);
+#else
+            t += u_step;
+#endif
+        }
+    }
+    // A ray that stopped early is as good as opaque: renormalise instead of
+    // blending the last few percent of what is behind.
+    if (sum.a >= u_early) sum = vec4(sum.rgb / sum.a, 1.0);
+    frag_colour = vec4(sum.rgb + (1.0 - sum.a) * behind, 1.0);
+}

@@ -1,0 +1,113 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "vvr/render/geometry.hpp"
+
+namespace vvr::render {
+namespace {
+
+constexpr float kPi = 3.14159265358979f;
+
+VolumeGeometry geometry(config::Layout layout) {
+    config::RenderSettings s;
+    s.layout = layout;
+    return make_geometry(s, 384, 288);
+}
+
+glm::vec2 project(const Camera& cam, const glm::vec3& p) {
+    const glm::vec4 clip = cam.projection * cam.view * glm::vec4(p, 1.0f);
+    return glm::vec2(clip) / clip.w;
+}
+
+TEST(Geometry, HeightKeepsTheFramesAspect) {
+    const VolumeGeometry g = geometry(config::Layout::horseshoe);
+    EXPECT_FLOAT_EQ(g.y_s, (g.r_max - g.r_min) * 288.0f / 384.0f);
+    config::RenderSettings s;
+    s.horseshoe.y_s = 2.5f;
+    EXPECT_FLOAT_EQ(make_geometry(s, 384, 288).y_s, 2.5f);
+}
+
+TEST(Geometry, EquationOneAtKnownPoints) {
+    const VolumeGeometry g = geometry(config::Layout::horseshoe);
+    auto near = [](glm::vec3 a, glm::vec3 b) { return glm::length(a - b) < 1e-5f; };
+    EXPECT_TRUE(near(c_to_p(g, {0, 0, 0}), {-g.r_min, 0, 0}));
+    EXPECT_TRUE(near(c_to_p(g, {1, 0, 0}), {-g.r_max, 0, 0}));
+    EXPECT_TRUE(near(c_to_p(g, {1, 1, 0.5f}), {0, g.y_s, g.r_max}));
+    EXPECT_TRUE(near(c_to_p(g, {0, 0, 1}), {g.r_min, 0, 0}));
+    const glm::vec3 p = c_to_p(g, {0.5f, 0.25f, 0.25f});
+    const float r = 0.5f * (g.r_min + g.r_max);
+    EXPECT_TRUE(near(p, {-r * std::cos(kPi / 4), 0.25f * g.y_s, r * std::sin(kPi / 4)}));
+}
+
+TEST(Geometry, InverseRoundTripsAndRejectsOutside) {
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+    for (const auto layout : {config::Layout::horseshoe, config::Layout::box}) {
+        const VolumeGeometry g = geometry(layout);
+        for (int i = 0; i < 1000; ++i) {
+            const glm::vec3 c(unit(rng), unit(rng), unit(rng));
+            const auto back = p_to_c(g, c_to_p(g, c));
+            ASSERT_TRUE(back.has_value());
+            EXPECT_LT(glm::length(*back - c), 1e-4f);
+        }
+        EXPECT_FALSE(p_to_c(g, {0.0f, -0.1f, 0.5f}).has_value());  // below the volume
+    }
+    const VolumeGeometry g = geometry(config::Layout::horseshoe);
+    EXPECT_FALSE(p_to_c(g, {0.0f, 0.1f, 0.5f * g.r_min}).has_value());  // inside r_min
+    EXPECT_FALSE(p_to_c(g, {0.0f, 0.1f, 1.1f * g.r_max}).has_value());  // beyond r_max
+    EXPECT_FALSE(p_to_c(g, {-1.5f, 0.1f, -0.1f}).has_value());          // z < 0
+}
+
+TEST(Camera, AutomaticDistanceShowsTheWholeVolume) {
+    for (const auto layout : {config::Layout::horseshoe, config::Layout::box}) {
+        const VolumeGeometry g = geometry(layout);
+        const Camera cam = orbit_camera(config::CameraSettings{}, g, 800.0f / 600.0f);
+        const glm::vec3 lo = g.bounds_min();
+        const glm::vec3 hi = g.bounds_max();
+        for (int corner = 0; corner < 8; ++corner) {
+            const glm::vec3 p(corner & 1 ? hi.x : lo.x, corner & 2 ? hi.y : lo.y,
+                              corner & 4 ? hi.z : lo.z);
+            const glm::vec2 ndc = project(cam, p);
+            EXPECT_LT(std::abs(ndc.x), 1.0f) << corner;
+            EXPECT_LT(std::abs(ndc.y), 1.0f) << corner;
+        }
+        EXPECT_LT(glm::length(project(cam, cam.target)), 1e-5f);
+    }
+}
+
+TEST(Camera, DefaultViewPutsTheNewestFrameOnTheRightUnmirrored) {
+    const VolumeGeometry g = geometry(config::Layout::horseshoe);
+    const Camera cam = orbit_camera(config::CameraSettings{}, g, 4.0f / 3.0f);
+    const glm::vec2 newest_left = project(cam, c_to_p(g, {0.0f, 0.5f, 0.0f}));
+    const glm::vec2 newest_right = project(cam, c_to_p(g, {1.0f, 0.5f, 0.0f}));
+    const glm::vec2 oldest = project(cam, c_to_p(g, {0.5f, 0.5f, 1.0f}));
+    EXPECT_GT(newest_left.x, 0.0f);
+    EXPECT_GT(oldest.x * -1.0f, 0.0f);
+    EXPECT_LT(newest_left.x, newest_right.x);  // x_C grows to the right: not mirrored
+    const glm::vec2 top = project(cam, c_to_p(g, {0.5f, 1.0f, 0.0f}));
+    const glm::vec2 bottom = project(cam, c_to_p(g, {0.5f, 0.0f, 0.0f}));
+    EXPECT_GT(top.y, bottom.y);
+    // The box's front face reads the same way.
+    const VolumeGeometry box = geometry(config::Layout::box);
+    const Camera box_cam = orbit_camera(config::CameraSettings{}, box, 4.0f / 3.0f);
+    EXPECT_LT(project(box_cam, c_to_p(box, {0.0f, 0.5f, 0.0f})).x,
+              project(box_cam, c_to_p(box, {1.0f, 0.5f, 0.0f})).x);
+}
+
+TEST(Camera, TopViewShowsTheApexUp) {
+    const VolumeGeometry g = geometry(config::Layout::horseshoe);
+    config::CameraSettings s;
+    s.elevation_deg = 90.0f;
+    const Camera cam = orbit_camera(s, g, 1.0f);
+    const glm::vec2 apex = project(cam, c_to_p(g, {1.0f, 0.0f, 0.5f}));
+    const glm::vec2 newest = project(cam, c_to_p(g, {1.0f, 0.0f, 0.0f}));
+    const glm::vec2 oldest = project(cam, c_to_p(g, {1.0f, 0.0f, 1.0f}));
+    EXPECT_GT(apex.y, newest.y);
+    EXPECT_GT(newest.x, oldest.x);  // newest on the right, as in the default view
+    EXPECT_NEAR(newest.y, oldest.y, 1e-4f);
+}
+
+}  // namespace
+}  // namespace vvr::render
