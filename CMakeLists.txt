@@ -23,6 +23,8 @@ find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs video videoio
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
+find_package(glm REQUIRED)
 
 # Warnings for our own targets only.
 add_library(vvr_warnings INTERFACE)
@@ -35,6 +37,8 @@ configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/vvr/version.hp
 
 add_subdirectory(config)
 add_subdirectory(pipeline)
+add_subdirectory(shaders)
+add_subdirectory(render)
 add_subdirectory(apps/vvr)
 
 if(VVR_BUILD_TESTS)

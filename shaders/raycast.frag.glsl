@@ -32,7 +32,14 @@ uniform float u_skip_length;   // P-space length one macro-cell covers at least
 
 out vec4 frag_colour;
 
-vec3 to_texture(vec3 c) { return vec3(c.x, 1.0 - c.y, u_z0 - c.z * u_z_per_t); }
+// Frames at the window's ends: the ring's linear filter would blend the
+// newest frame with the oldest across the wrap, so t_C stays within the
+// centres of the first and last frames.
+uniform vec2 u_t_range;
+
+vec3 to_texture(vec3 c) {
+    return vec3(c.x, 1.0 - c.y, u_z0 - clamp(c.z, u_t_range.x, u_t_range.y) * u_z_per_t);
+}
 
 void main() {
     vec2 uv = (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw;

@@ -13,4 +13,5 @@ endfunction()
 
 add_subdirectory(config)
 add_subdirectory(pipeline)
+add_subdirectory(render)
 add_subdirectory(e2e)

@@ -1,3 +1,4 @@
 # vvr: the offline command-line tool.
-add_executable(vvr main.cpp process_command.cpp flow_command.cpp)
-target_link_libraries(vvr PRIVATE vvr::pipeline vvr::config CLI11::CLI11 spdlog::spdlog vvr_warnings)
+add_executable(vvr main.cpp process_command.cpp flow_command.cpp render_command.cpp)
+target_link_libraries(vvr PRIVATE vvr::render vvr::pipeline vvr::config CLI11::CLI11 spdlog::spdlog
+                                  vvr_warnings)

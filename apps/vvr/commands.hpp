@@ -43,4 +43,25 @@ struct FlowArgs {
 };
 int run_flow(const FlowArgs& args);
 
+struct RenderArgs {
+    std::string input;
+    std::string out;
+    std::string config_path;
+    bool info = false;
+    std::optional<std::int64_t> from;
+    std::optional<std::int64_t> to;
+    std::optional<std::string> size;  // WxH
+    std::optional<std::string> layout;
+    std::optional<std::string> field;
+    std::optional<std::string> tf;
+    std::optional<std::string> span;
+    std::optional<float> azimuth;
+    std::optional<float> elevation;
+    std::optional<float> distance;
+    std::optional<int> bricks;
+    std::optional<std::string> flow;
+    std::string egl = "auto";
+};
+int run_render(const RenderArgs& args);
+
 }  // namespace vvr::app

@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <cstdio>
+
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -87,6 +89,40 @@ int main(int argc, char** argv) {
     flow_cmd->add_option("--presmooth", flow.presmooth, "Gaussian presmoothing σ, pixels (0: off)")
         ->check(CLI::Range(0.0, 20.0));
 
+    RenderArgs render;
+    auto* render_cmd = app.add_subcommand(
+        "render", "Render the horseshoe (or box) of an input's frames into an image");
+    render_cmd->add_option("input", render.input, "Input, as for process");
+    render_cmd->add_option("--out", render.out, "Output image (.png, .jpg)");
+    render_cmd->add_flag("--info", render.info,
+                         "Print the EGL and OpenGL implementation in use, and exit");
+    render_cmd->add_option("--config", render.config_path, "JSON config (see config/vvr.json)");
+    render_cmd->add_option("--from", render.from, "First frame shown")
+        ->check(CLI::NonNegativeNumber);
+    render_cmd->add_option("--to", render.to, "End of the frames shown (exclusive)")
+        ->check(CLI::PositiveNumber);
+    render_cmd->add_option("--size", render.size, "Image size WxH (default 800x600)");
+    render_cmd->add_option("--layout", render.layout, "Volume layout")
+        ->check(CLI::IsMember({"horseshoe", "box"}));
+    render_cmd->add_option("--field", render.field, "Scalar field shown")
+        ->check(CLI::IsMember({"intensity", "object", "flow"}));
+    render_cmd->add_option("--tf", render.tf, "Transfer function preset")
+        ->check(CLI::IsMember({"grey", "objects", "heat"}));
+    render_cmd->add_option("--span", render.span, "Video span")
+        ->check(CLI::IsMember({"none", "static", "dynamic"}));
+    render_cmd->add_option("--azimuth", render.azimuth, "Camera azimuth, degrees")
+        ->check(CLI::Range(-360.0f, 360.0f));
+    render_cmd->add_option("--elevation", render.elevation, "Camera elevation, degrees")
+        ->check(CLI::Range(-90.0f, 90.0f));
+    render_cmd->add_option("--distance", render.distance, "Camera distance (0: fit)")
+        ->check(CLI::Range(0.0f, 10000.0f));
+    render_cmd->add_option("--bricks", render.bricks, "Visible bricks k")->check(CLI::Range(1, 64));
+    render_cmd->add_option("--flow", render.flow, "Optical flow method (for --field flow)")
+        ->check(CLI::IsMember({"hs", "hs-pyramid", "dis", "farneback"}));
+    render_cmd->add_option("--egl", render.egl, "EGL platform")
+        ->check(CLI::IsMember({"auto", "device", "surfaceless"}))
+        ->capture_default_str();
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -99,5 +135,12 @@ int main(int argc, char** argv) {
         return run_process(process);
     }
     if (flow_cmd->parsed()) return run_flow(flow);
+    if (render_cmd->parsed()) {
+        if (!render.info && (render.input.empty() || render.out.empty())) {
+            std::fprintf(stderr, "render: INPUT and --out FILE are required (or --info)\n");
+            return 2;
+        }
+        return run_render(render);
+    }
     return 2;
 }

@@ -37,7 +37,8 @@ VolumeGeometry make_geometry(const config::RenderSettings& settings, int frame_w
 }
 
 glm::vec3 c_to_p(const VolumeGeometry& g, const glm::vec3& c) {
-    if (g.layout == config::Layout::box) return {g.width * (1.0f - c.x), g.y_s * c.y, g.depth * c.z};
+    if (g.layout == config::Layout::box)
+        return {g.width * (1.0f - c.x), g.y_s * c.y, g.depth * c.z};
     const float r = g.r_min + (g.r_max - g.r_min) * c.x;
     return {-r * std::cos(kPi * c.z), g.y_s * c.y, r * std::sin(kPi * c.z)};
 }
@@ -64,24 +65,47 @@ Camera orbit_camera(const config::CameraSettings& s, const VolumeGeometry& g, fl
     cam.target = 0.5f * (lo + hi);
     const float radius = 0.5f * glm::length(hi - lo);
     const float fov = glm::radians(s.fov_deg);
-    float distance = s.distance;
-    if (distance <= 0.0f) {
-        // The bounding sphere fits the narrower of the two fields of view.
-        const float half = std::min(fov, 2.0f * std::atan(std::tan(0.5f * fov) * aspect)) * 0.5f;
-        distance = radius / std::sin(half);
-    }
     const float az = glm::radians(s.azimuth_deg);
     const float el = glm::radians(s.elevation_deg);
     const glm::vec3 dir(std::sin(az) * std::cos(el), std::sin(el), -std::cos(az) * std::cos(el));
-    cam.eye = cam.target + distance * dir;
     // Looking straight down, "up" on screen is the horseshoe's far side.
     const glm::vec3 up = std::abs(std::cos(el)) < 1e-4f
                              ? glm::vec3(std::sin(az), 0.0f, -std::cos(az)) * -std::sin(el)
                              : glm::vec3(0.0f, 1.0f, 0.0f);
-    cam.view = glm::lookAt(cam.eye, cam.target, up);
-    cam.near_plane = std::max(1e-3f, distance - 1.5f * radius);
-    cam.far_plane = distance + 1.5f * radius;
-    cam.projection = glm::perspective(fov, aspect, cam.near_plane, cam.far_plane);
+    auto place = [&](float distance) {
+        cam.eye = cam.target + distance * dir;
+        cam.view = glm::lookAt(cam.eye, cam.target, up);
+        cam.near_plane = std::max(1e-3f, distance - 1.5f * radius);
+        cam.far_plane = distance + 1.5f * radius;
+        cam.projection = glm::perspective(fov, aspect, cam.near_plane, cam.far_plane);
+    };
+    if (s.distance > 0.0f) {
+        place(s.distance);
+        return cam;
+    }
+    // Fit: the nearest distance at which every corner of the bounds projects
+    // inside 90% of the view. The bounding sphere's distance always fits.
+    const float half = std::min(fov, 2.0f * std::atan(std::tan(0.5f * fov) * aspect)) * 0.5f;
+    float far = radius / std::sin(half);
+    float near = 0.0f;
+    auto fits = [&](float distance) {
+        const glm::vec3 eye = cam.target + distance * dir;
+        const glm::mat4 vp = glm::perspective(fov, aspect, 1e-3f, distance + 2.0f * radius) *
+                             glm::lookAt(eye, cam.target, up);
+        for (int corner = 0; corner < 8; ++corner) {
+            const glm::vec4 c = vp * glm::vec4(corner & 1 ? hi.x : lo.x, corner & 2 ? hi.y : lo.y,
+                                               corner & 4 ? hi.z : lo.z, 1.0f);
+            if (c.w <= 0.0f || std::abs(c.x / c.w) > 0.9f || std::abs(c.y / c.w) > 0.9f) {
+                return false;
+            }
+        }
+        return true;
+    };
+    for (int i = 0; i < 40; ++i) {
+        const float mid = 0.5f * (near + far);
+        (fits(mid) ? far : near) = mid;
+    }
+    place(far);
     return cam;
 }
 

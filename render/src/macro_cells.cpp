@@ -16,8 +16,8 @@ void chebyshev_pass(std::vector<std::uint8_t>& d, int n, std::size_t stride, std
     std::vector<std::uint8_t> out(static_cast<std::size_t>(n));
     for (std::size_t outer = 0; outer < lines; ++outer) {
         for (std::size_t inner = 0; inner < inner_count; ++inner) {
-            const std::size_t base = outer * (stride * static_cast<std::size_t>(n)) +
-                                     inner * line_stride_inner;
+            const std::size_t base =
+                outer * (stride * static_cast<std::size_t>(n)) + inner * line_stride_inner;
             for (int i = 0; i < n; ++i) line[static_cast<std::size_t>(i)] = d[base + stride * i];
             for (int i = 0; i < n; ++i) {
                 int best = line[static_cast<std::size_t>(i)];
@@ -100,8 +100,9 @@ MacroCells::Distances MacroCells::distances(const TransferFunction& tf, int cap)
     next_visible[TransferFunction::kSize] = TransferFunction::kSize;
     for (int v = TransferFunction::kSize - 1; v >= 0; --v) {
         next_visible[static_cast<std::size_t>(v)] =
-            tf.rgba[static_cast<std::size_t>(v)][3] > 0.0f ? v
-                                                           : next_visible[static_cast<std::size_t>(v) + 1];
+            tf.rgba[static_cast<std::size_t>(v)][3] > 0.0f
+                ? v
+                : next_visible[static_cast<std::size_t>(v) + 1];
     }
     Distances out;
     out.cells.resize(min_.size());
@@ -115,8 +116,8 @@ MacroCells::Distances MacroCells::distances(const TransferFunction& tf, int cap)
     const auto nx = static_cast<std::size_t>(nx_);
     const auto ny = static_cast<std::size_t>(ny_);
     const auto nt = static_cast<std::size_t>(nt_);
-    chebyshev_pass(out.cells, nx_, 1, ny * nt, 0, 1, cap, false);    // along x
-    chebyshev_pass(out.cells, ny_, nx, nt, 1, nx, cap, false);       // along y
+    chebyshev_pass(out.cells, nx_, 1, ny * nt, 0, 1, cap, false);       // along x
+    chebyshev_pass(out.cells, ny_, nx, nt, 1, nx, cap, false);          // along y
     chebyshev_pass(out.cells, nt_, nx * ny, 1, 1, nx * ny, cap, true);  // along t, cyclic
     return out;
 }

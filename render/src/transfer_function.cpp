@@ -19,7 +19,8 @@ std::vector<std::uint8_t> TransferFunction::rgba8() const {
     out.reserve(kSize * 4);
     for (const auto& e : rgba) {
         for (float c : e) {
-            out.push_back(static_cast<std::uint8_t>(std::lround(std::clamp(c, 0.0f, 1.0f) * 255.0f)));
+            out.push_back(
+                static_cast<std::uint8_t>(std::lround(std::clamp(c, 0.0f, 1.0f) * 255.0f)));
         }
     }
     return out;
@@ -30,8 +31,9 @@ TransferFunction from_points(const std::vector<config::ControlPoint>& points) {
     TransferFunction tf;
     for (int i = 0; i < TransferFunction::kSize; ++i) {
         const float v = static_cast<float>(i) / (TransferFunction::kSize - 1);
-        const auto upper = std::find_if(points.begin(), points.end(),
-                                        [v](const config::ControlPoint& p) { return p.value >= v; });
+        const auto upper =
+            std::find_if(points.begin(), points.end(),
+                         [v](const config::ControlPoint& p) { return p.value >= v; });
         config::ControlPoint c;
         if (upper == points.begin()) {
             c = points.front();

@@ -34,9 +34,12 @@ TEST(MacroCells, DistancesAreChebyshevCappedAndCyclicInTime) {
     for (int i = 0; i < 16; ++i) slices.emplace_back(48, 80, CV_8UC1, cv::Scalar(0));
     slices[1](cv::Rect(8 * 2, 8 * 3, 8, 8)).setTo(255);  // cell (2, 3, 0) visible
     cells.update(0, slices);
-    const auto tf = from_points({{0.0f, 0, 0, 0, 0.0f}, {0.5f, 0, 0, 0, 0.0f}, {1.0f, 1, 1, 1, 1.0f}});
+    const auto tf =
+        from_points({{0.0f, 0, 0, 0, 0.0f}, {0.5f, 0, 0, 0, 0.0f}, {1.0f, 1, 1, 1, 1.0f}});
     const auto d = cells.distances(tf, 4);
-    auto at = [&](int x, int y, int t) { return d.cells[(static_cast<std::size_t>(t) * 6 + y) * 10 + x]; };
+    auto at = [&](int x, int y, int t) {
+        return d.cells[(static_cast<std::size_t>(t) * 6 + y) * 10 + x];
+    };
     EXPECT_EQ(at(2, 3, 0), 0);
     EXPECT_EQ(at(3, 3, 0), 1);
     EXPECT_EQ(at(4, 5, 0), 2);  // max(|2|, |2|)

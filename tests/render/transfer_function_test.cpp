@@ -20,7 +20,8 @@ TEST(TransferFunction, PiecewiseLinearThroughThePoints) {
 }
 
 TEST(TransferFunction, MaxOpacityOverARange) {
-    const auto tf = from_points({{0.0f, 0, 0, 0, 0.0f}, {0.5f, 0, 0, 0, 0.0f}, {1.0f, 1, 1, 1, 1.0f}});
+    const auto tf =
+        from_points({{0.0f, 0, 0, 0, 0.0f}, {0.5f, 0, 0, 0, 0.0f}, {1.0f, 1, 1, 1, 1.0f}});
     EXPECT_EQ(tf.max_opacity(0, 127), 0.0f);
     EXPECT_GT(tf.max_opacity(0, 200), 0.0f);
     EXPECT_FLOAT_EQ(tf.max_opacity(0, 255), 1.0f);
@@ -36,7 +37,7 @@ TEST(TransferFunction, Presets) {
     EXPECT_FLOAT_EQ(grey.rgba[200][0], 200.0f / 255.0f);
     const auto objects = *preset("objects");
     EXPECT_EQ(objects.max_opacity(0, 20), 0.0f);  // background transparent
-    EXPECT_GT(objects.rgba[160][3], 0.8f);         // objects opaque
+    EXPECT_GT(objects.rgba[160][3], 0.8f);        // objects opaque
     const auto heat = *preset("heat");
     EXPECT_EQ(heat.rgba[0][3], 0.0f);
     EXPECT_GT(heat.rgba[255][0], heat.rgba[255][2]);  // fast is red

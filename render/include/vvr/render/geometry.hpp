@@ -20,7 +20,7 @@ namespace vvr::render {
 
 struct VolumeGeometry {
     config::Layout layout = config::Layout::horseshoe;
-    float r_min = 1.0f;   // horseshoe radii
+    float r_min = 1.0f;  // horseshoe radii
     float r_max = 2.0f;
     float y_s = 0.75f;    // height (y_C = 1)
     float depth = 4.71f;  // box layout: extent of t_C (the horseshoe's mid arc length)
@@ -56,7 +56,6 @@ struct Camera {
 // looks from −z at the open end of the horseshoe, the newest frame on the
 // right; 90 from +x), elevation above the horizon (90: top view, the
 // horseshoe's apex up); distance 0 fits the whole volume.
-Camera orbit_camera(const config::CameraSettings& settings, const VolumeGeometry& g,
-                    float aspect);
+Camera orbit_camera(const config::CameraSettings& settings, const VolumeGeometry& g, float aspect);
 
 }  // namespace vvr::render

@@ -18,7 +18,7 @@
 namespace vvr::render {
 
 class MacroCells {
-public:
+  public:
     // A ring of `frames` slices of width × height; cell_t must divide the
     // frames of one brick so that a brick's cells are its own.
     MacroCells(int width, int height, int frames, int cell_t);
@@ -46,7 +46,7 @@ public:
     // capped at `cap` (also where no cell is non-empty).
     Distances distances(const TransferFunction& tf, int cap = 16) const;
 
-private:
+  private:
     std::size_t index(int x, int y, int t) const {
         return (static_cast<std::size_t>(t) * static_cast<std::size_t>(ny_) +
                 static_cast<std::size_t>(y)) *

@@ -1,0 +1,210 @@
+// vvr render: the horseshoe (or box) of an input's frames, as an image.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include <spdlog/spdlog.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "commands.hpp"
+#include "vvr/pipeline/flow.hpp"
+#include "vvr/pipeline/pipeline.hpp"
+#include "vvr/render/brick_ring.hpp"
+#include "vvr/render/egl_context.hpp"
+#include "vvr/render/volume_renderer.hpp"
+
+namespace vvr::app {
+namespace {
+
+Result<config::VvrConfig> effective_config(const RenderArgs& a) {
+    auto config = load_config(a.config_path);
+    if (!config) return config;
+    config::RenderSettings& r = config->render;
+    if (a.size) {
+        int w = 0;
+        int h = 0;
+        char tail = 0;
+        if (std::sscanf(a.size->c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w < 16 || h < 16 ||
+            w > 8192 || h > 8192) {
+            return usage_error("--size " + *a.size + ": expected WxH with 16 <= W, H <= 8192");
+        }
+        r.width = w;
+        r.height = h;
+    }
+    if (a.layout) r.layout = *a.layout == "box" ? config::Layout::box : config::Layout::horseshoe;
+    if (a.field) {
+        r.field = *a.field == "intensity" ? config::RenderField::intensity
+                  : *a.field == "flow"    ? config::RenderField::flow
+                                          : config::RenderField::object;
+    }
+    if (a.tf) {
+        r.transfer_function.preset = *a.tf;
+        r.transfer_function.points.clear();
+    } else if (a.field && r.transfer_function.points.empty()) {
+        // A field without a function: the one made for it.
+        r.transfer_function.preset = r.field == config::RenderField::intensity ? "grey"
+                                     : r.field == config::RenderField::flow    ? "heat"
+                                                                               : "objects";
+    }
+    if (a.span) {
+        r.span = *a.span == "none"     ? config::SpanMode::none
+                 : *a.span == "static" ? config::SpanMode::fixed
+                                       : config::SpanMode::dynamic;
+    }
+    if (a.azimuth) r.camera.azimuth_deg = *a.azimuth;
+    if (a.elevation) r.camera.elevation_deg = *a.elevation;
+    if (a.distance) r.camera.distance = *a.distance;
+    if (a.bricks) r.bricks = *a.bricks;
+    if (a.flow) {
+        auto method = pipeline::parse_flow_method(*a.flow);
+        if (!method) return method.error();
+        config->pipeline.flow.method = *method;
+    }
+    return config;
+}
+
+Result<render::EglContext> make_context(const std::string& platform) {
+    auto p = render::parse_egl_platform(platform);
+    if (!p) return p.error();
+    render::EglOptions options;
+    options.platform = *p;
+    return render::EglContext::create(options);
+}
+
+}  // namespace
+
+int run_render(const RenderArgs& args) {
+    auto config = effective_config(args);
+    if (!config) {
+        spdlog::error("{}", config.error().message);
+        return exit_code(config.error());
+    }
+    if (args.info) {
+        auto context = make_context(args.egl);
+        if (!context) {
+            spdlog::error("{}", context.error().message);
+            return 1;
+        }
+        std::printf("%s\n", context->describe().c_str());
+        return 0;
+    }
+    const std::string ext = std::filesystem::path(args.out).extension().string();
+    if (ext != ".png" && ext != ".jpg" && ext != ".jpeg") {
+        spdlog::error("--out {}: expected a .png, .jpg or .jpeg file", args.out);
+        return 2;
+    }
+    if (args.from && args.to && *args.to <= *args.from) {
+        spdlog::error("--from {} --to {}: the range is empty", *args.from, *args.to);
+        return 2;
+    }
+    const config::RenderSettings& rs = config->render;
+
+    auto source = pipeline::open_source(args.input, config->input);
+    if (!source) {
+        spdlog::error("{}", source.error().message);
+        return exit_code(source.error());
+    }
+    pipeline::PipelineOptions options;
+    options.pipeline = config->pipeline;
+    options.pace = config::Pacing::fast;  // a still image: every frame, as fast as possible
+    options.compute_flow = rs.field == config::RenderField::flow;
+    if (args.to) options.max_frames = *args.to;
+    auto created = pipeline::Pipeline::create(std::move(source).value(), options);
+    if (!created) {
+        spdlog::error("{}", created.error().message);
+        return exit_code(created.error());
+    }
+    pipeline::Pipeline& pipe = **created;
+    const int m = pipe.frames_per_brick();
+    const int ring_frames = rs.bricks * m;
+    if (args.from && args.to && *args.to - *args.from > ring_frames) {
+        spdlog::error(
+            "--from {} --to {}: {} frames do not fit the ring of {} bricks of {} frames "
+            "(raise --bricks or /render/bricks)",
+            *args.from, *args.to, *args.to - *args.from, rs.bricks, m);
+        return 2;
+    }
+
+    auto context = make_context(args.egl);
+    if (!context) {
+        spdlog::error("{}", context.error().message);
+        return 1;
+    }
+    spdlog::info("renderer: {} ({})", context->info().gl_renderer, context->info().platform);
+    render::RingSettings ring_settings;
+    ring_settings.bricks = rs.bricks;
+    ring_settings.frames_per_brick = m;
+    ring_settings.span_stride = render::span_stride_for(
+        m, static_cast<int>(std::lround(rs.span_interval_s * pipe.source_info().fps)));
+    ring_settings.field = rs.field;
+    ring_settings.flow_max = rs.flow_max;
+    auto ring = render::BrickRing::create(pipe.working_size(), ring_settings);
+    if (!ring) {
+        spdlog::error("{}", ring.error().message);
+        return 1;
+    }
+
+    pipe.start();
+    while (auto brick = pipe.next_brick()) {
+        if (Status s = ring->push(*brick); !s) {
+            spdlog::error("{}", s.error().message);
+            return 1;
+        }
+    }
+    pipe.stop();
+    if (Status s = pipe.status(); !s) return exit_code(s.error());
+    if (ring->end_frame() == 0) {
+        spdlog::error("{}: no frames", args.input);
+        return 1;
+    }
+
+    render::FrameWindow window{ring->first_frame(), ring->end_frame()};
+    if (args.to) {
+        if (*args.to > ring->end_frame()) {
+            spdlog::error("--to {}: {} has only {} frames", *args.to, args.input,
+                          ring->end_frame());
+            return 2;
+        }
+        window.end = *args.to;
+    }
+    if (args.from)
+        window.first = *args.from;
+    else if (args.to)
+        window.first = std::max(ring->first_frame(), window.end - ring_frames);
+    if (window.first < ring->first_frame() || window.first >= window.end) {
+        spdlog::error("--from {}: frames [{}, {}) are not all in the ring, which holds [{}, {})",
+                      window.first, window.first, window.end, ring->first_frame(),
+                      ring->end_frame());
+        return 2;
+    }
+
+    auto renderer = render::VolumeRenderer::create();
+    if (!renderer) {
+        spdlog::error("{}", renderer.error().message);
+        return 1;
+    }
+    auto image = renderer->render(*ring, rs, window);
+    if (!image) {
+        spdlog::error("{}", image.error().message);
+        return exit_code(image.error());
+    }
+    try {
+        if (!cv::imwrite(args.out, *image)) {
+            spdlog::error("{}: cannot write image", args.out);
+            return 1;
+        }
+    } catch (const cv::Exception& e) {
+        spdlog::error("{}: {}", args.out, e.what());
+        return 1;
+    }
+    const auto& stats = renderer->last();
+    spdlog::info("{}: frames [{}, {}) as a {}x{} {}, {:.1f} ms{}", args.out, window.first,
+                 window.end, rs.width, rs.height,
+                 rs.layout == config::Layout::box ? "box" : "horseshoe", stats.render_ms,
+                 stats.skipped_empty_space ? " (empty space skipped)" : "");
+    return 0;
+}
+
+}  // namespace vvr::app

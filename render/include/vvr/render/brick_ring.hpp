@@ -1,0 +1,94 @@
+#pragma once
+
+// The k visible bricks on the GPU (SPEC §3 "Bricking"). One 3D texture holds
+// the scalar field of k·m frames with frame f at slice f mod k·m, so brick j
+// fills slot j mod k and the whole time axis stays in one texture (the ring
+// is a z offset; PLATFORM.md). A 2D array texture holds the colour frames the
+// video span needs: every span_stride-th frame, and the newest. A new brick
+// overwrites the oldest slot with one sub-image upload; nothing else is
+// re-uploaded. Memory is bounded by k·m frames whatever the video's length.
+//
+// Thread: the render thread (the EglContext's).
+
+#include <cstdint>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "vvr/config/result.hpp"
+#include "vvr/config/settings.hpp"
+#include "vvr/pipeline/brick.hpp"
+#include "vvr/render/gl.hpp"
+#include "vvr/render/macro_cells.hpp"
+
+namespace vvr::render {
+
+struct RingSettings {
+    int bricks = 5;             // k
+    int frames_per_brick = 75;  // m
+    int span_stride = 25;       // colour frames kept: every span_stride-th (divides m)
+    config::RenderField field = config::RenderField::object;
+    float flow_max = 4.0f;  // px/frame at the top of the flow field's 8-bit range
+};
+
+// The largest divisor of m not above `frames` (at least 1): span frames stay
+// aligned with bricks, so each brick's first frame is one of them.
+int span_stride_for(int frames_per_brick, int frames);
+
+// The 8-bit scalar slice of a frame for `field`.
+cv::Mat scalar_slice(const pipeline::FieldFrame& frame, config::RenderField field, float flow_max);
+
+class BrickRing {
+  public:
+    static Result<BrickRing> create(cv::Size frame_size, const RingSettings& settings);
+
+    // Bricks come in stream order; a gap in brick numbers starts the ring
+    // afresh. A brick of another frame size is an error.
+    Status push(const pipeline::BrickPtr& brick);
+
+    // Shows another field: the resident bricks are uploaded again.
+    Status set_field(config::RenderField field, float flow_max);
+
+    const RingSettings& settings() const { return settings_; }
+    cv::Size frame_size() const { return size_; }
+    int ring_frames() const { return settings_.bricks * settings_.frames_per_brick; }
+
+    // Frames [first_frame, end_frame) are resident (empty before the first push).
+    std::int64_t first_frame() const;
+    std::int64_t end_frame() const;
+    const std::vector<pipeline::BrickPtr>& resident() const { return resident_; }  // oldest first
+
+    const Texture& volume() const { return volume_; }    // GL_R8, ring along z
+    const Texture& colours() const { return colours_; }  // GL_RGBA8 2D array
+    // The colour layer of a resident frame, or -1 if it keeps no colour.
+    int colour_layer(std::int64_t frame) const;
+    int newest_layer() const { return colour_layers_ - 1; }
+    std::int64_t newest_frame() const { return end_frame() - 1; }
+
+    const MacroCells& cells() const { return cells_; }
+    std::uint64_t version() const { return version_; }  // changes with every upload
+
+    struct Stats {
+        std::uint64_t bricks_pushed = 0;
+        std::uint64_t slot_uploads = 0;    // sub-image uploads of whole slots
+        std::uint64_t bytes_uploaded = 0;  // scalar and colour
+    };
+    const Stats& stats() const { return stats_; }
+
+  private:
+    BrickRing(cv::Size size, const RingSettings& settings, Texture volume, Texture colours);
+    void upload(const pipeline::Brick& brick);
+
+    RingSettings settings_;
+    cv::Size size_;
+    int colour_layers_;  // ring frames / span_stride, plus the newest
+    Texture volume_;
+    Texture colours_;
+    MacroCells cells_;
+    std::vector<pipeline::BrickPtr> resident_;
+    std::vector<std::uint8_t> staging_;
+    std::uint64_t version_ = 0;
+    Stats stats_;
+};
+
+}  // namespace vvr::render

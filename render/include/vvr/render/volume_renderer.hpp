@@ -1,0 +1,101 @@
+#pragma once
+
+// Draws the ring's video volume as the horseshoe or the box (SPEC §3): the
+// video span first as opaque slices with depth, then one ray per pixel
+// through the shell, front to back with early termination and empty-space
+// skipping, stopping at the span. Renders into its own framebuffers; the
+// image is read back.
+//
+// Thread: the render thread (the EglContext's).
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "vvr/config/result.hpp"
+#include "vvr/config/settings.hpp"
+#include "vvr/render/brick_ring.hpp"
+#include "vvr/render/geometry.hpp"
+#include "vvr/render/gl.hpp"
+#include "vvr/render/transfer_function.hpp"
+
+namespace vvr::render {
+
+// Frames [first, end) of the ring to show, newest at t_C = 0.
+struct FrameWindow {
+    std::int64_t first = 0;
+    std::int64_t end = 0;
+};
+
+// A span slice: t_C and the colour layer it shows.
+struct SpanSlice {
+    float t = 0.0f;
+    int layer = 0;
+};
+
+// The slices of the video span (SPEC §3) for a window: `fixed`, each
+// brick's first frame in the window and the newest frame (at t_C = 0);
+// `dynamic`, every stride-th frame the ring keeps (they travel with their
+// frames as the window moves) and the newest. At most kMaxSpans, newest first.
+std::vector<SpanSlice> span_slices(const BrickRing& ring, const FrameWindow& window,
+                                   config::SpanMode mode);
+inline constexpr int kMaxSpans = 64;
+
+class VolumeRenderer {
+  public:
+    static Result<VolumeRenderer> create();
+
+    // Renders `window` (default: all resident frames) at settings.width ×
+    // settings.height; `scale` < 1 casts rays at that fraction of the size
+    // and scales the image up (the preview while the view changes). Returns
+    // BGR CV_8UC3, top row first.
+    Result<cv::Mat> render(const BrickRing& ring, const config::RenderSettings& settings,
+                           std::optional<FrameWindow> window = std::nullopt, float scale = 1.0f);
+
+    struct Stats {
+        bool skipped_empty_space = false;
+        double empty_fraction = 0.0;  // of the macro-cells, under the transfer function
+        int spans = 0;
+        double render_ms = 0.0;    // from the first GL call to the image in memory
+        double readback_ms = 0.0;  // of which reading back
+    };
+    const Stats& last() const { return stats_; }
+
+    // The camera of the last render (for tests and picking).
+    const Camera& camera() const { return camera_; }
+    const VolumeGeometry& geometry() const { return geometry_; }
+
+  private:
+    VolumeRenderer() = default;
+    const Program& program(const std::string& name) const;
+    Status ensure_targets(cv::Size render_size, cv::Size output_size);
+    Status update_skip(const BrickRing& ring, const TransferFunction& tf);
+
+    std::map<std::string, Program> programs_;
+    VertexArray vao_;
+    Texture tf_texture_;
+    Texture skip_texture_;
+    std::uint64_t skip_version_ = ~0ull;
+    std::vector<std::uint8_t> skip_tf_;  // the transfer function the distances were made for
+    MacroCells::Distances distances_;
+
+    cv::Size render_size_;
+    cv::Size output_size_;
+    Texture geom_colour_;
+    Texture geom_depth_;
+    Texture ray_colour_;
+    Texture out_colour_;
+    Framebuffer geom_fb_;
+    Framebuffer ray_fb_;
+    Framebuffer out_fb_;
+
+    Camera camera_;
+    VolumeGeometry geometry_;
+    Stats stats_;
+};
+
+}  // namespace vvr::render

@@ -1,0 +1,160 @@
+#include "vvr/render/brick_ring.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include <opencv2/imgproc.hpp>
+
+namespace vvr::render {
+
+int span_stride_for(int frames_per_brick, int frames) {
+    for (int s = std::clamp(frames, 1, frames_per_brick); s > 1; --s) {
+        if (frames_per_brick % s == 0) return s;
+    }
+    return 1;
+}
+
+cv::Mat scalar_slice(const pipeline::FieldFrame& frame, config::RenderField field, float flow_max) {
+    switch (field) {
+        case config::RenderField::intensity:
+            return frame.frame->grey;
+        case config::RenderField::object:
+            return frame.object;
+        case config::RenderField::flow: {
+            cv::Mat out(frame.flow.size(), CV_8UC1);
+            const float scale = 255.0f / flow_max;
+            for (int y = 0; y < frame.flow.rows; ++y) {
+                const auto* f = frame.flow.ptr<cv::Vec2f>(y);
+                auto* o = out.ptr<std::uint8_t>(y);
+                for (int x = 0; x < frame.flow.cols; ++x) {
+                    const float m = std::sqrt(f[x][0] * f[x][0] + f[x][1] * f[x][1]) * scale;
+                    o[x] = static_cast<std::uint8_t>(std::min(255.0f, m + 0.5f));
+                }
+            }
+            return out;
+        }
+    }
+    return {};
+}
+
+Result<BrickRing> BrickRing::create(cv::Size size, const RingSettings& s) {
+    VVR_CHECK(s.bricks >= 1 && s.frames_per_brick >= 1 && s.span_stride >= 1 &&
+                  s.frames_per_brick % s.span_stride == 0,
+              "ring settings: span_stride must divide the frames per brick");
+    const int frames = s.bricks * s.frames_per_brick;
+    auto volume = Texture::create(TextureTarget::tex_3d, GL_R8, {size.width, size.height, frames});
+    if (!volume) return Error{volume.error().kind, "brick ring: " + volume.error().message};
+    const int layers = frames / s.span_stride + 1;
+    auto colours =
+        Texture::create(TextureTarget::tex_2d_array, GL_RGBA8, {size.width, size.height, layers});
+    if (!colours) return Error{colours.error().kind, "brick ring: " + colours.error().message};
+    // Frames wrap along z: linear filtering across the wrap joins time-adjacent frames.
+    glTextureParameteri(volume->id(), GL_TEXTURE_WRAP_R, GL_REPEAT);
+    return BrickRing(size, s, std::move(volume).value(), std::move(colours).value());
+}
+
+BrickRing::BrickRing(cv::Size size, const RingSettings& settings, Texture volume, Texture colours)
+    : settings_(settings),
+      size_(size),
+      colour_layers_(settings.bricks * settings.frames_per_brick / settings.span_stride + 1),
+      volume_(std::move(volume)),
+      colours_(std::move(colours)),
+      cells_(size.width, size.height, settings.bricks * settings.frames_per_brick,
+             cell_t_for(settings.frames_per_brick)) {}
+
+std::int64_t BrickRing::first_frame() const {
+    return resident_.empty() ? 0 : resident_.front()->first_frame;
+}
+
+std::int64_t BrickRing::end_frame() const {
+    return resident_.empty() ? 0 : resident_.back()->first_frame + resident_.back()->frame_count;
+}
+
+int BrickRing::colour_layer(std::int64_t frame) const {
+    if (frame < first_frame() || frame >= end_frame()) return -1;
+    if (frame == newest_frame()) return newest_layer();
+    if (frame % settings_.span_stride != 0) return -1;
+    return static_cast<int>((frame / settings_.span_stride) % (colour_layers_ - 1));
+}
+
+Status BrickRing::push(const pipeline::BrickPtr& brick) {
+    VVR_CHECK(brick != nullptr && !brick->frames.empty());
+    const int m = settings_.frames_per_brick;
+    if (brick->frame_count > m || brick->first_frame != brick->index * m) {
+        return runtime_error("brick " + std::to_string(brick->index) + ": frames [" +
+                             std::to_string(brick->first_frame) + ", +" +
+                             std::to_string(brick->frame_count) + ") do not fit bricks of " +
+                             std::to_string(m) + " frames");
+    }
+    const cv::Size size = brick->frames.front()->frame->grey.size();
+    if (size != size_) {
+        return runtime_error("brick " + std::to_string(brick->index) + ": frames are " +
+                             std::to_string(size.width) + "x" + std::to_string(size.height) +
+                             ", the ring holds " + std::to_string(size_.width) + "x" +
+                             std::to_string(size_.height));
+    }
+    if (!resident_.empty() && brick->index != resident_.back()->index + 1) resident_.clear();
+    upload(*brick);
+    resident_.push_back(brick);
+    if (static_cast<int>(resident_.size()) > settings_.bricks) resident_.erase(resident_.begin());
+    ++stats_.bricks_pushed;
+    return check_gl_errors("brick ring upload");
+}
+
+Status BrickRing::set_field(config::RenderField field, float flow_max) {
+    if (field == settings_.field && flow_max == settings_.flow_max) return {};
+    settings_.field = field;
+    settings_.flow_max = flow_max;
+    for (const auto& brick : resident_) upload(*brick);
+    return check_gl_errors("brick ring upload");
+}
+
+void BrickRing::upload(const pipeline::Brick& brick) {
+    const int m = settings_.frames_per_brick;
+    const int slot = static_cast<int>(brick.index % settings_.bricks);
+    const auto w = static_cast<std::size_t>(size_.width);
+    const auto h = static_cast<std::size_t>(size_.height);
+    const auto count = static_cast<std::size_t>(brick.frame_count);
+
+    // The scalar slices, packed, in one sub-image upload of the slot.
+    staging_.resize(w * h * count);
+    std::vector<cv::Mat> slices;
+    slices.reserve(static_cast<std::size_t>(m));
+    for (std::size_t i = 0; i < count; ++i) {
+        cv::Mat slice = scalar_slice(*brick.frames[i], settings_.field, settings_.flow_max);
+        VVR_CHECK(slice.type() == CV_8UC1 && slice.size() == size_);
+        for (std::size_t y = 0; y < h; ++y) {
+            std::memcpy(staging_.data() + (i * h + y) * w, slice.ptr(static_cast<int>(y)), w);
+        }
+        slices.push_back(std::move(slice));
+    }
+    volume_.upload({0, 0, slot * m}, {size_.width, size_.height, static_cast<int>(count)}, GL_RED,
+                   GL_UNSIGNED_BYTE, staging_.data());
+    ++stats_.slot_uploads;
+    stats_.bytes_uploaded += staging_.size();
+
+    // Macro-cells cover whole cells: a partial brick's missing frames count as zero.
+    while (static_cast<int>(slices.size()) < m) slices.emplace_back(cv::Mat::zeros(size_, CV_8UC1));
+    cells_.update(slot * m, slices);
+
+    // Colour frames for the video span: the stride's frames and the newest.
+    cv::Mat rgba;
+    auto upload_colour = [&](const pipeline::FieldFrame& f, int layer) {
+        cv::cvtColor(f.frame->colour, rgba, cv::COLOR_BGR2RGBA);
+        colours_.upload({0, 0, layer}, {size_.width, size_.height, 1}, GL_RGBA, GL_UNSIGNED_BYTE,
+                        rgba.data);
+        stats_.bytes_uploaded += rgba.total() * 4;
+    };
+    for (std::size_t i = 0; i < count; ++i) {
+        const std::int64_t frame = brick.first_frame + static_cast<std::int64_t>(i);
+        if (frame % settings_.span_stride == 0) {
+            upload_colour(*brick.frames[i],
+                          static_cast<int>((frame / settings_.span_stride) % (colour_layers_ - 1)));
+        }
+    }
+    upload_colour(*brick.frames[count - 1], colour_layers_ - 1);
+    ++version_;
+}
+
+}  // namespace vvr::render

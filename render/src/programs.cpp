@@ -1,0 +1,37 @@
+// The program registry (programs.hpp). One line per program the renderer builds.
+
+#include "vvr/render/programs.hpp"
+
+namespace vvr::render {
+
+const std::vector<ProgramSpec>& registered_programs() {
+    static const std::vector<ProgramSpec> programs = {
+        // Render tests: an exact gradient, and the same file with SOLID defined.
+        {"test_pattern", "fullscreen.vert.glsl", "test_pattern.frag.glsl", "", {}},
+        {"test_solid", "fullscreen.vert.glsl", "test_pattern.frag.glsl", "", {{"SOLID", ""}}},
+        // Compute test: values[i] = i * u_scale + OFFSET.
+        {"test_fill", "", "", "test_fill.comp.glsl", {{"OFFSET", "7u"}}},
+        // The volume renderer (volume_renderer.cpp): rays through the shell, per layout, with
+        // and without empty-space skipping; the opaque video span slices.
+        {"raycast", "fullscreen.vert.glsl", "raycast.frag.glsl", "", {}},
+        {"raycast_skip", "fullscreen.vert.glsl", "raycast.frag.glsl", "", {{"SKIP_EMPTY", ""}}},
+        {"raycast_box", "fullscreen.vert.glsl", "raycast.frag.glsl", "", {{"LAYOUT_BOX", ""}}},
+        {"raycast_box_skip",
+         "fullscreen.vert.glsl",
+         "raycast.frag.glsl",
+         "",
+         {{"LAYOUT_BOX", ""}, {"SKIP_EMPTY", ""}}},
+        {"span", "span.vert.glsl", "span.frag.glsl", "", {}},
+        {"span_box", "span.vert.glsl", "span.frag.glsl", "", {{"LAYOUT_BOX", ""}}},
+    };
+    return programs;
+}
+
+const ProgramSpec* find_program_spec(std::string_view name) {
+    for (const ProgramSpec& p : registered_programs()) {
+        if (p.name == name) return &p;
+    }
+    return nullptr;
+}
+
+}  // namespace vvr::render

@@ -1,0 +1,310 @@
+#include "vvr/render/volume_renderer.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "vvr/render/program.hpp"
+
+namespace vvr::render {
+namespace {
+
+constexpr float kPi = 3.14159265358979f;
+
+using Clock = std::chrono::steady_clock;
+
+double ms_since(Clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// The transfer function as the ray caster reads it: premultiplied, with the
+// per-voxel opacity corrected for a step of `steps_per_voxel` samples.
+std::vector<std::uint8_t> tf_texels(const TransferFunction& tf, float samples_per_voxel) {
+    std::vector<std::uint8_t> out(TransferFunction::kSize * 4);
+    for (int i = 0; i < TransferFunction::kSize; ++i) {
+        const auto& e = tf.rgba[static_cast<std::size_t>(i)];
+        const float a =
+            1.0f - std::pow(1.0f - std::clamp(e[3], 0.0f, 1.0f), 1.0f / samples_per_voxel);
+        auto q = [](float v) {
+            return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.0f, 1.0f) * 255.0f));
+        };
+        std::uint8_t* texel = out.data() + 4 * i;
+        texel[0] = q(e[0] * a);
+        texel[1] = q(e[1] * a);
+        texel[2] = q(e[2] * a);
+        texel[3] = q(a);
+    }
+    return out;
+}
+
+void set_volume_space(const Program& p, const VolumeGeometry& g) {
+    p.set("u_r_min", g.r_min);
+    p.set("u_r_max", g.r_max);
+    p.set("u_y_s", g.y_s);
+    p.set("u_width", g.width);
+    p.set("u_depth", g.depth);
+}
+
+// Pixels the volume can cover: the projected corners of its bounds.
+cv::Rect screen_bounds(const Camera& cam, const VolumeGeometry& g, cv::Size size) {
+    const glm::vec3 lo = g.bounds_min();
+    const glm::vec3 hi = g.bounds_max();
+    const glm::mat4 vp = cam.projection * cam.view;
+    float x0 = 1.0f;
+    float y0 = 1.0f;
+    float x1 = -1.0f;
+    float y1 = -1.0f;
+    for (int corner = 0; corner < 8; ++corner) {
+        const glm::vec4 c = vp * glm::vec4(corner & 1 ? hi.x : lo.x, corner & 2 ? hi.y : lo.y,
+                                           corner & 4 ? hi.z : lo.z, 1.0f);
+        if (c.w <= 1e-6f) return {0, 0, size.width, size.height};  // behind the eye
+        x0 = std::min(x0, c.x / c.w);
+        x1 = std::max(x1, c.x / c.w);
+        y0 = std::min(y0, c.y / c.w);
+        y1 = std::max(y1, c.y / c.w);
+    }
+    auto px = [](float ndc, int n) {
+        return std::clamp(static_cast<int>(std::floor((ndc * 0.5f + 0.5f) * n)), 0, n);
+    };
+    const int left = px(x0, size.width);
+    const int bottom = px(y0, size.height);
+    const int right = std::min(size.width, px(x1, size.width) + 1);
+    const int top = std::min(size.height, px(y1, size.height) + 1);
+    return {left, bottom, std::max(0, right - left), std::max(0, top - bottom)};
+}
+
+}  // namespace
+
+std::vector<SpanSlice> span_slices(const BrickRing& ring, const FrameWindow& window,
+                                   config::SpanMode mode) {
+    std::vector<SpanSlice> out;
+    if (mode == config::SpanMode::none || window.end <= window.first) return out;
+    const auto n = static_cast<float>(window.end - window.first);
+    // The newest frame caps the open end at t_C = 0.
+    out.push_back({0.0f, ring.newest_frame() == window.end - 1
+                             ? ring.newest_layer()
+                             : ring.colour_layer(window.end - 1)});
+    if (out.back().layer < 0) out.pop_back();
+    const std::int64_t stride = mode == config::SpanMode::fixed ? ring.settings().frames_per_brick
+                                                                : ring.settings().span_stride;
+    const std::int64_t start = (window.end - 2) / stride * stride;
+    for (std::int64_t f = start; f >= window.first && static_cast<int>(out.size()) < kMaxSpans;
+         f -= stride) {
+        const int layer = ring.colour_layer(f);
+        if (layer < 0) continue;
+        // At the frame's slice centre: φ = f + 0.5 at t_C = (end − φ) / n.
+        out.push_back({(static_cast<float>(window.end - f) - 0.5f) / n, layer});
+    }
+    return out;
+}
+
+Result<VolumeRenderer> VolumeRenderer::create() {
+    VolumeRenderer r;
+    r.vao_ = VertexArray::create();
+    auto tf = Texture::create(TextureTarget::tex_1d, GL_RGBA8, {TransferFunction::kSize, 1, 1});
+    if (!tf) return tf.error();
+    r.tf_texture_ = std::move(tf).value();
+    r.tf_texture_.set_filter(GL_NEAREST, GL_NEAREST);  // 14% faster than filtered on llvmpipe
+    // Build every variant now, so a shader problem shows at start-up, not mid-stream.
+    for (const char* name :
+         {"raycast", "raycast_skip", "raycast_box", "raycast_box_skip", "span", "span_box"}) {
+        auto p = build_registered_program(name);
+        if (!p) return p.error();
+        r.programs_.emplace(name, std::move(p).value());
+    }
+    return r;
+}
+
+const Program& VolumeRenderer::program(const std::string& name) const {
+    return programs_.at(name);  // all built in create()
+}
+
+Status VolumeRenderer::ensure_targets(cv::Size render_size, cv::Size output_size) {
+    if (render_size == render_size_ && output_size == output_size_) return {};
+    auto make = [](GLenum format, cv::Size s) {
+        return Texture::create(TextureTarget::tex_2d, format, {s.width, s.height, 1});
+    };
+    auto gc = make(GL_RGBA8, render_size);
+    auto gd = make(GL_DEPTH_COMPONENT24, render_size);
+    auto rc = make(GL_RGBA8, render_size);
+    auto oc = make(GL_RGBA8, output_size);
+    for (const auto* t : {&gc, &gd, &rc, &oc}) {
+        if (!*t) return t->error();
+    }
+    geom_colour_ = std::move(gc).value();
+    geom_depth_ = std::move(gd).value();
+    ray_colour_ = std::move(rc).value();
+    out_colour_ = std::move(oc).value();
+    geom_colour_.set_filter(GL_NEAREST, GL_NEAREST);
+    geom_depth_.set_filter(GL_NEAREST, GL_NEAREST);
+    geom_fb_ = Framebuffer::create();
+    geom_fb_.attach_colour(0, geom_colour_);
+    geom_fb_.attach_depth(geom_depth_);
+    ray_fb_ = Framebuffer::create();
+    ray_fb_.attach_colour(0, ray_colour_);
+    out_fb_ = Framebuffer::create();
+    out_fb_.attach_colour(0, out_colour_);
+    for (const auto* fb : {&geom_fb_, &ray_fb_, &out_fb_}) {
+        if (Status s = fb->check_complete(); !s) return s;
+    }
+    render_size_ = render_size;
+    output_size_ = output_size;
+    return {};
+}
+
+Status VolumeRenderer::update_skip(const BrickRing& ring, const TransferFunction& tf) {
+    std::vector<std::uint8_t> key = tf.rgba8();
+    if (ring.version() == skip_version_ && key == skip_tf_) return {};
+    const MacroCells& cells = ring.cells();
+    distances_ = cells.distances(tf);
+    const glm::ivec3 size(cells.cells_x(), cells.cells_y(), cells.cells_t());
+    if (skip_texture_.empty() || skip_texture_.size() != size) {
+        auto t = Texture::create(TextureTarget::tex_3d, GL_R8, size);
+        if (!t) return t.error();
+        skip_texture_ = std::move(t).value();
+        skip_texture_.set_filter(GL_NEAREST, GL_NEAREST);
+        glTextureParameteri(skip_texture_.id(), GL_TEXTURE_WRAP_R, GL_REPEAT);
+    }
+    skip_texture_.upload({0, 0, 0}, size, GL_RED, GL_UNSIGNED_BYTE, distances_.cells.data());
+    skip_version_ = ring.version();
+    skip_tf_ = std::move(key);
+    return check_gl_errors("macro-cell upload");
+}
+
+Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::RenderSettings& s,
+                                       std::optional<FrameWindow> requested, float scale) {
+    const auto t0 = Clock::now();
+    const FrameWindow window =
+        requested.value_or(FrameWindow{ring.first_frame(), ring.end_frame()});
+    if (window.end <= window.first || window.first < ring.first_frame() ||
+        window.end > ring.end_frame()) {
+        return usage_error("frames [" + std::to_string(window.first) + ", " +
+                           std::to_string(window.end) + ") are not in the ring, which holds [" +
+                           std::to_string(ring.first_frame()) + ", " +
+                           std::to_string(ring.end_frame()) + ")");
+    }
+    auto tf = make_transfer_function(s.transfer_function);
+    if (!tf) return tf.error();
+
+    const cv::Size output(s.width, s.height);
+    const float k = std::clamp(scale, 0.05f, 1.0f);
+    const cv::Size size(std::max(16, static_cast<int>(std::lround(s.width * k))),
+                        std::max(16, static_cast<int>(std::lround(s.height * k))));
+    if (Status st = ensure_targets(size, output); !st) return st.error();
+
+    const cv::Size frame = ring.frame_size();
+    geometry_ = make_geometry(s, frame.width, frame.height);
+    camera_ = orbit_camera(s.camera, geometry_, static_cast<float>(s.width) / s.height);
+    const glm::mat4 view_proj = camera_.projection * camera_.view;
+    const bool box = s.layout == config::Layout::box;
+    const std::string layout_key = box ? "_box" : "";
+
+    // Pass 1: the opaque video span, with depth.
+    geom_fb_.bind();
+    glClearColor(s.background[0], s.background[1], s.background[2], 1.0f);
+    glClearDepth(1.0);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    const std::vector<SpanSlice> spans = span_slices(ring, window, s.span);
+    if (!spans.empty()) {
+        const Program& span = program("span" + layout_key);
+        span.use();
+        set_volume_space(span, geometry_);
+        span.set("u_view_proj", view_proj);
+        std::vector<float> ts;
+        std::vector<int> layers;
+        for (const SpanSlice& slice : spans) {
+            ts.push_back(slice.t);
+            layers.push_back(slice.layer);
+        }
+        const auto n = static_cast<GLsizei>(spans.size());
+        glProgramUniform1fv(span.id(), span.uniform_location("u_span_t"), n, ts.data());
+        glProgramUniform1iv(span.id(), span.uniform_location("u_span_layer"), n, layers.data());
+        span.set("u_frames", 0);
+        ring.colours().bind(0);
+        glEnable(GL_DEPTH_TEST);
+        glDepthFunc(GL_LESS);
+        vao_.bind();
+        glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, n);
+        glDisable(GL_DEPTH_TEST);
+    }
+
+    // Pass 2: rays through the shell, over the span's colour and depth.
+    if (Status st = update_skip(ring, *tf); !st) return st.error();
+    const bool skip = s.empty_space_skipping && distances_.empty_fraction >= 0.5;
+    const Program& ray = program("raycast" + layout_key + (skip ? "_skip" : ""));
+
+    const std::vector<std::uint8_t> texels = tf_texels(*tf, s.samples_per_voxel);
+    tf_texture_.upload({0, 0, 0}, {TransferFunction::kSize, 1, 1}, GL_RGBA, GL_UNSIGNED_BYTE,
+                       texels.data());
+
+    glBlitNamedFramebuffer(geom_fb_.id(), ray_fb_.id(), 0, 0, size.width, size.height, 0, 0,
+                           size.width, size.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    ray_fb_.bind();
+    const cv::Rect scissor = screen_bounds(camera_, geometry_, size);
+    glEnable(GL_SCISSOR_TEST);
+    glScissor(scissor.x, scissor.y, scissor.width, scissor.height);
+
+    ray.use();
+    set_volume_space(ray, geometry_);
+    ray.set("u_inv_view_proj", glm::inverse(view_proj));
+    ray.set("u_eye", camera_.eye);
+    ray.set("u_viewport", glm::vec4(0.0f, 0.0f, size.width, size.height));
+    const int ring_frames = ring.ring_frames();
+    const auto n = static_cast<float>(window.end - window.first);
+    ray.set("u_z0", static_cast<float>(window.end % ring_frames) / ring_frames);
+    ray.set("u_z_per_t", n / ring_frames);
+    ray.set("u_t_range", glm::vec2(0.5f / n, 1.0f - 0.5f / n));
+    const float voxel = std::min(geometry_.width / frame.width, geometry_.y_s / frame.height);
+    const float step = voxel / s.samples_per_voxel;
+    ray.set("u_step", step);
+    ray.set("u_early", s.early_termination);
+    ray.set("u_volume", 0);
+    ray.set("u_tf", 1);
+    ray.set("u_geom_colour", 2);
+    ray.set("u_geom_depth", 3);
+    ring.volume().bind(0);
+    tf_texture_.bind(1);
+    geom_colour_.bind(2);
+    geom_depth_.bind(3);
+    if (skip) {
+        const MacroCells& cells = ring.cells();
+        ray.set("u_skip", 4);
+        ray.set(
+            "u_skip_scale",
+            glm::vec3(static_cast<float>(frame.width) / (MacroCells::kCellXY * cells.cells_x()),
+                      static_cast<float>(frame.height) / (MacroCells::kCellXY * cells.cells_y()),
+                      1.0f));
+        const float t_length = box ? geometry_.depth : kPi * geometry_.r_min;
+        ray.set("u_skip_length", std::min({geometry_.width * MacroCells::kCellXY / frame.width,
+                                           geometry_.y_s * MacroCells::kCellXY / frame.height,
+                                           t_length * static_cast<float>(cells.cell_t()) / n}));
+        skip_texture_.bind(4);
+    }
+    draw_fullscreen_triangle(vao_);
+    glDisable(GL_SCISSOR_TEST);
+
+    // Pass 3: the preview's scale-up.
+    const Framebuffer* result = &ray_fb_;
+    if (size != output) {
+        glBlitNamedFramebuffer(ray_fb_.id(), out_fb_.id(), 0, 0, size.width, size.height, 0, 0,
+                               output.width, output.height, GL_COLOR_BUFFER_BIT, GL_LINEAR);
+        result = &out_fb_;
+    }
+    if (Status st = check_gl_errors("volume render"); !st) return st.error();
+
+    const auto t_read = Clock::now();
+    auto rgba = read_rgba8_image(*result);
+    if (!rgba) return rgba.error();
+    cv::Mat bgr;
+    cv::cvtColor(*rgba, bgr, cv::COLOR_RGBA2BGR);
+    stats_.skipped_empty_space = skip;
+    stats_.empty_fraction = distances_.empty_fraction;
+    stats_.spans = static_cast<int>(spans.size());
+    stats_.readback_ms = ms_since(t_read);
+    stats_.render_ms = ms_since(t0);
+    return bgr;
+}
+
+}  // namespace vvr::render

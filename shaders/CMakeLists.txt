@@ -1,0 +1,24 @@
+# shaders: the GLSL sources, embedded into the binary at build time and read through
+# vvr::render's ShaderLibrary::embedded(). Every *.glsl below this folder is embedded under
+# its path relative to it. *.vert.glsl, *.frag.glsl and *.comp.glsl are stages; the other
+# files are include-only and are validated through the stages that include them.
+file(GLOB_RECURSE VVR_SHADER_FILES CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} *.glsl)
+list(SORT VVR_SHADER_FILES)
+set(VVR_SHADER_FILES ${VVR_SHADER_FILES} PARENT_SCOPE)
+set(VVR_SHADER_DIR ${CMAKE_CURRENT_SOURCE_DIR} PARENT_SCOPE)
+
+set(sources ${VVR_SHADER_FILES})
+list(TRANSFORM sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+set(embedded ${CMAKE_CURRENT_BINARY_DIR}/embedded_shaders.cpp)
+# The script globs the folder itself; DEPENDS makes any edit regenerate the table, and a new
+# file re-runs the configure step through CONFIGURE_DEPENDS above.
+add_custom_command(
+    OUTPUT ${embedded}
+    COMMAND ${CMAKE_COMMAND} -DSHADER_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DOUTPUT=${embedded}
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
+    DEPENDS ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
+    COMMENT "Embedding GLSL shaders"
+    VERBATIM)
+
+add_library(vvr_shaders_embedded STATIC ${embedded})
+target_include_directories(vvr_shaders_embedded PRIVATE ${PROJECT_SOURCE_DIR}/render/src)

@@ -1,0 +1,117 @@
+#include <gtest/gtest.h>
+
+#include "gl_test_support.hpp"
+#include "render_test_support.hpp"
+#include "vvr/render/brick_ring.hpp"
+
+namespace vvr::render {
+namespace {
+
+using testing::GlTest;
+using testing::make_brick;
+
+constexpr int kK = 3;
+constexpr int kM = 4;
+const cv::Size kSize(16, 8);
+
+std::uint8_t frame_value(std::int64_t f, int, int) { return static_cast<std::uint8_t>(10 + f); }
+
+RingSettings settings() {
+    RingSettings s;
+    s.bricks = kK;
+    s.frames_per_brick = kM;
+    s.span_stride = 2;
+    s.field = config::RenderField::intensity;
+    return s;
+}
+
+class BrickRingTest : public GlTest {};
+
+TEST(BrickRingSettings, SpanStrideDividesTheBrick) {
+    EXPECT_EQ(span_stride_for(75, 25), 25);
+    EXPECT_EQ(span_stride_for(75, 30), 25);
+    EXPECT_EQ(span_stride_for(75, 1000), 75);
+    EXPECT_EQ(span_stride_for(7, 3), 1);
+}
+
+TEST_F(BrickRingTest, SlotsHoldTheNewestBricksAndOneSlotIsUploadedPerBrick) {
+    auto ring = BrickRing::create(kSize, settings());
+    ASSERT_TRUE(ring.ok()) << ring.error().message;
+    EXPECT_EQ(ring->end_frame(), 0);
+    for (int j = 0; j < kK + 2; ++j) {
+        const auto before = ring->stats();
+        ASSERT_TRUE(ring->push(make_brick(j, kM, kSize, frame_value)).ok());
+        EXPECT_EQ(ring->stats().slot_uploads, before.slot_uploads + 1);
+        const std::uint64_t scalar = static_cast<std::uint64_t>(kM) * kSize.area();
+        const std::uint64_t colour = 4ull * kSize.area() * (kM / 2 + 1);  // stride frames + newest
+        EXPECT_EQ(ring->stats().bytes_uploaded - before.bytes_uploaded, scalar + colour);
+    }
+    // Bricks 2, 3, 4 are resident: frames [8, 20).
+    EXPECT_EQ(ring->first_frame(), 2 * kM);
+    EXPECT_EQ(ring->end_frame(), (kK + 2) * kM);
+    ASSERT_EQ(ring->resident().size(), static_cast<std::size_t>(kK));
+    EXPECT_EQ(ring->resident().front()->index, 2);
+
+    // Slice z holds frame f with f mod (k·m) = z: slot j mod k has brick j.
+    std::vector<std::uint8_t> texels(static_cast<std::size_t>(kSize.area()) * kK * kM);
+    glGetTextureImage(ring->volume().id(), 0, GL_RED, GL_UNSIGNED_BYTE,
+                      static_cast<GLsizei>(texels.size()), texels.data());
+    for (int z = 0; z < kK * kM; ++z) {
+        const int slot = z / kM;
+        const int brick = slot + (slot < 2 ? kK : 0);  // slots 0, 1: bricks 3, 4; slot 2: brick 2
+        const std::int64_t f = brick * kM + z % kM;
+        EXPECT_EQ(texels[static_cast<std::size_t>(z) * kSize.area() + 5], frame_value(f, 0, 0))
+            << "slice " << z;
+    }
+    // Colour layers: stride frames of the resident range, and the newest.
+    EXPECT_EQ(ring->colour_layer(7), -1);  // no longer resident
+    EXPECT_EQ(ring->colour_layer(9), -1);  // not a stride frame
+    EXPECT_GE(ring->colour_layer(8), 0);
+    EXPECT_EQ(ring->colour_layer(19), ring->newest_layer());
+    std::vector<std::uint8_t> rgba(4 * static_cast<std::size_t>(kSize.area()));
+    glGetTextureSubImage(ring->colours().id(), 0, 0, 0, ring->colour_layer(16), kSize.width,
+                         kSize.height, 1, GL_RGBA, GL_UNSIGNED_BYTE,
+                         static_cast<GLsizei>(rgba.size()), rgba.data());
+    EXPECT_EQ(rgba[0], frame_value(16, 0, 0));
+    glGetTextureSubImage(ring->colours().id(), 0, 0, 0, ring->newest_layer(), kSize.width,
+                         kSize.height, 1, GL_RGBA, GL_UNSIGNED_BYTE,
+                         static_cast<GLsizei>(rgba.size()), rgba.data());
+    EXPECT_EQ(rgba[0], frame_value(19, 0, 0));
+}
+
+TEST_F(BrickRingTest, PartialBrickAndGapsAndBadBricks) {
+    auto ring = BrickRing::create(kSize, settings());
+    ASSERT_TRUE(ring.ok());
+    ASSERT_TRUE(ring->push(make_brick(0, kM, kSize, frame_value)).ok());
+    ASSERT_TRUE(ring->push(make_brick(1, kM, kSize, frame_value, 3)).ok());  // partial
+    EXPECT_EQ(ring->end_frame(), kM + 3);
+    EXPECT_EQ(ring->colour_layer(kM + 2), ring->newest_layer());
+    // A gap in the brick numbers starts afresh.
+    ASSERT_TRUE(ring->push(make_brick(7, kM, kSize, frame_value)).ok());
+    EXPECT_EQ(ring->first_frame(), 7 * kM);
+    EXPECT_EQ(ring->resident().size(), 1u);
+    // Frames of another size are refused, naming the brick.
+    const Status wrong = ring->push(make_brick(8, kM, {8, 8}, frame_value));
+    ASSERT_FALSE(wrong.ok());
+    EXPECT_NE(wrong.error().message.find("brick 8"), std::string::npos);
+}
+
+TEST_F(BrickRingTest, ChangingTheFieldUploadsTheResidentBricksAgain) {
+    auto ring = BrickRing::create(kSize, settings());
+    ASSERT_TRUE(ring.ok());
+    auto brick = make_brick(0, kM, kSize, frame_value);
+    // Flow of 2 px/frame everywhere: at flow_max 4 it is 128 in the field.
+    for (auto& f : brick->frames) {
+        std::const_pointer_cast<pipeline::FieldFrame>(f)->flow.setTo(cv::Scalar(2.0f, 0.0f));
+    }
+    ASSERT_TRUE(ring->push(brick).ok());
+    ASSERT_TRUE(ring->set_field(config::RenderField::flow, 4.0f).ok());
+    EXPECT_EQ(ring->stats().slot_uploads, 2u);
+    std::uint8_t texel = 0;
+    glGetTextureSubImage(ring->volume().id(), 0, 3, 2, 1, 1, 1, 1, GL_RED, GL_UNSIGNED_BYTE, 1,
+                         &texel);
+    EXPECT_EQ(texel, 128);
+}
+
+}  // namespace
+}  // namespace vvr::render

@@ -1,0 +1,21 @@
+# cmake -DVALIDATOR=<glslangValidator> -DDIR=<dir> -P glslang_dir.cmake
+# Runs glslangValidator on every *.glsl in DIR (the stage comes from the name: x.vert.glsl);
+# fails listing the files that do not validate.
+file(GLOB files ${DIR}/*.glsl)
+if(NOT files)
+    message(FATAL_ERROR "${DIR}: no expanded stages (did vvr_shader_expand run?)")
+endif()
+set(failed "")
+foreach(f IN LISTS files)
+    execute_process(COMMAND ${VALIDATOR} ${f} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE out)
+    if(NOT rc EQUAL 0)
+        message("${out}")
+        list(APPEND failed ${f})
+    endif()
+endforeach()
+list(LENGTH files n)
+if(failed)
+    list(JOIN failed "\n  " text)
+    message(FATAL_ERROR "glslangValidator rejected:\n  ${text}")
+endif()
+message("${n} stages validate")

@@ -1,0 +1,271 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "gl_test_support.hpp"
+#include "render_test_support.hpp"
+#include "vvr/render/volume_renderer.hpp"
+
+namespace vvr::render {
+namespace {
+
+using testing::GlTest;
+using testing::make_brick;
+
+// Writes an image a test looked at, when it failed, to test-output/render/.
+void save_on_failure(const cv::Mat& bgr, const std::string& name) {
+    if (!::testing::Test::HasFailure()) return;
+    const auto dir = std::filesystem::path(VVR_BINARY_DIR) / "test-output" / "render";
+    std::filesystem::create_directories(dir);
+    cv::imwrite((dir / (name + "_actual.png")).string(), bgr);
+    ADD_FAILURE() << "image written to " << (dir / (name + "_actual.png")).string();
+}
+
+// White and opaque above half the range, transparent below.
+config::TransferFunctionSettings threshold_tf() {
+    config::TransferFunctionSettings tf;
+    tf.points = {{0.0f, 0, 0, 0, 0.0f},
+                 {0.49f, 0, 0, 0, 0.0f},
+                 {0.5f, 1, 1, 1, 1.0f},
+                 {1.0f, 1, 1, 1, 1.0f}};
+    return tf;
+}
+
+config::RenderSettings base_settings() {
+    config::RenderSettings s;
+    s.width = 400;
+    s.height = 400;
+    s.bricks = 2;
+    s.field = config::RenderField::intensity;
+    s.span = config::SpanMode::none;
+    s.background = {0.0f, 0.0f, 0.0f};
+    s.transfer_function = threshold_tf();
+    return s;
+}
+
+RingSettings ring_settings(int k, int m) {
+    RingSettings r;
+    r.bricks = k;
+    r.frames_per_brick = m;
+    r.span_stride = m;
+    r.field = config::RenderField::intensity;
+    return r;
+}
+
+class VolumeRendererTest : public GlTest {
+  protected:
+    void SetUp() override {
+        GlTest::SetUp();
+        if (HasFatalFailure()) return;
+        auto r = VolumeRenderer::create();
+        ASSERT_TRUE(r.ok()) << r.error().message;
+        renderer_.emplace(std::move(r).value());
+    }
+
+    // A ring of k bricks of m frames, values from `value`.
+    BrickRing ring(int k, int m, cv::Size size, const testing::FieldFunction& value) {
+        auto made = BrickRing::create(size, ring_settings(k, m));
+        EXPECT_TRUE(made.ok()) << made.error().message;
+        for (int j = 0; j < k; ++j) EXPECT_TRUE(made->push(make_brick(j, m, size, value)).ok());
+        return std::move(made).value();
+    }
+
+    cv::Mat render(const BrickRing& r, const config::RenderSettings& s) {
+        auto image = renderer_->render(r, s);
+        EXPECT_TRUE(image.ok()) << image.error().message;
+        return image.ok() ? *image : cv::Mat();
+    }
+
+    // Where a P-space point lands in the last image (pixel, top row 0).
+    cv::Point2f pixel(const glm::vec3& p, const config::RenderSettings& s) const {
+        const Camera& cam = renderer_->camera();
+        const glm::vec4 clip = cam.projection * cam.view * glm::vec4(p, 1.0f);
+        const glm::vec2 ndc = glm::vec2(clip) / clip.w;
+        return {(ndc.x * 0.5f + 0.5f) * s.width, (0.5f - ndc.y * 0.5f) * s.height};
+    }
+
+    static int brightest_near(const cv::Mat& bgr, cv::Point2f at, int radius) {
+        int best = 0;
+        for (int dy = -radius; dy <= radius; ++dy) {
+            for (int dx = -radius; dx <= radius; ++dx) {
+                const int x = static_cast<int>(std::lround(at.x)) + dx;
+                const int y = static_cast<int>(std::lround(at.y)) + dy;
+                if (x < 0 || y < 0 || x >= bgr.cols || y >= bgr.rows) continue;
+                best = std::max(best, int{bgr.at<cv::Vec3b>(y, x)[1]});
+            }
+        }
+        return best;
+    }
+
+    std::optional<VolumeRenderer> renderer_;
+};
+
+// One bright frame at a known time: in a top view it is the radial segment at
+// angle π·t_C that Eq. 1 predicts; in the box layout the plane z = depth·t_C.
+TEST_F(VolumeRendererTest, BrightFrameAppearsWhereEquationOnePutsIt) {
+    const int m = 20;
+    const std::int64_t bright = 13;  // of frames [0, 40)
+    const BrickRing r = ring(2, m, {64, 48}, [&](std::int64_t f, int, int) {
+        return static_cast<std::uint8_t>(f == bright ? 255 : 0);
+    });
+    for (const auto layout : {config::Layout::horseshoe, config::Layout::box}) {
+        config::RenderSettings s = base_settings();
+        s.layout = layout;
+        s.camera.elevation_deg = 90.0f;  // top view
+        const cv::Mat image = render(r, s);
+        ASSERT_FALSE(image.empty());
+        const VolumeGeometry& g = renderer_->geometry();
+        const float t_c = (40.0f - static_cast<float>(bright) - 0.5f) / 40.0f;
+        int lit = 0;
+        for (int i = 1; i <= 9; ++i) {
+            const float x = 0.1f * static_cast<float>(i);
+            // The top surface (y_C = 1) of the slice.
+            const cv::Point2f on = pixel(c_to_p(g, {x, 1.0f, t_c}), s);
+            const bool is_lit = brightest_near(image, on, 2) > 200;
+            EXPECT_TRUE(is_lit) << "x_C " << x << " at " << on;
+            lit += is_lit;
+            // A tenth of the time axis away, nothing.
+            for (const float off : {-0.1f, 0.1f}) {
+                const cv::Point2f away = pixel(c_to_p(g, {x, 1.0f, t_c + off}), s);
+                EXPECT_LT(brightest_near(image, away, 1), 10)
+                    << "x_C " << x << " t_C " << t_c + off;
+            }
+        }
+        EXPECT_EQ(lit, 9) << (layout == config::Layout::box ? "box" : "horseshoe");
+        save_on_failure(
+            image, layout == config::Layout::box ? "bright_frame_box" : "bright_frame_horseshoe");
+    }
+}
+
+TEST_F(VolumeRendererTest, NewestBrickIsAtTheOpenEndOldestAtTheOther) {
+    // Frames get brighter with time; in the top view of the box the newest
+    // end (t_C = 0) must be the bright one.
+    const int m = 10;
+    BrickRing r = ring(3, m, {32, 32},
+                       [](std::int64_t f, int, int) { return static_cast<std::uint8_t>(8 * f); });
+    ASSERT_TRUE(r.push(make_brick(3, m, {32, 32}, [](std::int64_t f, int, int) {
+                     return static_cast<std::uint8_t>(6 * f);  // frames 30..39 of 180..234
+                 })).ok());
+    config::RenderSettings s = base_settings();
+    s.bricks = 3;
+    s.layout = config::Layout::box;
+    s.camera.elevation_deg = 90.0f;
+    s.transfer_function.points = {{0.0f, 0, 0, 0, 1.0f}, {1.0f, 1, 1, 1, 1.0f}};  // grey, opaque
+    const cv::Mat image = render(r, s);
+    ASSERT_FALSE(image.empty());
+    const VolumeGeometry& g = renderer_->geometry();
+    // Frames [10, 40): brick 1 (80..152), brick 2 (160..232), brick 3 (180..234).
+    auto value_at = [&](float t_c) {
+        return brightest_near(image, pixel(c_to_p(g, {0.5f, 1.0f, t_c}), s), 0);
+    };
+    const int newest = value_at(0.05f);  // frame ≈ 38: 228
+    const int middle = value_at(0.5f);   // frame ≈ 25: 200
+    const int oldest = value_at(0.95f);  // frame ≈ 11: 88
+    EXPECT_NEAR(newest, 228, 8);
+    EXPECT_NEAR(middle, 200, 8);
+    EXPECT_NEAR(oldest, 88, 8);
+    save_on_failure(image, "ring_order");
+}
+
+TEST_F(VolumeRendererTest, TransparentFunctionShowsTheBackground) {
+    const BrickRing r = ring(
+        2, 8, {32, 24}, [](std::int64_t, int x, int) { return static_cast<std::uint8_t>(x * 8); });
+    config::RenderSettings s = base_settings();
+    s.background = {0.2f, 0.4f, 0.6f};
+    s.transfer_function.points = {{0.0f, 1, 1, 1, 0.0f}, {1.0f, 1, 1, 1, 0.0f}};
+    const cv::Mat image = render(r, s);
+    ASSERT_FALSE(image.empty());
+    const cv::Scalar bg(std::lround(0.6 * 255), std::lround(0.4 * 255), std::lround(0.2 * 255));
+    cv::Mat expected(image.size(), CV_8UC3, bg);
+    EXPECT_EQ(cv::norm(image, expected, cv::NORM_INF), 0.0);
+    save_on_failure(image, "transparent");
+}
+
+TEST_F(VolumeRendererTest, OpaqueFunctionStopsAtTheFirstSurface) {
+    // Newest half 200, oldest half 60; from the front the rays hit the newest
+    // end face first and see nothing else.
+    const BrickRing r = ring(2, 10, {32, 24}, [](std::int64_t f, int, int) {
+        return static_cast<std::uint8_t>(f >= 10 ? 200 : 60);
+    });
+    config::RenderSettings s = base_settings();
+    s.camera.elevation_deg = 0.0f;
+    s.transfer_function.points = {{0.0f, 0, 0, 0, 1.0f}, {1.0f, 1, 1, 1, 1.0f}};
+    const cv::Mat image = render(r, s);
+    ASSERT_FALSE(image.empty());
+    const VolumeGeometry& g = renderer_->geometry();
+    const cv::Point2f face = pixel(c_to_p(g, {0.5f, 0.5f, 0.0f}), s);
+    EXPECT_NEAR(brightest_near(image, face, 0), 200, 3);
+    save_on_failure(image, "opaque");
+}
+
+TEST_F(VolumeRendererTest, EarlyTerminationAndSkippingKeepTheImage) {
+    // A blob moving through mostly empty frames: the object-field case.
+    const BrickRing r = ring(2, 16, {64, 48}, [](std::int64_t f, int x, int y) {
+        const float dx = static_cast<float>(x) - 8.0f - 1.5f * static_cast<float>(f);
+        const float dy = static_cast<float>(y) - 24.0f;
+        return static_cast<std::uint8_t>(dx * dx + dy * dy < 64.0f ? 230 : 0);
+    });
+    config::RenderSettings s = base_settings();
+    s.transfer_function.preset = "objects";
+    s.transfer_function.points.clear();
+    s.empty_space_skipping = false;
+    s.early_termination = 1.0f;
+    const cv::Mat reference = render(r, s);
+    s.early_termination = 0.98f;
+    const cv::Mat early = render(r, s);
+    s.empty_space_skipping = true;
+    const cv::Mat skipped = render(r, s);
+    EXPECT_TRUE(renderer_->last().skipped_empty_space);
+    EXPECT_GT(renderer_->last().empty_fraction, 0.5);
+    ASSERT_FALSE(reference.empty());
+    cv::Mat diff;
+    cv::absdiff(reference, early, diff);
+    EXPECT_LE(cv::norm(diff, cv::NORM_INF), 12.0);
+    EXPECT_LT(cv::mean(diff)[0], 0.5);
+    cv::absdiff(reference, skipped, diff);
+    EXPECT_LE(cv::norm(diff, cv::NORM_INF), 12.0);
+    EXPECT_LT(cv::mean(diff)[0], 0.5);
+    EXPECT_GT(cv::countNonZero(reference.reshape(1)), 1000);  // the blob is drawn at all
+    save_on_failure(skipped, "skipping");
+}
+
+TEST_F(VolumeRendererTest, VideoSpanIsOpaqueAndHidesTheVolumeBehindIt) {
+    const int m = 10;
+    BrickRing r = ring(2, m, {32, 24}, [](std::int64_t, int, int) { return 255; });
+    config::RenderSettings s = base_settings();
+    s.camera.elevation_deg = 0.0f;
+    s.span = config::SpanMode::fixed;
+    const auto slices = span_slices(r, {0, 2 * m}, config::SpanMode::fixed);
+    ASSERT_EQ(slices.size(), 3u);  // newest, brick 1's first frame, brick 0's first frame
+    EXPECT_FLOAT_EQ(slices[0].t, 0.0f);
+    EXPECT_EQ(slices[0].layer, r.newest_layer());
+    EXPECT_NEAR(slices[1].t, 0.5f - 0.5f / (2 * m), 1e-6f);
+    EXPECT_NEAR(slices[2].t, 1.0f - 0.5f / (2 * m), 1e-6f);
+    const auto dynamic = span_slices(r, {0, 2 * m}, config::SpanMode::dynamic);
+    EXPECT_EQ(dynamic.size(), slices.size());  // stride = m here
+    // Volume: transparent; the span's white frame shows as white.
+    s.transfer_function.points = {{0.0f, 1, 0, 0, 0.0f}, {1.0f, 1, 0, 0, 0.0f}};
+    const cv::Mat image = render(r, s);
+    ASSERT_FALSE(image.empty());
+    EXPECT_EQ(renderer_->last().spans, 3);
+    const cv::Point2f face = pixel(c_to_p(renderer_->geometry(), {0.5f, 0.5f, 0.0f}), s);
+    const cv::Vec3b px = image.at<cv::Vec3b>(static_cast<int>(face.y), static_cast<int>(face.x));
+    EXPECT_EQ(px, cv::Vec3b(255, 255, 255));
+    save_on_failure(image, "span");
+}
+
+TEST_F(VolumeRendererTest, PreviewScaleKeepsTheOutputSize) {
+    const BrickRing r = ring(
+        2, 8, {32, 24}, [](std::int64_t f, int, int) { return static_cast<std::uint8_t>(f * 16); });
+    config::RenderSettings s = base_settings();
+    auto image = renderer_->render(r, s, std::nullopt, 0.5f);
+    ASSERT_TRUE(image.ok()) << image.error().message;
+    EXPECT_EQ(image->size(), cv::Size(400, 400));
+    auto bad = renderer_->render(r, s, FrameWindow{0, 100});
+    ASSERT_FALSE(bad.ok());
+    EXPECT_NE(bad.error().message.find("not in the ring"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vvr::render
