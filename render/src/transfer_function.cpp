@@ -53,9 +53,11 @@ TransferFunction from_points(const std::vector<config::ControlPoint>& points) {
 
 Result<TransferFunction> preset(std::string_view name) {
     if (name == "grey") {
-        // Every voxel visible: colour is the grey level, low constant opacity
-        // so the video reads as a translucent block.
-        return from_points({{0.0f, 0.0f, 0.0f, 0.0f, 0.06f}, {1.0f, 1.0f, 1.0f, 1.0f, 0.06f}});
+        // Every voxel visible: colour is the grey level, opacity 0.3 per
+        // voxel, so a ray sees about ten frames deep: the faces read as the
+        // video's space-time slices, and rays end early (PLATFORM.md: cost
+        // is samples per ray).
+        return from_points({{0.0f, 0.0f, 0.0f, 0.0f, 0.3f}, {1.0f, 1.0f, 1.0f, 1.0f, 0.3f}});
     }
     if (name == "objects") {
         // Object field |I − R| in [0, 1]: noise and shadows below ~0.1 vanish,

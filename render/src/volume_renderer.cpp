@@ -294,6 +294,8 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::Rend
     }
     if (Status st = check_gl_errors("volume render"); !st) return st.error();
 
+    // llvmpipe draws asynchronously: finish first, so readback_ms is the read alone.
+    glFinish();
     const auto t_read = Clock::now();
     auto rgba = read_rgba8_image(*result);
     if (!rgba) return rgba.error();

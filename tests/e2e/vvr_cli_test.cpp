@@ -23,8 +23,9 @@ struct CommandResult {
     std::string output;  // stdout and stderr
 };
 
-CommandResult run(const std::string& args) {
-    const std::string command = std::string(VVR_EXE) + " " + args + " 2>&1";
+// `env` (e.g. "NAME=value ") goes before the executable.
+CommandResult run(const std::string& args, const std::string& env = "") {
+    const std::string command = env + std::string(VVR_EXE) + " " + args + " 2>&1";
     CommandResult r;
     FILE* pipe = popen(command.c_str(), "r");
     if (!pipe) return r;
@@ -232,3 +233,95 @@ TEST_F(VvrCli, FlowWritesMiddleburyFile) {
 }
 
 }  // namespace
+
+TEST_F(VvrCli, RenderInfoNamesTheRenderer) {
+    const CommandResult r = run("render --info");
+    ASSERT_EQ(r.rc, 0) << r.output;
+    EXPECT_NE(r.output.find("renderer:"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("OpenGL 4."), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("3D texture"), std::string::npos) << r.output;
+}
+
+TEST_F(VvrCli, RenderWritesTheHorseshoeAndTheBox) {
+    // A red background, so what is volume and what is not can be told apart.
+    std::ofstream(path("red.json")) << R"({"render": {"background": [1, 0, 0]}})";
+    const std::string common =
+        "render 'synthetic:left-box?width=192&height=144' --to 250 "
+        "--size 320x240 --config " +
+        path("red.json");
+    const CommandResult horseshoe = run(common + " --out " + path("h.png"));
+    ASSERT_EQ(horseshoe.rc, 0) << horseshoe.output;
+    EXPECT_NE(horseshoe.output.find("frames [0, 250)"), std::string::npos) << horseshoe.output;
+    const CommandResult box =
+        run(common + " --layout box --field intensity --span none --out " + path("b.jpg"));
+    ASSERT_EQ(box.rc, 0) << box.output;
+
+    const cv::Mat h = cv::imread(path("h.png"));
+    const cv::Mat b = cv::imread(path("b.jpg"));
+    ASSERT_EQ(h.size(), cv::Size(320, 240));
+    ASSERT_EQ(b.size(), cv::Size(320, 240));
+    auto red = [](const cv::Mat& image, int x, int y) {
+        const cv::Vec3b px = image.at<cv::Vec3b>(y, x);
+        return px[2] > 230 && px[1] < 25 && px[0] < 25;
+    };
+    EXPECT_TRUE(red(h, 0, 0));
+    EXPECT_TRUE(red(b, 0, 0));
+    auto volume_pixels = [&](const cv::Mat& image) {
+        int n = 0;
+        for (int y = 0; y < image.rows; ++y) {
+            for (int x = 0; x < image.cols; ++x) n += !red(image, x, y);
+        }
+        return static_cast<double>(n) / static_cast<double>(image.total());
+    };
+    // The default view shows the whole volume, well inside the image.
+    EXPECT_GT(volume_pixels(h), 0.10);
+    EXPECT_LT(volume_pixels(h), 0.60);
+    EXPECT_GT(volume_pixels(b), 0.10);
+    EXPECT_LT(volume_pixels(b), 0.60);
+    // The horseshoe's inner hole shows the background under its apex.
+    EXPECT_TRUE(red(h, 160, 160));
+}
+
+TEST_F(VvrCli, RenderUsageErrorsExitTwo) {
+    const std::string scene = "render 'synthetic:left-box?width=96&height=72' ";
+    EXPECT_EQ(run("render synthetic:left-box").rc, 2);  // no --out
+    const CommandResult ext = run(scene + "--out " + path("x.bmp"));
+    EXPECT_EQ(ext.rc, 2);
+    EXPECT_NE(ext.output.find("x.bmp: expected a .png, .jpg or .jpeg file"), std::string::npos)
+        << ext.output;
+    const CommandResult size = run(scene + "--size 800 --out " + path("x.png"));
+    EXPECT_EQ(size.rc, 2);
+    EXPECT_NE(size.output.find("--size 800"), std::string::npos) << size.output;
+    EXPECT_EQ(run(scene + "--from 20 --to 10 --out " + path("x.png")).rc, 2);
+    EXPECT_EQ(run(scene + "--layout ring --out " + path("x.png")).rc, 2);
+    const CommandResult wide = run(scene + "--from 0 --to 400 --bricks 1 --out " + path("x.png"));
+    EXPECT_EQ(wide.rc, 2);
+    EXPECT_NE(wide.output.find("do not fit the ring"), std::string::npos) << wide.output;
+    const CommandResult past =
+        run("render 'synthetic:translate?seconds=2&width=96&height=72' "
+            "--to 80 --out " +
+            path("x.png"));
+    EXPECT_EQ(past.rc, 2);
+    EXPECT_NE(past.output.find("has only 50 frames"), std::string::npos) << past.output;
+    std::ofstream(path("bad.json")) << R"({"render": {"span": "sometimes"}})";
+    const CommandResult config =
+        run(scene + "--config " + path("bad.json") + " --out " + path("x.png"));
+    EXPECT_EQ(config.rc, 2);
+    EXPECT_NE(config.output.find("/render/span"), std::string::npos) << config.output;
+    EXPECT_FALSE(fs::exists(path("x.png")));
+}
+
+TEST_F(VvrCli, RenderWithoutEglExitsOneAndSaysWhy) {
+    // GLVND with no vendor library: no EGL implementation at all.
+    const std::string no_egl = "__EGL_VENDOR_LIBRARY_FILENAMES=" + path("none.json") + " ";
+    const CommandResult r = run(
+        "render 'synthetic:translate?seconds=1&width=64&height=48' --out " + path("x.png"), no_egl);
+    EXPECT_EQ(r.rc, 1);
+    EXPECT_NE(r.output.find("EGL: no display could be created"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(path("x.png")));
+    EXPECT_EQ(run("render --info", no_egl).rc, 1);
+    // A missing input is an input error before any EGL work.
+    const CommandResult missing = run("render " + path("missing.avi") + " --out " + path("x.png"));
+    EXPECT_EQ(missing.rc, 1);
+    EXPECT_NE(missing.output.find(path("missing.avi") + ": no such file"), std::string::npos);
+}

@@ -22,6 +22,19 @@ void save_on_failure(const cv::Mat& bgr, const std::string& name) {
     ADD_FAILURE() << "image written to " << (dir / (name + "_actual.png")).string();
 }
 
+// The same for a comparison: the expected image, the actual one and their difference (×8).
+void save_on_failure(const cv::Mat& expected, const cv::Mat& actual, const std::string& name) {
+    if (!::testing::Test::HasFailure() || expected.empty() || actual.size() != expected.size())
+        return;
+    const auto dir = std::filesystem::path(VVR_BINARY_DIR) / "test-output" / "render";
+    std::filesystem::create_directories(dir);
+    cv::Mat diff;
+    cv::absdiff(expected, actual, diff);
+    cv::imwrite((dir / (name + "_expected.png")).string(), expected);
+    cv::imwrite((dir / (name + "_diff.png")).string(), diff * 8);
+    save_on_failure(actual, name);
+}
+
 // White and opaque above half the range, transparent below.
 config::TransferFunctionSettings threshold_tf() {
     config::TransferFunctionSettings tf;
@@ -227,7 +240,8 @@ TEST_F(VolumeRendererTest, EarlyTerminationAndSkippingKeepTheImage) {
     EXPECT_LE(cv::norm(diff, cv::NORM_INF), 12.0);
     EXPECT_LT(cv::mean(diff)[0], 0.5);
     EXPECT_GT(cv::countNonZero(reference.reshape(1)), 1000);  // the blob is drawn at all
-    save_on_failure(skipped, "skipping");
+    save_on_failure(reference, early, "early_termination");
+    save_on_failure(reference, skipped, "skipping");
 }
 
 TEST_F(VolumeRendererTest, VideoSpanIsOpaqueAndHidesTheVolumeBehindIt) {
