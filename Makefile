@@ -11,11 +11,14 @@ all: deps
 deps:
 	@bash scripts/install-deps.sh
 
-# The main job: the pipeline over the built-in synthetic scene, with its brick summary.
+# The main job: the pipeline over the built-in synthetic scene, with its brick summary, and the
+# horseshoe of the scene's story (its first 18 s: the figure enters, leaves the box and goes).
 demo: deps
 	cmake --preset release
 	cmake --build --preset release -j $(JOBS) --target vvr
 	./build/release/apps/vvr/vvr process '$(DEMO_INPUT)' --out build/demo
+	./build/release/apps/vvr/vvr render '$(DEMO_INPUT)' --to 450 --out build/demo/horseshoe.png
+	./build/release/apps/vvr/vvr render '$(DEMO_INPUT)' --to 450 --layout box --out build/demo/box.png
 
 test: deps
 	cmake --preset dev

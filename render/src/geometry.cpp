@@ -65,7 +65,8 @@ Camera orbit_camera(const config::CameraSettings& s, const VolumeGeometry& g, fl
     cam.target = 0.5f * (lo + hi);
     const float radius = 0.5f * glm::length(hi - lo);
     const float fov = glm::radians(s.fov_deg);
-    const float az = glm::radians(s.azimuth_deg);
+    const float az =
+        glm::radians(s.azimuth_deg + (g.layout == config::Layout::box ? kBoxAzimuthDeg : 0.0f));
     const float el = glm::radians(s.elevation_deg);
     const glm::vec3 dir(std::sin(az) * std::cos(el), std::sin(el), -std::cos(az) * std::cos(el));
     // Looking straight down, "up" on screen is the horseshoe's far side.

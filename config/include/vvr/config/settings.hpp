@@ -164,7 +164,7 @@ struct HorseshoeSettings {
 };
 
 struct CameraSettings {
-    float azimuth_deg = 0.0f;     // about the vertical axis; 0 looks at the open end
+    float azimuth_deg = 0.0f;     // about the vertical axis; 0: the layout's default view
     float elevation_deg = 30.0f;  // above the horizontal plane
     float distance = 0.0f;        // from the target; 0: fit the whole volume in view
     float fov_deg = 40.0f;        // vertical field of view

@@ -52,10 +52,13 @@ struct Camera {
     float far_plane = 100.0f;
 };
 
-// Orbit camera around the volume's centre: azimuth about the vertical axis (0
-// looks from −z at the open end of the horseshoe, the newest frame on the
-// right; 90 from +x), elevation above the horizon (90: top view, the
-// horseshoe's apex up); distance 0 fits the whole volume.
+// Orbit camera around the volume's centre: azimuth about the vertical axis,
+// from the layout's default view (horseshoe: from −z at its open end, the
+// newest frame on the right; box: the same turned by kBoxAzimuthDeg, so the
+// time axis recedes from the newest face at the front right to the oldest at
+// the back left; +90 moves the eye to +x), elevation above the horizon (90:
+// top view, the horseshoe's apex up); distance 0 fits the whole volume.
+inline constexpr float kBoxAzimuthDeg = 50.0f;
 Camera orbit_camera(const config::CameraSettings& settings, const VolumeGeometry& g, float aspect);
 
 }  // namespace vvr::render
