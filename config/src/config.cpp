@@ -124,6 +124,7 @@ void read_camera(ObjectReader r, CameraSettings& out) {
     r.number("elevation_deg", out.elevation_deg, {-90.0, 90.0});
     r.number("distance", out.distance, {0.0, 10000.0});
     r.number("fov_deg", out.fov_deg, {1.0, 170.0});
+    r.numbers("target", out.target, {-100.0, 100.0});
     r.finish();
 }
 

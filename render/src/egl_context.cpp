@@ -11,6 +11,8 @@
 #include <vector>
 
 #include <EGL/eglext.h>
+#include <dlfcn.h>
+#include <link.h>
 #include <spdlog/spdlog.h>
 
 #include "vvr/render/gl_api.hpp"
@@ -110,6 +112,24 @@ std::map<EGLDisplay, int>& display_users() {  // guarded by display_mutex()
     return users;
 }
 
+// Mesa loads its DRI driver on eglInitialize and unloads it on the last
+// eglTerminate. Pin whatever driver is loaded for the rest of the process:
+// a later display (a new context after the last one went) does not pay the
+// driver's load again, and the blocks llvmpipe keeps in its static data stay
+// reachable instead of showing up as leaks once the library is unmapped.
+void pin_loaded_drivers() {
+    dl_iterate_phdr(
+        [](dl_phdr_info* info, std::size_t, void*) {
+            const std::string_view name = info->dlpi_name ? info->dlpi_name : "";
+            if (name.ends_with("_dri.so")) {
+                if (void* h = dlopen(info->dlpi_name, RTLD_NOW | RTLD_NOLOAD | RTLD_NODELETE))
+                    dlclose(h);  // the NODELETE flag stays with the library
+            }
+            return 0;
+        },
+        nullptr);
+}
+
 bool acquire_display(EGLDisplay display) {
     std::lock_guard lock(display_mutex());
     int& users = display_users()[display];
@@ -120,6 +140,7 @@ bool acquire_display(EGLDisplay display) {
             display_users().erase(display);
             return false;
         }
+        pin_loaded_drivers();
     }
     ++users;
     return true;

@@ -62,8 +62,14 @@ Camera orbit_camera(const config::CameraSettings& s, const VolumeGeometry& g, fl
     Camera cam;
     const glm::vec3 lo = g.bounds_min();
     const glm::vec3 hi = g.bounds_max();
-    cam.target = 0.5f * (lo + hi);
-    const float radius = 0.5f * glm::length(hi - lo);
+    cam.target = 0.5f * (lo + hi) + glm::vec3(s.target[0], s.target[1], s.target[2]);
+    // The bounds' sphere about the target.
+    float radius = 0.0f;
+    for (int corner = 0; corner < 8; ++corner) {
+        const glm::vec3 c(corner & 1 ? hi.x : lo.x, corner & 2 ? hi.y : lo.y,
+                          corner & 4 ? hi.z : lo.z);
+        radius = std::max(radius, glm::length(c - cam.target));
+    }
     const float fov = glm::radians(s.fov_deg);
     const float az =
         glm::radians(s.azimuth_deg + (g.layout == config::Layout::box ? kBoxAzimuthDeg : 0.0f));

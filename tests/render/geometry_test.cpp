@@ -61,19 +61,28 @@ TEST(Geometry, InverseRoundTripsAndRejectsOutside) {
 }
 
 TEST(Camera, AutomaticDistanceShowsTheWholeVolume) {
-    for (const auto layout : {config::Layout::horseshoe, config::Layout::box}) {
-        const VolumeGeometry g = geometry(layout);
-        const Camera cam = orbit_camera(config::CameraSettings{}, g, 800.0f / 600.0f);
-        const glm::vec3 lo = g.bounds_min();
-        const glm::vec3 hi = g.bounds_max();
-        for (int corner = 0; corner < 8; ++corner) {
-            const glm::vec3 p(corner & 1 ? hi.x : lo.x, corner & 2 ? hi.y : lo.y,
-                              corner & 4 ? hi.z : lo.z);
-            const glm::vec2 ndc = project(cam, p);
-            EXPECT_LT(std::abs(ndc.x), 1.0f) << corner;
-            EXPECT_LT(std::abs(ndc.y), 1.0f) << corner;
+    config::CameraSettings off_centre;
+    off_centre.target = {0.8f, -0.2f, 1.5f};
+    for (const auto& settings : {config::CameraSettings{}, off_centre}) {
+        for (const auto layout : {config::Layout::horseshoe, config::Layout::box}) {
+            const VolumeGeometry g = geometry(layout);
+            const Camera cam = orbit_camera(settings, g, 800.0f / 600.0f);
+            const glm::vec3 centre = 0.5f * (g.bounds_min() + g.bounds_max());
+            EXPECT_LT(
+                glm::length(cam.target - centre -
+                            glm::vec3(settings.target[0], settings.target[1], settings.target[2])),
+                1e-5f);
+            const glm::vec3 lo = g.bounds_min();
+            const glm::vec3 hi = g.bounds_max();
+            for (int corner = 0; corner < 8; ++corner) {
+                const glm::vec3 p(corner & 1 ? hi.x : lo.x, corner & 2 ? hi.y : lo.y,
+                                  corner & 4 ? hi.z : lo.z);
+                const glm::vec2 ndc = project(cam, p);
+                EXPECT_LT(std::abs(ndc.x), 1.0f) << corner;
+                EXPECT_LT(std::abs(ndc.y), 1.0f) << corner;
+            }
+            EXPECT_LT(glm::length(project(cam, cam.target)), 1e-5f);
         }
-        EXPECT_LT(glm::length(project(cam, cam.target)), 1e-5f);
     }
 }
 

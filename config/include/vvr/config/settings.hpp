@@ -168,6 +168,9 @@ struct CameraSettings {
     float elevation_deg = 30.0f;  // above the horizontal plane
     float distance = 0.0f;        // from the target; 0: fit the whole volume in view
     float fov_deg = 40.0f;        // vertical field of view
+    // The point looked at and orbited: an offset from the volume's centre, in
+    // its units (the horseshoe's r_max is 2).
+    std::array<float, 3> target = {0.0f, 0.0f, 0.0f};
 
     bool operator==(const CameraSettings&) const = default;
 };
