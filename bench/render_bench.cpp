@@ -240,7 +240,7 @@ void BM_brick_update(benchmark::State& state, int width, int height) {
         benchmark::DoNotOptimize(image->data);
     }
     report(state, *scene, Clock::now() - t0);
-    state.counters["fps"] = 0;  // not a frame rate: bricks arrive every 3 s
+    state.counters.erase("fps");  // not a frame rate: bricks arrive every 3 s
 }
 
 const char* mode_name(Mode mode) {

@@ -284,8 +284,14 @@ std::string ExpandedShader::map_log(std::string_view log) const {
             continue;
         }
         if (rest.starts_with(' ')) rest.remove_prefix(1);
-        out += kind + location(loc.file, loc.line) +
-               (column >= 0 ? "(" + std::to_string(column) + ")" : std::string()) + ": ";
+        out += kind;
+        out += location(loc.file, loc.line);
+        if (column >= 0) {
+            out += '(';
+            out += std::to_string(column);
+            out += ')';
+        }
+        out += ": ";
         out.append(rest);
     }
     while (!out.empty() && is_space(out.back())) out.pop_back();
