@@ -44,6 +44,19 @@ std::optional<Brick> Bricker::finish() {
     return take(true);
 }
 
+std::optional<Brick> Bricker::snapshot() const {
+    if (frames_.empty()) return std::nullopt;
+    Brick brick;
+    brick.index = next_index_;
+    brick.first_frame = frames_.front()->index;
+    brick.frame_count = static_cast<int>(frames_.size());
+    brick.partial = true;
+    brick.growing = true;
+    brick.frames = frames_;
+    brick.done = Clock::now();
+    return brick;
+}
+
 Brick Bricker::take(bool partial) {
     Brick brick;
     brick.index = next_index_++;

@@ -92,6 +92,7 @@ PipelineStats Pipeline::stats() const {
     s.frames_in = frames_in_;
     s.frames_out = frames_out_;
     s.bricks = bricks_out_;
+    s.growing_bricks = growing_out_;
     s.flow_ms_per_frame = flow_count_ ? flow_ms_total_ / static_cast<double>(flow_count_) : 0.0;
     s.brick_latency_ms = brick_latency_ms_;
     return s;
@@ -168,8 +169,14 @@ void Pipeline::run_bricker() {
     Bricker bricker(frames_per_brick_);
     std::map<std::uint64_t, FieldFramePtr> pending;  // results that came out of order
     std::uint64_t next_index = 0;
+    const auto live_edge = options_.live_edge_hz > 0.0
+                               ? std::chrono::duration_cast<Clock::duration>(
+                                     std::chrono::duration<double>(1.0 / options_.live_edge_hz))
+                               : Clock::duration::zero();
+    Clock::time_point last_delivery = Clock::now();
     auto emit = [&](std::optional<Brick> brick) {
         if (!brick) return true;
+        last_delivery = brick->done;
         const double latency = ms_between(brick->frames.back()->frame->ingest, brick->done);
         {
             std::lock_guard lock(mu_);
@@ -189,6 +196,17 @@ void Pipeline::run_bricker() {
             if (!emit(bricker.add(std::move(it->second)))) {
                 open = false;
                 break;
+            }
+        }
+        if (open && live_edge > Clock::duration::zero() &&
+            Clock::now() - last_delivery >= live_edge) {
+            if (auto snapshot = bricker.snapshot()) {
+                last_delivery = snapshot->done;
+                {
+                    std::lock_guard lock(mu_);
+                    ++growing_out_;
+                }
+                open = bricks_.push(std::make_shared<const Brick>(std::move(*snapshot)));
             }
         }
     }

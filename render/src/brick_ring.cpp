@@ -94,8 +94,21 @@ Status BrickRing::push(const pipeline::BrickPtr& brick) {
                              ", the ring holds " + std::to_string(size_.width) + "x" +
                              std::to_string(size_.height));
     }
+    if (!resident_.empty() && brick->index == resident_.back()->index) {
+        // The newest brick grew (the live edge): upload the frames it gained.
+        const int shown = resident_.back()->frame_count;
+        if (brick->frame_count < shown) {
+            return runtime_error("brick " + std::to_string(brick->index) + ": " +
+                                 std::to_string(brick->frame_count) + " frames, fewer than the " +
+                                 std::to_string(shown) + " already in the ring");
+        }
+        upload(*brick, shown);
+        resident_.back() = brick;
+        ++stats_.bricks_grown;
+        return check_gl_errors("brick ring upload");
+    }
     if (!resident_.empty() && brick->index != resident_.back()->index + 1) resident_.clear();
-    upload(*brick);
+    upload(*brick, 0);
     resident_.push_back(brick);
     if (static_cast<int>(resident_.size()) > settings_.bricks) resident_.erase(resident_.begin());
     ++stats_.bricks_pushed;
@@ -106,33 +119,41 @@ Status BrickRing::set_field(config::RenderField field, float flow_max) {
     if (field == settings_.field && flow_max == settings_.flow_max) return {};
     settings_.field = field;
     settings_.flow_max = flow_max;
-    for (const auto& brick : resident_) upload(*brick);
+    for (const auto& brick : resident_) upload(*brick, 0);
     return check_gl_errors("brick ring upload");
 }
 
-void BrickRing::upload(const pipeline::Brick& brick) {
+void BrickRing::upload(const pipeline::Brick& brick, int from) {
     const int m = settings_.frames_per_brick;
     const int slot = static_cast<int>(brick.index % settings_.bricks);
     const auto w = static_cast<std::size_t>(size_.width);
     const auto h = static_cast<std::size_t>(size_.height);
     const auto count = static_cast<std::size_t>(brick.frame_count);
+    const auto first = static_cast<std::size_t>(from);
 
-    // The scalar slices, packed, in one sub-image upload of the slot.
-    staging_.resize(w * h * count);
+    // The scalar slices; the new ones, packed, in one sub-image upload.
+    staging_.resize(w * h * (count - first));
     std::vector<cv::Mat> slices;
     slices.reserve(static_cast<std::size_t>(m));
     for (std::size_t i = 0; i < count; ++i) {
         cv::Mat slice = scalar_slice(*brick.frames[i], settings_.field, settings_.flow_max);
         VVR_CHECK(slice.type() == CV_8UC1 && slice.size() == size_);
-        for (std::size_t y = 0; y < h; ++y) {
-            std::memcpy(staging_.data() + (i * h + y) * w, slice.ptr(static_cast<int>(y)), w);
+        if (i >= first) {
+            for (std::size_t y = 0; y < h; ++y) {
+                std::memcpy(staging_.data() + ((i - first) * h + y) * w,
+                            slice.ptr(static_cast<int>(y)), w);
+            }
         }
         slices.push_back(std::move(slice));
     }
-    volume_.upload({0, 0, slot * m}, {size_.width, size_.height, static_cast<int>(count)}, GL_RED,
-                   GL_UNSIGNED_BYTE, staging_.data());
-    ++stats_.slot_uploads;
-    stats_.bytes_uploaded += staging_.size();
+    if (count > first) {
+        volume_.upload({0, 0, slot * m + from},
+                       {size_.width, size_.height, brick.frame_count - from}, GL_RED,
+                       GL_UNSIGNED_BYTE, staging_.data());
+        stats_.bytes_uploaded += staging_.size();
+    }
+    if (from == 0) ++stats_.slot_uploads;
+    stats_.frames_uploaded += count - first;
 
     // Macro-cells cover whole cells: a partial brick's missing frames count as zero.
     while (static_cast<int>(slices.size()) < m) slices.emplace_back(cv::Mat::zeros(size_, CV_8UC1));
@@ -146,7 +167,7 @@ void BrickRing::upload(const pipeline::Brick& brick) {
                         rgba.data);
         stats_.bytes_uploaded += rgba.total() * 4;
     };
-    for (std::size_t i = 0; i < count; ++i) {
+    for (std::size_t i = first; i < count; ++i) {
         const std::int64_t frame = brick.first_frame + static_cast<std::int64_t>(i);
         if (frame % settings_.span_stride == 0) {
             upload_colour(*brick.frames[i],

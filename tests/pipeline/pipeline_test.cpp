@@ -169,6 +169,60 @@ TEST(Pipeline, WithoutFlowFramesHaveZeroFlowAndNoSeeds) {
     }
 }
 
+TEST(Pipeline, LiveEdgeDeliversTheGrowingBrickBeforeItIsComplete) {
+    auto o = options(config::FlowMethod::hs, 2);
+    o.compute_flow = false;
+    o.pipeline.brick_seconds = 0.4;  // 10 frames at 25 fps
+    o.pace = config::Pacing::realtime;
+    o.live_edge_hz = 10.0;  // every 2.5 frames of a 25 fps source
+    auto pipe = Pipeline::create(synthetic("translate?seconds=1.2&vx=2"), o);
+    ASSERT_TRUE(pipe.ok());
+    const auto bricks = run_all(**pipe);
+    std::vector<BrickPtr> complete;
+    std::int64_t index = 0;
+    int shown = 0;  // frames of brick `index` delivered so far
+    int growing = 0;
+    for (const auto& b : bricks) {
+        ASSERT_EQ(b->index, index) << "bricks come in order, each complete before the next";
+        EXPECT_GT(b->frame_count, shown) << "brick " << b->index << " grows";
+        ASSERT_EQ(static_cast<int>(b->frames.size()), b->frame_count);
+        if (b->growing) {
+            ++growing;
+            EXPECT_TRUE(b->partial);
+            EXPECT_LT(b->frame_count, 10);
+            shown = b->frame_count;
+            continue;
+        }
+        complete.push_back(b);
+        shown = 0;
+        ++index;
+    }
+    ASSERT_EQ(complete.size(), 3u);  // 10 + 10 + 10 frames
+    EXPECT_GE(growing, 3);           // ~3 per brick at 10 Hz over 0.4 s bricks
+    EXPECT_EQ((*pipe)->stats().growing_bricks, static_cast<std::uint64_t>(growing));
+    EXPECT_EQ((*pipe)->stats().bricks, 3u);
+    EXPECT_EQ((*pipe)->stats().frames_out, 30u);
+    // A snapshot's frames are the complete brick's first frames, not copies.
+    for (const auto& b : bricks) {
+        if (!b->growing) continue;
+        const Brick& full = *complete[static_cast<std::size_t>(b->index)];
+        for (int i = 0; i < b->frame_count; ++i) {
+            EXPECT_EQ(b->frames[static_cast<std::size_t>(i)].get(),
+                      full.frames[static_cast<std::size_t>(i)].get());
+        }
+    }
+}
+
+TEST(Pipeline, NoLiveEdgeByDefault) {
+    auto o = options(config::FlowMethod::hs, 2);
+    o.compute_flow = false;
+    o.pipeline.brick_seconds = 0.2;
+    auto pipe = Pipeline::create(synthetic("translate?seconds=0.6&vx=2"), o);
+    ASSERT_TRUE(pipe.ok());
+    for (const auto& b : run_all(**pipe)) EXPECT_FALSE(b->growing);
+    EXPECT_EQ((*pipe)->stats().growing_bricks, 0u);
+}
+
 TEST(WorkingSize, FitsKeepingAspectAndNeverUpscales) {
     EXPECT_EQ(working_size({1920, 1080}, 384, 288), cv::Size(384, 216));
     EXPECT_EQ(working_size({640, 480}, 384, 288), cv::Size(384, 288));

@@ -96,6 +96,48 @@ TEST_F(BrickRingTest, PartialBrickAndGapsAndBadBricks) {
     EXPECT_NE(wrong.error().message.find("brick 8"), std::string::npos);
 }
 
+TEST_F(BrickRingTest, TheNewestBrickGrowsInPlaceUploadingOnlyItsNewFrames) {
+    auto ring = BrickRing::create(kSize, settings());
+    ASSERT_TRUE(ring.ok());
+    ASSERT_TRUE(ring->push(make_brick(0, kM, kSize, frame_value)).ok());
+    const std::uint64_t area = static_cast<std::uint64_t>(kSize.area());
+    for (const int count : {1, 3, kM}) {  // brick 1 grows: 1, 3, then all m frames
+        const auto before = ring->stats();
+        const auto version = ring->version();
+        ASSERT_TRUE(ring->push(make_brick(1, kM, kSize, frame_value, count)).ok());
+        EXPECT_EQ(ring->end_frame(), kM + count);
+        EXPECT_EQ(ring->first_frame(), 0);
+        EXPECT_NE(ring->version(), version);
+        EXPECT_EQ(ring->colour_layer(kM + count - 1), ring->newest_layer());
+        if (count == 1) continue;  // the first push of brick 1 is a new slot
+        EXPECT_EQ(ring->stats().slot_uploads, before.slot_uploads);
+        EXPECT_EQ(ring->stats().bricks_grown, before.bricks_grown + 1);
+        const int gained = count == 3 ? 2 : kM - 3;
+        EXPECT_EQ(ring->stats().frames_uploaded - before.frames_uploaded,
+                  static_cast<std::uint64_t>(gained));
+        // The gained slices, their stride frames' colours and the newest colour frame.
+        std::uint64_t colour_frames = 1;
+        for (int f = kM + count - gained; f < kM + count; ++f) colour_frames += f % 2 == 0;
+        EXPECT_EQ(ring->stats().bytes_uploaded - before.bytes_uploaded,
+                  gained * area + 4 * area * colour_frames);
+    }
+    ASSERT_EQ(ring->resident().size(), 2u);
+    // Brick 1's slot holds all its frames, the early ones from the first pushes.
+    std::vector<std::uint8_t> texels(static_cast<std::size_t>(area) * kK * kM);
+    glGetTextureImage(ring->volume().id(), 0, GL_RED, GL_UNSIGNED_BYTE,
+                      static_cast<GLsizei>(texels.size()), texels.data());
+    for (int f = kM; f < 2 * kM; ++f) {
+        EXPECT_EQ(texels[static_cast<std::size_t>(f) * area + 5], frame_value(f, 0, 0)) << f;
+    }
+    // The next brick goes on as usual; a brick that shrinks is refused.
+    ASSERT_TRUE(ring->push(make_brick(2, kM, kSize, frame_value, 2)).ok());
+    const Status shrunk = ring->push(make_brick(2, kM, kSize, frame_value, 1));
+    ASSERT_FALSE(shrunk.ok());
+    EXPECT_NE(shrunk.error().message.find("fewer than the 2 already in the ring"),
+              std::string::npos)
+        << shrunk.error().message;
+}
+
 TEST_F(BrickRingTest, ChangingTheFieldUploadsTheResidentBricksAgain) {
     auto ring = BrickRing::create(kSize, settings());
     ASSERT_TRUE(ring.ok());

@@ -34,7 +34,10 @@ struct Brick {
     std::int64_t index = 0;        // brick number in the stream, from 0
     std::int64_t first_frame = 0;  // logical number of its first frame
     int frame_count = 0;
-    bool partial = false;  // the last brick of a stream that ended early
+    bool partial = false;  // fewer than m frames: the last brick of a stream, or growing
+    // A snapshot of the brick still being filled (the live edge): the same
+    // brick follows with more frames, and finally complete (growing false).
+    bool growing = false;
     std::vector<FieldFramePtr> frames;
     Clock::time_point done;
 
@@ -60,6 +63,9 @@ class Bricker {
 
     // At end of stream: the partial brick, if frames are left.
     std::optional<Brick> finish();
+
+    // The brick being filled as it is now (growing), if it has frames.
+    std::optional<Brick> snapshot() const;
 
   private:
     Brick take(bool partial);

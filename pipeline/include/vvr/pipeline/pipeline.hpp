@@ -33,6 +33,10 @@ struct PipelineOptions {
     config::Pacing pace = config::Pacing::fast;
     std::int64_t max_frames = 0;  // stop after this many source frames (0: no limit)
     bool compute_flow = true;     // false: zero flow and no seeds (for views without flow)
+    // The live edge: at most this often (Hz) the brick being filled is also
+    // delivered as it grows (Brick::growing), so the newest frames show
+    // before the brick is complete. 0: complete bricks only.
+    double live_edge_hz = 0.0;
 };
 
 struct PipelineStats {
@@ -40,8 +44,9 @@ struct PipelineStats {
     std::uint64_t dropped = 0;     // frames dropped because the workers lagged
     std::uint64_t frames_out = 0;  // frames delivered in bricks
     std::uint64_t bricks = 0;
-    double flow_ms_per_frame = 0.0;  // mean time of one flow estimate
-    double brick_latency_ms = 0.0;   // last brick: from its newest frame's ingest to brick done
+    std::uint64_t growing_bricks = 0;  // live-edge snapshots delivered
+    double flow_ms_per_frame = 0.0;    // mean time of one flow estimate
+    double brick_latency_ms = 0.0;     // last brick: from its newest frame's ingest to brick done
 };
 
 class Pipeline {
@@ -111,6 +116,7 @@ class Pipeline {
     std::uint64_t frames_in_ = 0;    // guarded by mu_
     std::uint64_t frames_out_ = 0;   // guarded by mu_
     std::uint64_t bricks_out_ = 0;   // guarded by mu_
+    std::uint64_t growing_out_ = 0;  // guarded by mu_
     double flow_ms_total_ = 0.0;     // guarded by mu_
     std::uint64_t flow_count_ = 0;   // guarded by mu_
     double brick_latency_ms_ = 0.0;  // guarded by mu_

@@ -43,7 +43,9 @@ class BrickRing {
     static Result<BrickRing> create(cv::Size frame_size, const RingSettings& settings);
 
     // Bricks come in stream order; a gap in brick numbers starts the ring
-    // afresh. A brick of another frame size is an error.
+    // afresh. A brick with the newest brick's number replaces it in place:
+    // the growing brick of the live edge, of which only the frames it gained
+    // are uploaded. A brick of another frame size is an error.
     Status push(const pipeline::BrickPtr& brick);
 
     // Shows another field: the resident bricks are uploaded again.
@@ -70,14 +72,17 @@ class BrickRing {
 
     struct Stats {
         std::uint64_t bricks_pushed = 0;
-        std::uint64_t slot_uploads = 0;    // sub-image uploads of whole slots
-        std::uint64_t bytes_uploaded = 0;  // scalar and colour
+        std::uint64_t slot_uploads = 0;     // uploads of a new brick into its slot
+        std::uint64_t bricks_grown = 0;     // pushes that grew the newest brick in place
+        std::uint64_t frames_uploaded = 0;  // scalar slices
+        std::uint64_t bytes_uploaded = 0;   // scalar and colour
     };
     const Stats& stats() const { return stats_; }
 
   private:
     BrickRing(cv::Size size, const RingSettings& settings, Texture volume, Texture colours);
-    void upload(const pipeline::Brick& brick);
+    // Uploads the brick's frames [from, frame_count) and its macro-cells.
+    void upload(const pipeline::Brick& brick, int from);
 
     RingSettings settings_;
     cv::Size size_;
