@@ -39,6 +39,7 @@ add_subdirectory(config)
 add_subdirectory(pipeline)
 add_subdirectory(shaders)
 add_subdirectory(render)
+add_subdirectory(server)
 add_subdirectory(apps/vvr)
 
 if(VVR_BUILD_TESTS)

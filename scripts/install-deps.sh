@@ -23,6 +23,7 @@ packages=(
     libegl-mesa0
     libgl1-mesa-dri
     glslang-tools
+    libturbojpeg0-dev
 )
 
 missing=()
