@@ -5,7 +5,7 @@
 // back". Each benchmark's label names the GL renderer that ran it.
 //
 //   render/<layout>/<mode>/<W>x<H>[/close][/preview]
-//   render/brick-update/<W>x<H>
+//   render/brick-update/<W>x<H>, render/live-edge/<W>x<H>
 //
 // Modes: volume (object field, `objects`), volume-grey (intensity, `grey`),
 // span and dynamic-span (volume + video span). /preview casts rays at half
@@ -199,9 +199,11 @@ void BM_render(benchmark::State& state, config::Layout layout, Mode mode, int wi
     state.counters["skipping"] = scene->renderer->last().skipped_empty_space ? 1 : 0;
 }
 
-// A brick completes: it goes into the ring (one slot upload, macro-cells) and
-// the view is rendered and read back, in the default view with the object field.
-void BM_brick_update(benchmark::State& state, int width, int height) {
+// New frames reach the ring and the view is rendered and read back, in the
+// default view with the object field. `step` 0: a brick completes (one slot
+// upload, macro-cells); otherwise the live edge: the newest brick grows by
+// `step` frames per image (8 frames: 3 images/s of a 25 fps source).
+void BM_ring_update(benchmark::State& state, int width, int height, int step) {
     Scene* scene = scene_or_skip(state);
     if (scene == nullptr) return;
     auto made = render::BrickRing::create(scene->frame_size,
@@ -213,16 +215,26 @@ void BM_brick_update(benchmark::State& state, int width, int height) {
     render::BrickRing ring = std::move(made).value();
     const int m = scene->frames_per_brick;
     std::int64_t index = 0;
+    int count = 0;  // frames of brick `index` in the ring
     auto push_next = [&] {
+        count = step == 0 ? m : std::min(m, count + step);
         const pipeline::Brick& from = *scene->pool[static_cast<std::size_t>(index % kPoolBricks)];
         auto brick = std::make_shared<pipeline::Brick>(from);
         brick->index = index;
         brick->first_frame = index * m;
-        ++index;
+        brick->frame_count = count;
+        brick->partial = brick->growing = count < m;
+        brick->frames.resize(static_cast<std::size_t>(count));
+        if (count == m) {
+            ++index;
+            count = 0;
+        }
         return ring.push(brick);
     };
     for (int j = 0; j < kBricks; ++j) {
-        if (Status st = push_next(); !st) {
+        Status st = push_next();
+        while (st && count != 0) st = push_next();
+        if (!st) {
             state.SkipWithError(st.error().message.c_str());
             return;
         }
@@ -240,7 +252,7 @@ void BM_brick_update(benchmark::State& state, int width, int height) {
         benchmark::DoNotOptimize(image->data);
     }
     report(state, *scene, Clock::now() - t0);
-    state.counters.erase("fps");  // not a frame rate: bricks arrive every 3 s
+    if (step == 0) state.counters.erase("fps");  // not a frame rate: bricks come every 3 s
 }
 
 const char* mode_name(Mode mode) {
@@ -281,7 +293,10 @@ const int registered = [] {
             }
         }
     }
-    benchmark::RegisterBenchmark("render/brick-update/800x600", BM_brick_update, 800, 600)
+    benchmark::RegisterBenchmark("render/brick-update/800x600", BM_ring_update, 800, 600, 0)
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
+    benchmark::RegisterBenchmark("render/live-edge/800x600", BM_ring_update, 800, 600, 8)
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime();
     return 0;
