@@ -2,6 +2,7 @@
 # everything else may depend on it, it depends on nothing of ours.
 add_library(vvr_config STATIC
     src/config.cpp
+    src/daemon.cpp
     src/json_reader.cpp
 )
 add_library(vvr::config ALIAS vvr_config)

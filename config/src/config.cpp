@@ -154,10 +154,14 @@ void read_render_settings(ObjectReader& r, RenderSettings& out) {
     r.finish();
 }
 
-void read_input_settings(ObjectReader& r, InputSettings& out) {
+void read_input_fields(ObjectReader& r, InputSettings& out) {
     r.boolean("loop", out.loop);
     r.choice("pace", out.pace, {{"fast", Pacing::fast}, {"realtime", Pacing::realtime}});
     r.number("fallback_fps", out.fallback_fps, {0.0, 1000.0, true, false});
+}
+
+void read_input_settings(ObjectReader& r, InputSettings& out) {
+    read_input_fields(r, out);
     r.finish();
 }
 

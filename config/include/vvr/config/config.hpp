@@ -24,6 +24,8 @@ Result<VvrConfig> load_config_file(const std::string& path);
 
 // Section readers, shared by every executable's config (vvr, vvrd).
 void read_input_settings(ObjectReader& reader, InputSettings& out);
+// The same keys inside another object (a daemon source), without finish().
+void read_input_fields(ObjectReader& reader, InputSettings& out);
 void read_pipeline_settings(ObjectReader& reader, PipelineSettings& out);
 void read_render_settings(ObjectReader& reader, RenderSettings& out);
 

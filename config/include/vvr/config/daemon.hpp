@@ -1,0 +1,62 @@
+#pragma once
+
+// The daemon's settings (vvrd; documented in config/vvrd.json): the server,
+// the image stream, and one or more sources, each with its own pipeline and
+// view; /input, /pipeline and /render are the same sections as in vvr.json
+// and apply to every source.
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "vvr/config/result.hpp"
+#include "vvr/config/settings.hpp"
+
+namespace vvr::config {
+
+struct ServerSettings {
+    std::string listen = "127.0.0.1";  // address to listen on
+    int port = 8080;                   // 0: a free port the system picks
+    int max_clients = 32;              // WebSocket and stream clients together
+    int max_message_bytes = 65536;     // largest control message accepted
+    std::string token;                 // non-empty: every request must carry it
+
+    bool operator==(const ServerSettings&) const = default;
+};
+
+struct StreamSettings {
+    int jpeg_quality = 85;
+    double live_edge_hz = 3.0;   // how often the growing newest brick is shown; 0: bricks only
+    float preview_scale = 0.5f;  // ray resolution while a client changes the view
+
+    bool operator==(const StreamSettings&) const = default;
+};
+
+struct SourceSettings {
+    std::string id;     // [A-Za-z0-9_-]{1,32}, unique; names the source in URLs and metrics
+    std::string input;  // as for vvr: a file, synthetic:NAME, v4l2:/dev/videoN
+    InputSettings input_settings;  // /input, overridden by the source's loop, pace, fallback_fps
+
+    bool operator==(const SourceSettings&) const = default;
+};
+
+struct DaemonConfig {
+    ServerSettings server;
+    StreamSettings stream;
+    InputSettings input = {true, Pacing::realtime, 25.0};  // live-like: loop files, real time
+    PipelineSettings pipeline;
+    RenderSettings render;
+    // Without a config: the synthetic left-box scene, looping, at real time.
+    std::vector<SourceSettings> sources = {
+        {"left-box", "synthetic:left-box", {true, Pacing::realtime, 25.0}}};
+
+    bool operator==(const DaemonConfig&) const = default;
+};
+
+inline constexpr std::size_t kMaxSources = 16;
+
+// As parse_config (config.hpp): every error at once, each with its JSON pointer.
+Result<DaemonConfig> parse_daemon_config(std::string_view text, std::string_view origin);
+Result<DaemonConfig> load_daemon_config_file(const std::string& path);
+
+}  // namespace vvr::config

@@ -1,0 +1,86 @@
+// The daemon's config (daemon.hpp).
+
+#include "vvr/config/daemon.hpp"
+
+#include <algorithm>
+#include <nlohmann/json.hpp>
+
+#include "vvr/config/config.hpp"
+#include "vvr/config/json_reader.hpp"
+
+namespace vvr::config {
+namespace {
+
+bool valid_id(std::string_view id) {
+    return !id.empty() && id.size() <= 32 && std::all_of(id.begin(), id.end(), [](char c) {
+        return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+               c == '_' || c == '-';
+    });
+}
+
+void read_server(ObjectReader r, ServerSettings& out) {
+    r.string("listen", out.listen);
+    if (out.listen.empty()) r.error("listen", "must not be empty (e.g. 127.0.0.1 or 0.0.0.0)");
+    r.integer("port", out.port, {0, 65535});
+    r.integer("max_clients", out.max_clients, {1, 4096});
+    r.integer("max_message_bytes", out.max_message_bytes, {256, 16 << 20});
+    r.string("token", out.token);
+    r.finish();
+}
+
+void read_stream(ObjectReader r, StreamSettings& out) {
+    r.integer("jpeg_quality", out.jpeg_quality, {1, 100});
+    r.number("live_edge_hz", out.live_edge_hz, {0.0, 60.0});
+    r.number("preview_scale", out.preview_scale, {0.05, 1.0});
+    r.finish();
+}
+
+}  // namespace
+
+Result<DaemonConfig> parse_daemon_config(std::string_view text, std::string_view origin) {
+    auto json = parse_json_text(text, origin);
+    if (!json) return json.error();
+
+    DaemonConfig config;
+    ErrorList errors;
+    ObjectReader root(*json, "", errors);
+    read_server(root.object("server"), config.server);
+    read_stream(root.object("stream"), config.stream);
+    auto input = root.object("input");
+    read_input_settings(input, config.input);
+    auto pipeline = root.object("pipeline");
+    read_pipeline_settings(pipeline, config.pipeline);
+    auto render = root.object("render");
+    read_render_settings(render, config.render);
+
+    std::vector<SourceSettings> sources;
+    const bool given = root.objects("sources", 1, kMaxSources, [&](ObjectReader& r) {
+        SourceSettings s;
+        s.input_settings = config.input;
+        r.string("id", s.id);
+        if (!valid_id(s.id)) {
+            r.error("id", "must be 1 to 32 letters, digits, '_' or '-', got \"" + s.id + "\"");
+        } else if (std::any_of(sources.begin(), sources.end(),
+                               [&](const SourceSettings& o) { return o.id == s.id; })) {
+            r.error("id", "\"" + s.id + "\" names an earlier source too");
+        }
+        r.string("input", s.input);
+        if (s.input.empty()) r.error("input", "must name a file, synthetic:NAME or v4l2:DEVICE");
+        read_input_fields(r, s.input_settings);
+        sources.push_back(std::move(s));
+    });
+    if (given) config.sources = std::move(sources);
+    root.finish();
+    if (!errors.empty()) {
+        return usage_error(std::string(origin) + ": invalid config:\n" + errors.joined());
+    }
+    return config;
+}
+
+Result<DaemonConfig> load_daemon_config_file(const std::string& path) {
+    auto text = read_text_file(path);
+    if (!text) return text.error();
+    return parse_daemon_config(*text, path);
+}
+
+}  // namespace vvr::config

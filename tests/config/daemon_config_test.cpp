@@ -1,0 +1,99 @@
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "vvr/config/daemon.hpp"
+
+namespace vvr::config {
+namespace {
+
+Result<DaemonConfig> parse(const std::string& text) {
+    return parse_daemon_config(text, "vvrd.json");
+}
+
+std::string errors_of(const std::string& text) {
+    auto result = parse(text);
+    EXPECT_FALSE(result.ok()) << "expected an error for " << text;
+    if (result.ok()) return {};
+    EXPECT_EQ(result.error().kind, ErrorKind::usage);
+    return result.error().message;
+}
+
+TEST(DaemonConfig, DefaultsAreTheDocumentedFileAndOneSyntheticSource) {
+    auto empty = parse("{}");
+    ASSERT_TRUE(empty.ok()) << empty.error().message;
+    EXPECT_EQ(*empty, DaemonConfig{});
+    auto file = load_daemon_config_file(VVR_SOURCE_DIR "/config/vvrd.json");
+    ASSERT_TRUE(file.ok()) << file.error().message;
+    EXPECT_EQ(*file, DaemonConfig{});
+    ASSERT_EQ(empty->sources.size(), 1u);
+    EXPECT_EQ(empty->sources[0].id, "left-box");
+    EXPECT_EQ(empty->sources[0].input, "synthetic:left-box");
+    EXPECT_TRUE(empty->sources[0].input_settings.loop);
+    EXPECT_EQ(empty->sources[0].input_settings.pace, Pacing::realtime);
+}
+
+TEST(DaemonConfig, SourcesTakeInputDefaultsAndTheirOwnOverrides) {
+    auto result = parse(R"({
+        "server": {"listen": "0.0.0.0", "port": 0, "token": "s3cret"},
+        "stream": {"jpeg_quality": 70, "live_edge_hz": 0},
+        "input": {"loop": false, "pace": "fast", "fallback_fps": 30},
+        "render": {"width": 640, "height": 480},
+        "sources": [
+            {"id": "door", "input": "v4l2:/dev/video0", "pace": "realtime"},
+            {"id": "review_1", "input": "/srv/recordings/monday.mkv", "loop": true}
+        ]})");
+    ASSERT_TRUE(result.ok()) << result.error().message;
+    EXPECT_EQ(result->server.listen, "0.0.0.0");
+    EXPECT_EQ(result->server.port, 0);
+    EXPECT_EQ(result->server.token, "s3cret");
+    EXPECT_EQ(result->stream.jpeg_quality, 70);
+    EXPECT_EQ(result->stream.live_edge_hz, 0.0);
+    EXPECT_EQ(result->render.width, 640);
+    ASSERT_EQ(result->sources.size(), 2u);
+    EXPECT_EQ(result->sources[0].id, "door");
+    EXPECT_EQ(result->sources[0].input_settings.pace, Pacing::realtime);
+    EXPECT_EQ(result->sources[0].input_settings.fallback_fps, 30.0);
+    EXPECT_FALSE(result->sources[0].input_settings.loop);
+    EXPECT_EQ(result->sources[1].input, "/srv/recordings/monday.mkv");
+    EXPECT_EQ(result->sources[1].input_settings.pace, Pacing::fast);
+    EXPECT_TRUE(result->sources[1].input_settings.loop);
+}
+
+TEST(DaemonConfig, ErrorsNameTheKeyAndAllComeAtOnce) {
+    const std::string e = errors_of(R"({
+        "server": {"port": 70000, "listen": "", "max_clients": 0, "tls": true},
+        "stream": {"jpeg_quality": 0},
+        "render": {"span": "sometimes"},
+        "sources": [
+            {"id": "cam 1", "input": "v4l2:/dev/video0"},
+            {"id": "door", "input": ""},
+            {"id": "door", "input": "synthetic:fall", "pace": "slow", "colour": "red"}
+        ]})");
+    for (const char* expected : {
+             "vvrd.json: invalid config",
+             "/server/port: must be in [0, 65535], got 70000",
+             "/server/listen: must not be empty",
+             "/server/max_clients: must be in [1, 4096], got 0",
+             "/server/tls: unknown key",
+             "/stream/jpeg_quality: must be in [1, 100], got 0",
+             "/render/span:",
+             "/sources/0/id: must be 1 to 32 letters, digits, '_' or '-', got \"cam 1\"",
+             "/sources/1/input: must name a file",
+             "/sources/2/id: \"door\" names an earlier source too",
+             "/sources/2/pace:",
+             "/sources/2/colour: unknown key",
+         }) {
+        EXPECT_NE(e.find(expected), std::string::npos) << "missing: " << expected << "\n" << e;
+    }
+    EXPECT_NE(errors_of(R"({"sources": []})").find("/sources"), std::string::npos);
+    EXPECT_NE(errors_of(R"({"sources": [{"input": "synthetic:fall"}]})").find("/sources/0/id"),
+              std::string::npos);
+    const auto missing = load_daemon_config_file("/nonexistent/vvrd.json");
+    ASSERT_FALSE(missing.ok());
+    EXPECT_EQ(missing.error().kind, ErrorKind::input);
+    EXPECT_NE(missing.error().message.find("/nonexistent/vvrd.json"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vvr::config
