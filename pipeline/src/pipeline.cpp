@@ -148,7 +148,10 @@ void Pipeline::run_worker() {
         if (work.next && options_.compute_flow) {
             flow->compute(work.frame->flow_input, work.next->flow_input, out->flow);
         } else {
-            out->flow = cv::Mat::zeros(work.frame->flow_input.size(), CV_32FC2);
+            // create + setTo, not Mat::zeros: OpenCV's MatExpr singleton is
+            // initialised with an unsynchronised check that races across workers.
+            out->flow.create(work.frame->flow_input.size(), CV_32FC2);
+            out->flow.setTo(cv::Scalar::all(0));
         }
         if (!ignore.empty()) out->flow.setTo(cv::Scalar::all(0), ignore);
         out->flow_done = Clock::now();
