@@ -196,7 +196,8 @@ Result<std::unique_ptr<SyntheticScene>> parse_synthetic_scene(std::string_view s
 
         const std::size_t eq = item.find('=');
         if (eq == std::string_view::npos || eq == 0) {
-            errors.push_back("'" + std::string(item) + "' is not key=value");
+            // append, not "'" + std::string(...): GCC 12 -O3 misreports that as -Wrestrict.
+            errors.push_back(std::string("'").append(item).append("' is not key=value"));
             continue;
         }
         const std::string_view key = item.substr(0, eq);
