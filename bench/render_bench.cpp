@@ -173,8 +173,7 @@ void BM_render(benchmark::State& state, config::Layout layout, Mode mode, int wi
     config::RenderSettings s = settings_for(layout, mode, width, height);
     try {
         if (close) s.camera.distance = close_distance(*scene, layout, width, height);
-        state.counters["coverage"] = coverage(*scene, settings_for(layout, mode, width, height));
-        if (close) state.counters["coverage"] = coverage(*scene, s);
+        state.counters["coverage"] = coverage(*scene, s);
     } catch (const std::exception& e) {
         state.SkipWithError(e.what());
         return;

@@ -1,6 +1,7 @@
 #include "vvr/config/config.hpp"
 
 #include <fstream>
+#include <functional>
 #include <sstream>
 #include <string>
 
@@ -211,23 +212,36 @@ Result<std::string> read_text_file(const std::string& path) {
     return buffer.str();
 }
 
-Result<VvrConfig> parse_config(std::string_view text, std::string_view origin) {
+Status read_config_json(std::string_view text, std::string_view origin,
+                        const std::function<void(ObjectReader& root)>& read) {
     auto json = parse_json_text(text, origin);
     if (!json) return json.error();
-
-    VvrConfig config;
     ErrorList errors;
     ObjectReader root(*json, "", errors);
-    auto input = root.object("input");
-    read_input_settings(input, config.input);
-    auto pipeline = root.object("pipeline");
-    read_pipeline_settings(pipeline, config.pipeline);
-    auto render = root.object("render");
-    read_render_settings(render, config.render);
+    read(root);
     root.finish();
     if (!errors.empty()) {
         return usage_error(std::string(origin) + ": invalid config:\n" + errors.joined());
     }
+    return {};
+}
+
+void read_common_sections(ObjectReader& root, InputSettings& input, PipelineSettings& pipeline,
+                          RenderSettings& render) {
+    auto i = root.object("input");
+    read_input_settings(i, input);
+    auto p = root.object("pipeline");
+    read_pipeline_settings(p, pipeline);
+    auto r = root.object("render");
+    read_render_settings(r, render);
+}
+
+Result<VvrConfig> parse_config(std::string_view text, std::string_view origin) {
+    VvrConfig config;
+    const Status read = read_config_json(text, origin, [&config](ObjectReader& root) {
+        read_common_sections(root, config.input, config.pipeline, config.render);
+    });
+    if (!read) return read.error();
     return config;
 }
 

@@ -3,7 +3,6 @@
 #include "vvr/config/daemon.hpp"
 
 #include <algorithm>
-#include <nlohmann/json.hpp>
 
 #include "vvr/config/config.hpp"
 #include "vvr/config/json_reader.hpp"
@@ -38,42 +37,31 @@ void read_stream(ObjectReader r, StreamSettings& out) {
 }  // namespace
 
 Result<DaemonConfig> parse_daemon_config(std::string_view text, std::string_view origin) {
-    auto json = parse_json_text(text, origin);
-    if (!json) return json.error();
-
     DaemonConfig config;
-    ErrorList errors;
-    ObjectReader root(*json, "", errors);
-    read_server(root.object("server"), config.server);
-    read_stream(root.object("stream"), config.stream);
-    auto input = root.object("input");
-    read_input_settings(input, config.input);
-    auto pipeline = root.object("pipeline");
-    read_pipeline_settings(pipeline, config.pipeline);
-    auto render = root.object("render");
-    read_render_settings(render, config.render);
-
-    std::vector<SourceSettings> sources;
-    const bool given = root.objects("sources", 1, kMaxSources, [&](ObjectReader& r) {
-        SourceSettings s;
-        s.input_settings = config.input;
-        r.string("id", s.id);
-        if (!valid_id(s.id)) {
-            r.error("id", "must be 1 to 32 letters, digits, '_' or '-', got \"" + s.id + "\"");
-        } else if (std::any_of(sources.begin(), sources.end(),
-                               [&](const SourceSettings& o) { return o.id == s.id; })) {
-            r.error("id", "\"" + s.id + "\" names an earlier source too");
-        }
-        r.string("input", s.input);
-        if (s.input.empty()) r.error("input", "must name a file, synthetic:NAME or v4l2:DEVICE");
-        read_input_fields(r, s.input_settings);
-        sources.push_back(std::move(s));
+    const Status read = read_config_json(text, origin, [&config](ObjectReader& root) {
+        read_server(root.object("server"), config.server);
+        read_stream(root.object("stream"), config.stream);
+        read_common_sections(root, config.input, config.pipeline, config.render);
+        std::vector<SourceSettings> sources;
+        const bool given = root.objects("sources", 1, kMaxSources, [&](ObjectReader& r) {
+            SourceSettings s;
+            s.input_settings = config.input;
+            r.string("id", s.id);
+            if (!valid_id(s.id)) {
+                r.error("id", "must be 1 to 32 letters, digits, '_' or '-', got \"" + s.id + "\"");
+            } else if (std::any_of(sources.begin(), sources.end(),
+                                   [&](const SourceSettings& o) { return o.id == s.id; })) {
+                r.error("id", "\"" + s.id + "\" names an earlier source too");
+            }
+            r.string("input", s.input);
+            if (s.input.empty())
+                r.error("input", "must name a file, synthetic:NAME or v4l2:DEVICE");
+            read_input_fields(r, s.input_settings);
+            sources.push_back(std::move(s));
+        });
+        if (given) config.sources = std::move(sources);
     });
-    if (given) config.sources = std::move(sources);
-    root.finish();
-    if (!errors.empty()) {
-        return usage_error(std::string(origin) + ": invalid config:\n" + errors.joined());
-    }
+    if (!read) return read.error();
     return config;
 }
 

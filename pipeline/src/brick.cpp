@@ -44,8 +44,9 @@ std::optional<Brick> Bricker::finish() {
     return take(true);
 }
 
-std::optional<Brick> Bricker::snapshot() const {
-    if (frames_.empty()) return std::nullopt;
+std::optional<Brick> Bricker::snapshot() {
+    if (frames_.size() == snapshot_frames_) return std::nullopt;
+    snapshot_frames_ = frames_.size();
     Brick brick;
     brick.index = next_index_;
     brick.first_frame = frames_.front()->index;
@@ -66,6 +67,7 @@ Brick Bricker::take(bool partial) {
     brick.frames = std::move(frames_);
     brick.done = Clock::now();
     frames_.clear();
+    snapshot_frames_ = 0;
     frames_.reserve(static_cast<std::size_t>(m_));
     return brick;
 }

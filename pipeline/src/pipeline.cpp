@@ -177,7 +177,6 @@ void Pipeline::run_bricker() {
                                      std::chrono::duration<double>(1.0 / options_.live_edge_hz))
                                : Clock::duration::zero();
     Clock::time_point last_delivery = Clock::now();
-    std::pair<std::int64_t, int> last_snapshot{-1, 0};  // brick index, frames
     auto emit = [&](std::optional<Brick> brick) {
         if (!brick) return true;
         last_delivery = brick->done;
@@ -204,11 +203,8 @@ void Pipeline::run_bricker() {
         }
         if (open && live_edge > Clock::duration::zero() &&
             Clock::now() - last_delivery >= live_edge) {
-            auto snapshot = bricker.snapshot();
-            // Only when it gained frames: a result that came out of order adds none.
-            if (snapshot && (snapshot->index != last_snapshot.first ||
-                             snapshot->frame_count != last_snapshot.second)) {
-                last_snapshot = {snapshot->index, snapshot->frame_count};
+            // None when the brick gained no frames (a result that came out of order).
+            if (auto snapshot = bricker.snapshot()) {
                 last_delivery = snapshot->done;
                 {
                     std::lock_guard lock(mu_);

@@ -131,11 +131,19 @@ void BrickRing::upload(const pipeline::Brick& brick, int from) {
     const auto count = static_cast<std::size_t>(brick.frame_count);
     const auto first = static_cast<std::size_t>(from);
 
+    // The macro-cells the new frames touch: from the cell holding frame
+    // `from` on. A new brick's cells cover the whole slot (what the slot's old
+    // brick left there goes), its missing frames counting as zero; a growing
+    // brick's cells past its frames are still zero from its first upload.
+    const int cell_t = cells_.cell_t();
+    const int cells_first = from - from % cell_t;
+    const int cells_end = from == 0 ? m : (brick.frame_count + cell_t - 1) / cell_t * cell_t;
+
     // The scalar slices; the new ones, packed, in one sub-image upload.
     staging_.resize(w * h * (count - first));
     std::vector<cv::Mat> slices;
-    slices.reserve(static_cast<std::size_t>(m));
-    for (std::size_t i = 0; i < count; ++i) {
+    slices.reserve(static_cast<std::size_t>(cells_end - cells_first));
+    for (std::size_t i = static_cast<std::size_t>(cells_first); i < count; ++i) {
         cv::Mat slice = scalar_slice(*brick.frames[i], settings_.field, settings_.flow_max);
         VVR_CHECK(slice.type() == CV_8UC1 && slice.size() == size_);
         if (i >= first) {
@@ -155,9 +163,10 @@ void BrickRing::upload(const pipeline::Brick& brick, int from) {
     if (from == 0) ++stats_.slot_uploads;
     stats_.frames_uploaded += count - first;
 
-    // Macro-cells cover whole cells: a partial brick's missing frames count as zero.
-    while (static_cast<int>(slices.size()) < m) slices.emplace_back(cv::Mat::zeros(size_, CV_8UC1));
-    cells_.update(slot * m, slices);
+    while (static_cast<int>(slices.size()) < cells_end - cells_first) {
+        slices.emplace_back(cv::Mat::zeros(size_, CV_8UC1));
+    }
+    cells_.update(slot * m + cells_first, slices);
 
     // Colour frames for the video span: the stride's frames and the newest.
     cv::Mat rgba;

@@ -3,6 +3,7 @@
 #include <fstream>
 #include <string>
 
+#include "config_test_support.hpp"
 #include "vvr/config/config.hpp"
 
 namespace vvr::config {
@@ -10,14 +11,7 @@ namespace {
 
 Result<VvrConfig> parse(const std::string& text) { return parse_config(text, "test.json"); }
 
-// The error text for `text`, which must fail to parse.
-std::string errors_of(const std::string& text) {
-    auto result = parse(text);
-    EXPECT_FALSE(result.ok()) << "expected an error for " << text;
-    if (result.ok()) return {};
-    EXPECT_EQ(result.error().kind, ErrorKind::usage);
-    return result.error().message;
-}
+std::string errors_of(const std::string& text) { return testing::errors_of(parse, text); }
 
 TEST(Config, EmptyObjectGivesDefaults) {
     auto result = parse("{}");

@@ -2,6 +2,7 @@
 
 #include <string>
 
+#include "config_test_support.hpp"
 #include "vvr/config/daemon.hpp"
 
 namespace vvr::config {
@@ -11,13 +12,7 @@ Result<DaemonConfig> parse(const std::string& text) {
     return parse_daemon_config(text, "vvrd.json");
 }
 
-std::string errors_of(const std::string& text) {
-    auto result = parse(text);
-    EXPECT_FALSE(result.ok()) << "expected an error for " << text;
-    if (result.ok()) return {};
-    EXPECT_EQ(result.error().kind, ErrorKind::usage);
-    return result.error().message;
-}
+std::string errors_of(const std::string& text) { return testing::errors_of(parse, text); }
 
 TEST(DaemonConfig, DefaultsAreTheDocumentedFileAndOneSyntheticSource) {
     auto empty = parse("{}");

@@ -52,6 +52,31 @@ TEST(Bricker, BoundariesAndPartialLastBrick) {
     EXPECT_EQ(bricks[1].seed_count(), 1u + 2u + 0u + 1u);
 }
 
+TEST(Bricker, SnapshotsShowTheGrowingBrickOnceItGainsFrames) {
+    Bricker bricker(3);
+    EXPECT_FALSE(bricker.snapshot().has_value());  // nothing yet
+    EXPECT_FALSE(bricker.add(field_frame(0)).has_value());
+    EXPECT_FALSE(bricker.add(field_frame(1)).has_value());
+    auto first = bricker.snapshot();
+    ASSERT_TRUE(first.has_value());
+    EXPECT_EQ(first->index, 0);
+    EXPECT_EQ(first->frame_count, 2);
+    EXPECT_TRUE(first->growing);
+    EXPECT_TRUE(first->partial);
+    EXPECT_FALSE(bricker.snapshot().has_value());  // no new frame since
+    auto complete = bricker.add(field_frame(2));
+    ASSERT_TRUE(complete.has_value());
+    EXPECT_FALSE(complete->growing);
+    EXPECT_EQ(complete->frames[1].get(), first->frames[1].get());  // shared, not copied
+    EXPECT_FALSE(bricker.snapshot().has_value());  // the next brick has no frames yet
+    EXPECT_FALSE(bricker.add(field_frame(3)).has_value());
+    auto next = bricker.snapshot();
+    ASSERT_TRUE(next.has_value());
+    EXPECT_EQ(next->index, 1);
+    EXPECT_EQ(next->first_frame, 3);
+    EXPECT_EQ(next->frame_count, 1);
+}
+
 TEST(Bricker, ExactMultipleHasNoPartialBrick) {
     Bricker bricker(5);
     int complete = 0;

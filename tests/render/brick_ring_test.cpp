@@ -138,6 +138,36 @@ TEST_F(BrickRingTest, TheNewestBrickGrowsInPlaceUploadingOnlyItsNewFrames) {
         << shrunk.error().message;
 }
 
+TEST_F(BrickRingTest, GrowingKeepsTheMacroCellsRight) {
+    // m = 12 has cells of 6 frames: brick 1 (slot 1) owns cells 2 and 3.
+    RingSettings s = settings();
+    s.bricks = 2;
+    s.frames_per_brick = 12;
+    s.span_stride = 12;
+    auto ring = BrickRing::create(kSize, s);
+    ASSERT_TRUE(ring.ok());
+    ASSERT_EQ(ring->cells().cell_t(), 6);
+    ASSERT_TRUE(ring->push(make_brick(0, 12, kSize, frame_value)).ok());
+    ASSERT_TRUE(ring->push(make_brick(1, 12, kSize, frame_value)).ok());
+    // Brick 2 takes slot 0 over from brick 0 and grows: 3, 8, then 12 frames.
+    struct Expect {
+        int count;
+        int lo0, hi0, lo1, hi1;  // cells 0 and 1; frame f has the value 10 + f
+    };
+    for (const Expect e :
+         {Expect{3, 0, 36, 0, 0}, Expect{8, 34, 39, 0, 41}, Expect{12, 34, 39, 40, 45}}) {
+        ASSERT_TRUE(ring->push(make_brick(2, 12, kSize, frame_value, e.count)).ok());
+        const MacroCells& cells = ring->cells();
+        EXPECT_EQ(cells.min(0, 0, 0), e.lo0) << e.count << " frames";
+        EXPECT_EQ(cells.max(0, 0, 0), e.hi0) << e.count << " frames";
+        EXPECT_EQ(cells.min(0, 0, 1), e.lo1) << e.count << " frames";
+        EXPECT_EQ(cells.max(0, 0, 1), e.hi1) << e.count << " frames";
+        // Brick 1's cells are untouched.
+        EXPECT_EQ(cells.min(0, 0, 2), 22);
+        EXPECT_EQ(cells.max(0, 0, 3), 33);
+    }
+}
+
 TEST_F(BrickRingTest, ChangingTheFieldUploadsTheResidentBricksAgain) {
     auto ring = BrickRing::create(kSize, settings());
     ASSERT_TRUE(ring.ok());

@@ -103,6 +103,12 @@ TEST(Camera, DefaultViewPutsTheNewestFrameOnTheRightUnmirrored) {
     const Camera box_cam = orbit_camera(config::CameraSettings{}, box, 4.0f / 3.0f);
     EXPECT_LT(project(box_cam, c_to_p(box, {0.0f, 0.5f, 0.0f})).x,
               project(box_cam, c_to_p(box, {1.0f, 0.5f, 0.0f})).x);
+    // ... seen three quarters on: the time axis runs from the newest face on
+    // the right to the oldest on the left, and the newest face is the nearer.
+    const glm::vec3 newest_face = c_to_p(box, {0.5f, 0.5f, 0.0f});
+    const glm::vec3 oldest_face = c_to_p(box, {0.5f, 0.5f, 1.0f});
+    EXPECT_GT(project(box_cam, newest_face).x, project(box_cam, oldest_face).x + 0.3f);
+    EXPECT_LT(glm::length(newest_face - box_cam.eye), glm::length(oldest_face - box_cam.eye));
 }
 
 TEST(Camera, TopViewShowsTheApexUp) {

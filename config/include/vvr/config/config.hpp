@@ -2,6 +2,7 @@
 
 // Loading config/vvr.json-style files into VvrConfig (settings.hpp).
 
+#include <functional>
 #include <string>
 #include <string_view>
 
@@ -28,6 +29,14 @@ void read_input_settings(ObjectReader& reader, InputSettings& out);
 void read_input_fields(ObjectReader& reader, InputSettings& out);
 void read_pipeline_settings(ObjectReader& reader, PipelineSettings& out);
 void read_render_settings(ObjectReader& reader, RenderSettings& out);
+
+// Parses `text` and calls `read` on its root object, then reports unknown keys; every error at
+// once, "origin: invalid config:" and one line per error (ErrorKind::usage).
+Status read_config_json(std::string_view text, std::string_view origin,
+                        const std::function<void(ObjectReader& root)>& read);
+// /input, /pipeline and /render, as in vvr.json.
+void read_common_sections(ObjectReader& root, InputSettings& input, PipelineSettings& pipeline,
+                          RenderSettings& render);
 
 // Parses JSON text with syntax errors reported as "origin:line:column: message".
 Result<nlohmann::json> parse_json_text(std::string_view text, std::string_view origin);

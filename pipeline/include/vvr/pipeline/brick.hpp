@@ -64,8 +64,9 @@ class Bricker {
     // At end of stream: the partial brick, if frames are left.
     std::optional<Brick> finish();
 
-    // The brick being filled as it is now (growing), if it has frames.
-    std::optional<Brick> snapshot() const;
+    // The brick being filled as it is now (growing), if it has frames the
+    // last snapshot did not have.
+    std::optional<Brick> snapshot();
 
   private:
     Brick take(bool partial);
@@ -73,6 +74,7 @@ class Bricker {
     int m_;
     std::int64_t next_index_ = 0;
     std::vector<FieldFramePtr> frames_;
+    std::size_t snapshot_frames_ = 0;  // frames_.size() at the last snapshot
 };
 
 }  // namespace vvr::pipeline
