@@ -41,6 +41,7 @@ add_subdirectory(shaders)
 add_subdirectory(render)
 add_subdirectory(server)
 add_subdirectory(apps/vvr)
+add_subdirectory(apps/vvrd)
 
 if(VVR_BUILD_TESTS)
     enable_testing()

@@ -24,6 +24,8 @@ packages=(
     libgl1-mesa-dri
     glslang-tools
     libturbojpeg0-dev
+    libwebsockets-dev
+    chromium
 )
 
 missing=()

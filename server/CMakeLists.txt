@@ -1,12 +1,28 @@
-# server: what the daemon adds on top of the pipeline and the renderer. It
-# wires them; they know nothing of it.
+# server: what the daemon adds on top of the pipeline and the renderer (the render thread, the
+# sources' runners, libwebsockets, the embedded viewer). It wires them; they know nothing of it.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+pkg_check_modules(LWS REQUIRED IMPORTED_TARGET libwebsockets>=4.1)
+
+# web/ (the viewer) embedded into the binary, so vvrd runs from anywhere.
+file(GLOB_RECURSE VVR_WEB_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/web/*.html
+     ${PROJECT_SOURCE_DIR}/web/*.js ${PROJECT_SOURCE_DIR}/web/*.css ${PROJECT_SOURCE_DIR}/web/*.svg)
+list(FILTER VVR_WEB_FILES EXCLUDE REGEX "/web/node_modules/")
+set(web_embedded ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp)
+add_custom_command(
+    OUTPUT ${web_embedded}
+    COMMAND ${CMAKE_COMMAND} -DDIR=${PROJECT_SOURCE_DIR}/web
+            -DPATTERNS=*.html,*.js,*.css,*.svg -DOUTPUT=${web_embedded}
+            -DHEADER=web_assets.hpp -DNAMESPACE=vvr::server::detail -DTYPE=WebFile
+            -DFUNCTION=web_files -P ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
+    DEPENDS ${VVR_WEB_FILES} ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
+    COMMENT "Embedding the web viewer"
+    VERBATIM)
 
 file(GLOB VVR_SERVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(vvr_server STATIC ${VVR_SERVER_SOURCES})
+add_library(vvr_server STATIC ${VVR_SERVER_SOURCES} ${web_embedded})
 add_library(vvr::server ALIAS vvr_server)
-target_include_directories(vvr_server PUBLIC include PRIVATE src)
+target_include_directories(vvr_server PUBLIC include PRIVATE src ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(vvr_server
-    PUBLIC vvr::config ${OpenCV_LIBS}
-    PRIVATE vvr_warnings PkgConfig::TURBOJPEG)
+    PUBLIC vvr::render vvr::pipeline vvr::config nlohmann_json::nlohmann_json ${OpenCV_LIBS}
+    PRIVATE vvr_warnings PkgConfig::TURBOJPEG PkgConfig::LWS spdlog::spdlog)

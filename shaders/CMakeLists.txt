@@ -14,9 +14,11 @@ set(embedded ${CMAKE_CURRENT_BINARY_DIR}/embedded_shaders.cpp)
 # file re-runs the configure step through CONFIGURE_DEPENDS above.
 add_custom_command(
     OUTPUT ${embedded}
-    COMMAND ${CMAKE_COMMAND} -DSHADER_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DOUTPUT=${embedded}
-            -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
-    DEPENDS ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/embed_shaders.cmake
+    COMMAND ${CMAKE_COMMAND} -DDIR=${CMAKE_CURRENT_SOURCE_DIR} -DPATTERNS=*.glsl
+            -DOUTPUT=${embedded} -DHEADER=embedded_shaders.hpp
+            -DNAMESPACE=vvr::render::detail -DTYPE=EmbeddedShaderFile
+            -DFUNCTION=embedded_shader_files -P ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
+    DEPENDS ${sources} ${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake
     COMMENT "Embedding GLSL shaders"
     VERBATIM)
 

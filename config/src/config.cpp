@@ -79,7 +79,29 @@ void read_seeds(ObjectReader r, SeedSettings& out) {
     r.finish();
 }
 
-void read_transfer_function(ObjectReader r, TransferFunctionSettings& out) {
+void read_horseshoe(ObjectReader r, HorseshoeSettings& out) {
+    r.number("r_min", out.r_min, {0.0, 1000.0, true, false});
+    r.number("r_max", out.r_max, {0.0, 1000.0, true, false});
+    r.number("y_s", out.y_s, {0.0, 1000.0});
+    if (!(out.r_max > out.r_min)) {
+        r.error("r_max", "must be greater than r_min (" + std::to_string(out.r_min) + "), got " +
+                             std::to_string(out.r_max));
+    }
+    r.finish();
+}
+
+void read_camera(ObjectReader r, CameraSettings& out) {
+    r.number("azimuth_deg", out.azimuth_deg, {-360.0, 360.0});
+    r.number("elevation_deg", out.elevation_deg, {-90.0, 90.0});
+    r.number("distance", out.distance, {0.0, 10000.0});
+    r.number("fov_deg", out.fov_deg, {1.0, 170.0});
+    r.numbers("target", out.target, {-100.0, 100.0});
+    r.finish();
+}
+
+}  // namespace
+
+void read_transfer_function_settings(ObjectReader& r, TransferFunctionSettings& out) {
     r.choice("preset", out.preset,
              {{"grey", std::string("grey")},
               {"objects", std::string("objects")},
@@ -109,28 +131,6 @@ void read_transfer_function(ObjectReader r, TransferFunctionSettings& out) {
     r.finish();
 }
 
-void read_horseshoe(ObjectReader r, HorseshoeSettings& out) {
-    r.number("r_min", out.r_min, {0.0, 1000.0, true, false});
-    r.number("r_max", out.r_max, {0.0, 1000.0, true, false});
-    r.number("y_s", out.y_s, {0.0, 1000.0});
-    if (!(out.r_max > out.r_min)) {
-        r.error("r_max", "must be greater than r_min (" + std::to_string(out.r_min) + "), got " +
-                             std::to_string(out.r_max));
-    }
-    r.finish();
-}
-
-void read_camera(ObjectReader r, CameraSettings& out) {
-    r.number("azimuth_deg", out.azimuth_deg, {-360.0, 360.0});
-    r.number("elevation_deg", out.elevation_deg, {-90.0, 90.0});
-    r.number("distance", out.distance, {0.0, 10000.0});
-    r.number("fov_deg", out.fov_deg, {1.0, 170.0});
-    r.numbers("target", out.target, {-100.0, 100.0});
-    r.finish();
-}
-
-}  // namespace
-
 void read_render_settings(ObjectReader& r, RenderSettings& out) {
     r.integer("width", out.width, {16, 8192});
     r.integer("height", out.height, {16, 8192});
@@ -141,7 +141,8 @@ void read_render_settings(ObjectReader& r, RenderSettings& out) {
               {"object", RenderField::object},
               {"flow", RenderField::flow}});
     r.number("flow_max", out.flow_max, {0.0, 1000.0, true, false});
-    read_transfer_function(r.object("transfer_function"), out.transfer_function);
+    auto tf = r.object("transfer_function");
+    read_transfer_function_settings(tf, out.transfer_function);
     r.choice(
         "span", out.span,
         {{"none", SpanMode::none}, {"static", SpanMode::fixed}, {"dynamic", SpanMode::dynamic}});

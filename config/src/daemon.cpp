@@ -8,14 +8,15 @@
 #include "vvr/config/json_reader.hpp"
 
 namespace vvr::config {
-namespace {
 
-bool valid_id(std::string_view id) {
+bool valid_source_id(std::string_view id) {
     return !id.empty() && id.size() <= 32 && std::all_of(id.begin(), id.end(), [](char c) {
         return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
                c == '_' || c == '-';
     });
 }
+
+namespace {
 
 void read_server(ObjectReader r, ServerSettings& out) {
     r.string("listen", out.listen);
@@ -24,6 +25,12 @@ void read_server(ObjectReader r, ServerSettings& out) {
     r.integer("max_clients", out.max_clients, {1, 4096});
     r.integer("max_message_bytes", out.max_message_bytes, {256, 16 << 20});
     r.string("token", out.token);
+    r.string("tls_cert", out.tls_cert);
+    r.string("tls_key", out.tls_key);
+    if (out.tls_cert.empty() != out.tls_key.empty()) {
+        r.error(out.tls_cert.empty() ? "tls_cert" : "tls_key",
+                "TLS needs both tls_cert and tls_key");
+    }
     r.finish();
 }
 
@@ -47,7 +54,7 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, std::string_view
             SourceSettings s;
             s.input_settings = config.input;
             r.string("id", s.id);
-            if (!valid_id(s.id)) {
+            if (!valid_source_id(s.id)) {
                 r.error("id", "must be 1 to 32 letters, digits, '_' or '-', got \"" + s.id + "\"");
             } else if (std::any_of(sources.begin(), sources.end(),
                                    [&](const SourceSettings& o) { return o.id == s.id; })) {
@@ -63,6 +70,19 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, std::string_view
     });
     if (!read) return read.error();
     return config;
+}
+
+bool is_loopback_address(std::string_view address) {
+    return address == "localhost" || address == "::1" || address.starts_with("127.");
+}
+
+Status check_daemon_config(const DaemonConfig& config) {
+    if (!is_loopback_address(config.server.listen) && config.server.token.empty()) {
+        return usage_error("/server/listen: \"" + config.server.listen +
+                           "\" is not a loopback address; set /server/token (or VVR_TOKEN) so "
+                           "that only holders of the token can watch");
+    }
+    return {};
 }
 
 Result<DaemonConfig> load_daemon_config_file(const std::string& path) {

@@ -50,14 +50,14 @@ const nlohmann::json& empty_object() {
 }  // namespace
 
 void ErrorList::add(std::string_view pointer, std::string_view message) {
-    lines_.push_back(std::string(pointer.empty() ? "/" : pointer) + ": " + std::string(message));
+    entries_.push_back({std::string(pointer.empty() ? "/" : pointer), std::string(message)});
 }
 
 std::string ErrorList::joined() const {
     std::string out;
-    for (const auto& line : lines_) {
+    for (const auto& e : entries_) {
         if (!out.empty()) out += '\n';
-        out += line;
+        out += e.pointer + ": " + e.message;
     }
     return out;
 }
@@ -144,9 +144,9 @@ void ObjectReader::number(std::string_view key, double& out, Range range) {
 
 void ObjectReader::number(std::string_view key, float& out, Range range) {
     double value = out;
-    const std::size_t before = errors_.lines().size();
+    const std::size_t before = errors_.size();
     number(key, value, range);
-    if (errors_.lines().size() == before) out = static_cast<float>(value);
+    if (errors_.size() == before) out = static_cast<float>(value);
 }
 
 void ObjectReader::boolean(std::string_view key, bool& out) {

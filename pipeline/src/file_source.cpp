@@ -23,6 +23,7 @@ class FileSource final : public Source {
                                                 const config::InputSettings& settings) {
         auto source = std::unique_ptr<FileSource>(new FileSource(path, settings));
         if (Status s = source->open_capture(); !s) return s.error();
+        source->info_.seekable = !is_image_sequence(path);
         // Decode one frame now: a file OpenCV "opens" may still hold no video.
         auto first = source->read_frame();
         if (!first) return first.error();
@@ -48,6 +49,28 @@ class FileSource final : public Source {
         // End of a pass while looping: start again; seq and time go on.
         if (Status s = open_capture(); !s) return s.error();
         return read_frame();
+    }
+
+    Status seek(std::int64_t position) override {
+        if (!info_.seekable) return usage_error(path_ + ": an image sequence cannot seek");
+        if (position < 0 || (info_.pass_frames && position >= *info_.pass_frames)) {
+            return usage_error(
+                path_ + ": seek to frame " + std::to_string(position) + ": outside [0, " +
+                (info_.pass_frames ? std::to_string(*info_.pass_frames) : "?") + ")");
+        }
+        pending_.reset();
+        try {
+            // FFmpeg seeks to the keyframe before and decodes up to the frame.
+            if (!capture_.set(cv::CAP_PROP_POS_FRAMES, static_cast<double>(position))) {
+                return input_error(path_ + ": cannot seek to frame " + std::to_string(position));
+            }
+        } catch (const cv::Exception& e) {
+            return input_error(path_ + ": seek to frame " + std::to_string(position) + ": " +
+                               e.what());
+        }
+        seq_ = position;
+        frames_this_pass_ = position;
+        return {};
     }
 
   private:
@@ -96,8 +119,9 @@ class FileSource final : public Source {
                 spdlog::info("{}: no frame rate in the file; using {} fps", path_, info_.fps);
             }
             const double count = capture_.get(cv::CAP_PROP_FRAME_COUNT);
-            if (!settings_.loop && std::isfinite(count) && count > 0) {
-                info_.frame_count = static_cast<std::int64_t>(count);
+            if (std::isfinite(count) && count > 0) {
+                info_.pass_frames = static_cast<std::int64_t>(count);
+                if (!settings_.loop) info_.frame_count = info_.pass_frames;
             }
             fps_known_ = true;
         }

@@ -36,6 +36,13 @@ Result<std::unique_ptr<Pipeline>> Pipeline::create(std::unique_ptr<Source> sourc
     const SourceInfo& info = source->info();
     auto preprocessor = Preprocessor::create(options.pipeline, cv::Size(info.width, info.height));
     if (!preprocessor) return preprocessor.error();
+    if (options.reference) {
+        if (options.reference->colour.size() != cv::Size(info.width, info.height)) {
+            return usage_error(info.name +
+                               ": the reference frame's size differs from the source's");
+        }
+        preprocessor->process(*options.reference);  // sets R; the frame itself is not used
+    }
     return std::unique_ptr<Pipeline>(
         new Pipeline(std::move(source), options, std::move(preprocessor).value()));
 }

@@ -23,6 +23,8 @@ class SyntheticSource final : public Source {
         info_.height = p.height;
         info_.fps = p.fps;
         if (!loop_) info_.frame_count = scene_->frame_count();
+        info_.pass_frames = scene_->frame_count();
+        info_.seekable = true;
     }
 
     const SourceInfo& info() const override { return info_; }
@@ -36,6 +38,15 @@ class SyntheticSource final : public Source {
         cv::cvtColor(frame.colour, frame.grey, cv::COLOR_BGR2GRAY);
         ++seq_;
         return std::optional<Frame>(std::move(frame));
+    }
+
+    Status seek(std::int64_t position) override {
+        if (position < 0 || position >= scene_->frame_count()) {
+            return usage_error(info_.name + ": seek to frame " + std::to_string(position) +
+                               ": outside [0, " + std::to_string(scene_->frame_count()) + ")");
+        }
+        seq_ = position;
+        return {};
     }
 
   private:
@@ -58,6 +69,10 @@ Result<std::unique_ptr<Source>> open_v4l2(std::string_view input) {
 }
 
 }  // namespace
+
+Status Source::seek(std::int64_t /*position*/) {
+    return usage_error(info().name + ": this source cannot seek");
+}
 
 Result<std::unique_ptr<Source>> open_synthetic_source(std::string_view spec,
                                                       const config::InputSettings& settings) {

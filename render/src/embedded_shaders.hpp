@@ -1,6 +1,6 @@
 #pragma once
 
-// The table that shaders/embed_shaders.cmake generates from shaders/*.glsl at build time.
+// The table that cmake/embed_files.cmake generates from shaders/*.glsl at build time.
 
 #include <span>
 #include <string_view>

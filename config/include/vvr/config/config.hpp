@@ -29,6 +29,8 @@ void read_input_settings(ObjectReader& reader, InputSettings& out);
 void read_input_fields(ObjectReader& reader, InputSettings& out);
 void read_pipeline_settings(ObjectReader& reader, PipelineSettings& out);
 void read_render_settings(ObjectReader& reader, RenderSettings& out);
+// A preset or control points (/render/transfer_function); calls finish().
+void read_transfer_function_settings(ObjectReader& reader, TransferFunctionSettings& out);
 
 // Parses `text` and calls `read` on its root object, then reports unknown keys; every error at
 // once, "origin: invalid config:" and one line per error (ErrorKind::usage).

@@ -20,6 +20,8 @@ struct ServerSettings {
     int max_clients = 32;              // WebSocket and stream clients together
     int max_message_bytes = 65536;     // largest control message accepted
     std::string token;                 // non-empty: every request must carry it
+    std::string tls_cert;              // PEM certificate and key: HTTPS and WSS (both or neither)
+    std::string tls_key;
 
     bool operator==(const ServerSettings&) const = default;
 };
@@ -58,5 +60,13 @@ inline constexpr std::size_t kMaxSources = 16;
 // As parse_config (config.hpp): every error at once, each with its JSON pointer.
 Result<DaemonConfig> parse_daemon_config(std::string_view text, std::string_view origin);
 Result<DaemonConfig> load_daemon_config_file(const std::string& path);
+
+// The checks that hold after the command line and the environment have had
+// their say: a listen address other than loopback needs a token.
+Status check_daemon_config(const DaemonConfig& config);
+
+bool is_loopback_address(std::string_view address);
+// [A-Za-z0-9_-]{1,32}
+bool valid_source_id(std::string_view id);
 
 }  // namespace vvr::config

@@ -20,13 +20,19 @@ namespace vvr::config {
 
 class ErrorList {
   public:
+    struct Entry {
+        std::string pointer;  // "/" for the root
+        std::string message;
+    };
+
     void add(std::string_view pointer, std::string_view message);
-    bool empty() const { return lines_.empty(); }
-    const std::vector<std::string>& lines() const { return lines_; }
-    std::string joined() const;  // one error per line
+    bool empty() const { return entries_.empty(); }
+    std::size_t size() const { return entries_.size(); }
+    const std::vector<Entry>& entries() const { return entries_; }
+    std::string joined() const;  // "pointer: message", one error per line
 
   private:
-    std::vector<std::string> lines_;
+    std::vector<Entry> entries_;
 };
 
 // Bounds of a numeric setting. Both ends are inclusive unless marked open.

@@ -37,6 +37,10 @@ struct PipelineOptions {
     // delivered as it grows (Brick::growing), so the newest frames show
     // before the brick is complete. 0: complete bricks only.
     double live_edge_hz = 0.0;
+    // The frame the object field's first-frame reference is taken from
+    // instead of the stream's first (a replay that starts mid-file keeps the
+    // file's own first frame as R). At the source's size.
+    FramePtr reference;
 };
 
 struct PipelineStats {

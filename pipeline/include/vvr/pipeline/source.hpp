@@ -26,6 +26,10 @@ struct SourceInfo {
     double fps = 0.0;
     std::optional<std::int64_t> frame_count;  // when known (files, scenes; not when looping)
     bool live = false;  // frames arrive at their own pace and are dropped when the pipeline lags
+    // Frames in one pass of a file or scene, when known, looping or not (the
+    // replay scrubber's range).
+    std::optional<std::int64_t> pass_frames;
+    bool seekable = false;  // seek() works
 };
 
 // Thread-compatible: one thread (the pipeline's source thread) calls next().
@@ -39,6 +43,11 @@ class Source {
     // std::nullopt at the end of the stream (a clean end, not an error).
     // An error names the source and the frame.
     virtual Result<std::optional<Frame>> next() = 0;
+
+    // Makes the next frame the one at `position` (frames from the start of a
+    // pass, in [0, pass_frames)); seq goes on from `position`. Files re-read
+    // from the nearest keyframe before it. Sources that cannot seek say so.
+    virtual Status seek(std::int64_t position);
 };
 
 Result<std::unique_ptr<Source>> open_source(std::string_view input,

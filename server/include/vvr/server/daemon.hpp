@@ -1,0 +1,64 @@
+#pragma once
+
+// vvrd's parts wired together: a SourceRunner per source, the RenderService
+// and the HttpServer (README "vvrd"). Stop order: sources, renderer, server,
+// so that nothing calls into a part that is gone.
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vvr/config/daemon.hpp"
+#include "vvr/config/result.hpp"
+#include "vvr/render/egl_context.hpp"
+#include "vvr/server/http_server.hpp"
+#include "vvr/server/render_service.hpp"
+#include "vvr/server/source_runner.hpp"
+#include "vvr/server/status.hpp"
+
+namespace vvr::server {
+
+class Daemon final : public StreamBackend {
+  public:
+    // Checks the sources' inputs (a malformed one is an error naming its key;
+    // a file or device that is missing now is retried), starts the renderer,
+    // listens, and starts the sources.
+    static Result<std::unique_ptr<Daemon>> start(const config::DaemonConfig& config,
+                                                 const render::EglOptions& egl = {});
+    ~Daemon() override;
+
+    int port() const { return http_->port(); }
+    std::string url() const;
+    void stop();
+
+    DaemonSnapshot snapshot() const;
+
+    // StreamBackend (the server's thread).
+    const std::vector<std::string>& source_ids() const override { return ids_; }
+    StreamImagePtr latest(std::size_t source) const override;
+    bool image_current(std::size_t source) const override;
+    void request_image(std::size_t source) override;
+    void watch(std::size_t source, int delta) override;
+    std::string control(std::size_t source, const ControlMessage& message) override;
+    std::string hello(std::size_t source) const override;
+    std::string source_status(std::size_t source) const override;
+    std::string api_status() const override;
+    std::string api_sources() const override;
+    std::string metrics() const override;
+
+  private:
+    explicit Daemon(const config::DaemonConfig& config);
+
+    config::DaemonConfig config_;
+    std::vector<std::string> ids_;
+    std::chrono::steady_clock::time_point started_;
+    std::unique_ptr<RenderService> render_;
+    std::vector<std::unique_ptr<SourceRunner>> runners_;
+    std::unique_ptr<HttpServer> http_;
+    std::atomic<HttpServer*> notify_{nullptr};
+    bool stopped_ = false;
+};
+
+}  // namespace vvr::server

@@ -1,0 +1,119 @@
+#pragma once
+
+// The render thread (SPEC §1 data flow, STYLE.md): one EGL context renders
+// every source's horseshoe in turn. Sources hand it bricks; it keeps each
+// source's ring up to date whether or not anyone watches, and renders only
+// for watched sources and only when something changed: a brick completed or
+// grew (the live edge), the view or the render settings changed, or a
+// snapshot was asked for. While a client drags the view it casts rays at the
+// preview scale and renders at full resolution once the view rests. Each
+// image is JPEG-encoded once and left in the source's latest-image slot;
+// on_image is called (on the render thread) after each one.
+//
+// Thread-safe, apart from construction and destruction.
+
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <opencv2/core/types.hpp>
+
+#include "vvr/config/daemon.hpp"
+#include "vvr/config/result.hpp"
+#include "vvr/pipeline/brick.hpp"
+#include "vvr/render/egl_context.hpp"
+#include "vvr/server/control.hpp"
+#include "vvr/server/rate_meter.hpp"
+#include "vvr/server/stream_image.hpp"
+
+namespace vvr::server {
+
+// What a source's ring is made for; a new one starts the ring afresh (a new
+// pipeline after a seek, another frame size).
+struct StreamShape {
+    std::uint64_t epoch = 0;
+    cv::Size frame_size;
+    int frames_per_brick = 0;
+    double fps = 0.0;
+};
+
+struct RenderStats {
+    std::uint64_t images = 0;    // rendered and encoded
+    std::uint64_t previews = 0;  // of which at the preview scale
+    std::uint64_t bricks = 0;    // pushes into the ring (complete and growing)
+    double fps = 0.0;            // images per second lately
+    double render_ms = 0.0;      // last image
+    double encode_ms = 0.0;
+    std::size_t jpeg_bytes = 0;
+    int watchers = 0;
+};
+
+// What a source's clients see of its view state.
+struct ViewState {
+    config::RenderSettings render;
+    GeometryView geometry;
+};
+
+class RenderService {
+  public:
+    using ImageCallback = std::function<void(std::size_t source)>;
+
+    // Starts the render thread and waits until its EGL context and renderer
+    // exist; their error otherwise.
+    static Result<std::unique_ptr<RenderService>> start(std::vector<std::string> source_ids,
+                                                        const config::RenderSettings& render,
+                                                        const config::StreamSettings& stream,
+                                                        const render::EglOptions& egl,
+                                                        ImageCallback on_image);
+    ~RenderService();  // stops and joins
+
+    RenderService(const RenderService&) = delete;
+    RenderService& operator=(const RenderService&) = delete;
+
+    std::string renderer() const { return renderer_; }  // GL renderer, platform
+    std::size_t source_count() const { return slots_.size(); }
+
+    // From a source's thread.
+    void begin_stream(std::size_t source, const StreamShape& shape);
+    void submit(std::size_t source, std::uint64_t epoch, pipeline::BrickPtr brick,
+                std::uint64_t dropped_frames);
+
+    // From the server.
+    void watch(std::size_t source, int delta);
+    void change_view(std::size_t source, const ViewChange& change);
+    void change_render(std::size_t source, const RenderChange& change);
+    void request_image(std::size_t source);  // renders once even if nobody watches
+    StreamImagePtr latest(std::size_t source) const;
+    // The latest image shows the current ring and view at full resolution.
+    bool image_current(std::size_t source) const;
+    ViewState view(std::size_t source) const;
+    RenderStats stats(std::size_t source) const;
+
+    void stop();
+
+  private:
+    struct Slot;
+    struct Local;
+
+    RenderService(std::vector<std::string> ids, const config::RenderSettings& render,
+                  const config::StreamSettings& stream, ImageCallback on_image);
+    void run(const render::EglOptions& egl, std::function<void(Status)> started);
+    bool has_work_locked() const;
+
+    config::StreamSettings stream_;
+    ImageCallback on_image_;
+    std::string renderer_;
+
+    mutable std::mutex mu_;
+    std::condition_variable wake_;
+    std::vector<std::unique_ptr<Slot>> slots_;  // each Slot's fields are guarded by mu_
+    bool stop_ = false;                         // guarded by mu_
+    std::thread thread_;
+};
+
+}  // namespace vvr::server

@@ -1,0 +1,108 @@
+#pragma once
+
+// One source of the daemon: opens its input, runs its pipeline and hands the
+// bricks (complete and, at the live-edge rate, growing) to the render
+// service. Files and scenes play through a PlaybackControl (pause, speed,
+// seek); a seek starts a new pipeline at the frames before the position, read
+// at once so the ring shows the window ending there, then paced. A source that
+// fails to open or fails while reading is retried with exponential backoff.
+//
+// Thread: its own; the public functions are thread-safe.
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "vvr/config/daemon.hpp"
+#include "vvr/config/result.hpp"
+#include "vvr/pipeline/pipeline.hpp"
+#include "vvr/pipeline/playback.hpp"
+#include "vvr/server/rate_meter.hpp"
+#include "vvr/server/render_service.hpp"
+
+namespace vvr::server {
+
+enum class SourceState { starting, streaming, paused, ended, reconnecting, error };
+std::string_view state_name(SourceState state);
+
+struct SourceStatus {
+    std::string id;
+    std::string input;
+    SourceState state = SourceState::starting;
+    std::string reason;  // for reconnecting and error
+    int width = 0;       // as the source delivers frames
+    int height = 0;
+    double fps = 0.0;                          // the source's nominal rate
+    double fps_in = 0.0;                       // frames per second read lately
+    std::uint64_t frames = 0;                  // read since the daemon started
+    std::uint64_t dropped = 0;                 // dropped because the pipeline lagged
+    std::uint64_t bricks = 0;                  // completed
+    std::optional<double> last_frame_unix_ms;  // ingest time of the newest frame
+    // Replay (files and scenes).
+    bool seekable = false;
+    std::optional<double> duration_s;  // of one pass
+    double position_s = 0.0;           // of the newest frame within its pass
+    bool paused = false;
+    double speed = 1.0;  // 0: as fast as possible
+};
+
+class SourceRunner {
+  public:
+    SourceRunner(std::size_t index, config::SourceSettings source,
+                 const config::PipelineSettings& pipeline, const config::StreamSettings& stream,
+                 int ring_bricks, RenderService& render);
+    ~SourceRunner();  // stops and joins
+
+    SourceRunner(const SourceRunner&) = delete;
+    SourceRunner& operator=(const SourceRunner&) = delete;
+
+    const std::string& id() const { return source_.id; }
+
+    void start();
+    void stop();
+
+    void pause();
+    void resume();
+    void set_speed(double speed);
+    // Error if the source cannot seek (a camera, an image sequence).
+    Status seek(double position_s);
+
+    SourceStatus status() const;
+
+  private:
+    void run();
+    // One pipeline over the source; returns when it ends, fails, or a seek or
+    // stop interrupts it.
+    Status run_stream(std::int64_t start_position, std::int64_t refill);
+    bool wait_or_stop(std::chrono::milliseconds delay);
+    void set_state(SourceState state, std::string reason = {});
+
+    std::size_t index_;
+    config::SourceSettings source_;
+    config::PipelineSettings pipeline_;
+    config::StreamSettings stream_;
+    int ring_bricks_;  // k: a seek refills k bricks' worth of frames
+    RenderService& render_;
+    std::shared_ptr<pipeline::PlaybackControl> control_;
+    pipeline::FramePtr reference_;  // the first frame of the input, for the object field
+
+    mutable std::mutex mu_;
+    std::condition_variable wake_;
+    bool stop_ = false;                           // guarded by mu_
+    std::optional<std::int64_t> seek_frame_;      // guarded by mu_
+    SourceStatus status_;                         // guarded by mu_
+    std::uint64_t epoch_ = 0;                     // guarded by mu_
+    std::uint64_t frames_before_ = 0;             // guarded by mu_: of earlier pipelines
+    std::uint64_t dropped_before_ = 0;            // guarded by mu_
+    pipeline::Pipeline* pipeline_now_ = nullptr;  // guarded by mu_
+    RateMeter frames_rate_;                       // guarded by mu_
+    std::uint64_t frames_seen_ = 0;               // guarded by mu_: frames_rate_'s last reading
+    std::thread thread_;
+};
+
+}  // namespace vvr::server

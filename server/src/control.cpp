@@ -1,0 +1,232 @@
+#include "vvr/server/control.hpp"
+
+#include <charconv>
+
+#include "vvr/config/config.hpp"
+#include "vvr/config/json_reader.hpp"
+
+namespace vvr::server {
+namespace {
+
+using config::ObjectReader;
+using config::Range;
+
+// Reads `key` into `out` only when the message has it.
+template <typename T, typename Read>
+void optional_field(const nlohmann::json& msg, std::string_view key, std::optional<T>& out,
+                    Read read) {
+    if (!msg.contains(key)) return;
+    T value{};
+    read(value);
+    out = value;
+}
+
+bool valid_seeds(const std::string& s) {
+    if (s == "all") return true;
+    for (std::string_view prefix : {"first:", "random:"}) {
+        if (!s.starts_with(prefix)) continue;
+        const std::string_view n = std::string_view(s).substr(prefix.size());
+        int value = 0;
+        const auto [end, ec] = std::from_chars(n.data(), n.data() + n.size(), value);
+        return ec == std::errc() && end == n.data() + n.size() && value >= 1 && value <= 1000000;
+    }
+    return false;
+}
+
+ViewChange read_view(const nlohmann::json& msg, ObjectReader& r) {
+    ViewChange v;
+    optional_field(msg, "azimuth", v.azimuth_deg, [&](float& x) {
+        r.number("azimuth", x, {-360.0, 360.0});
+    });
+    optional_field(msg, "elevation", v.elevation_deg, [&](float& x) {
+        r.number("elevation", x, {-90.0, 90.0});
+    });
+    optional_field(msg, "distance", v.distance, [&](float& x) {
+        r.number("distance", x, {0.0, 10000.0});
+    });
+    r.boolean("interactive", v.interactive);
+    return v;
+}
+
+RenderChange read_render(const nlohmann::json& msg, ObjectReader& r) {
+    using config::Layout;
+    using config::RenderField;
+    using config::SpanMode;
+    RenderChange c;
+    optional_field(msg, "layout", c.layout, [&](Layout& x) {
+        r.choice("layout", x, {{"horseshoe", Layout::horseshoe}, {"box", Layout::box}});
+    });
+    optional_field(msg, "field", c.field, [&](RenderField& x) {
+        r.choice("field", x,
+                 {{"intensity", RenderField::intensity},
+                  {"object", RenderField::object},
+                  {"flow", RenderField::flow}});
+    });
+    optional_field(msg, "transfer_function", c.transfer_function,
+                   [&](config::TransferFunctionSettings& x) {
+                       auto tf = r.object("transfer_function");
+                       read_transfer_function_settings(tf, x);
+                   });
+    optional_field(msg, "span", c.span, [&](SpanMode& x) {
+        r.choice("span", x,
+                 {{"none", SpanMode::none},
+                  {"static", SpanMode::fixed},
+                  {"dynamic", SpanMode::dynamic}});
+    });
+    optional_field(msg, "glyphs", c.glyphs, [&](bool& x) { r.boolean("glyphs", x); });
+    optional_field(msg, "glyph_scale", c.glyph_scale, [&](float& x) {
+        r.number("glyph_scale", x, {0.0, 100.0, true, false});
+    });
+    optional_field(msg, "streamline_steps", c.streamline_steps, [&](int& x) {
+        r.integer("streamline_steps", x, {0, 10000});
+    });
+    optional_field(msg, "streamline_dt", c.streamline_dt, [&](float& x) {
+        r.number("streamline_dt", x, {0.0, 100.0, true, false});
+    });
+    optional_field(msg, "seeds", c.seeds, [&](std::string& x) {
+        r.string("seeds", x);
+        if (msg["seeds"].is_string() && !valid_seeds(x)) {
+            r.error("seeds", "expected all, first:N or random:N (N >= 1), got \"" + x + "\"");
+        }
+    });
+    optional_field(msg, "vt", c.vt, [&](float& x) { r.number("vt", x, {-100.0, 100.0}); });
+    optional_field(msg, "animate", c.animate, [&](bool& x) { r.boolean("animate", x); });
+    return c;
+}
+
+PlaybackChange read_playback(const nlohmann::json& msg, ObjectReader& r) {
+    using Action = PlaybackChange::Action;
+    PlaybackChange p;
+    if (!msg.contains("action"))
+        r.error("action", "missing: expected pause, resume, seek or speed");
+    r.choice("action", p.action,
+             {{"pause", Action::pause},
+              {"resume", Action::resume},
+              {"seek", Action::seek},
+              {"speed", Action::speed}});
+    r.number("position_s", p.position_s, {0.0, 1e9});
+    r.number("speed", p.speed, {0.0, 16.0});
+    if (p.action == Action::seek && !msg.contains("position_s")) {
+        r.error("position_s", "missing: seek needs a position in seconds");
+    }
+    if (p.action == Action::speed && !msg.contains("speed")) {
+        r.error("speed", "missing: expected a speed in [0, 16] (0: as fast as possible)");
+    }
+    if (p.action == Action::speed && msg.contains("speed") && p.speed > 0.0 && p.speed < 0.05) {
+        r.error("speed", "must be 0 (as fast as possible) or at least 0.05");
+    }
+    return p;
+}
+
+}  // namespace
+
+void RenderChange::apply(config::RenderSettings& render, GeometryView& geometry) const {
+    if (layout) render.layout = *layout;
+    if (field) render.field = *field;
+    if (transfer_function) {
+        render.transfer_function = *transfer_function;
+    } else if (field && render.transfer_function.points.empty()) {
+        render.transfer_function.preset = *field == config::RenderField::intensity ? "grey"
+                                          : *field == config::RenderField::flow    ? "heat"
+                                                                                   : "objects";
+    }
+    if (span) render.span = *span;
+    if (glyphs) geometry.glyphs = *glyphs;
+    if (glyph_scale) geometry.glyph_scale = *glyph_scale;
+    if (streamline_steps) geometry.streamline_steps = *streamline_steps;
+    if (streamline_dt) geometry.streamline_dt = *streamline_dt;
+    if (seeds) geometry.seeds = *seeds;
+    if (vt) geometry.vt = *vt;
+    if (animate) geometry.animate = *animate;
+}
+
+std::variant<ControlMessage, ControlError> parse_control(std::string_view text) {
+    nlohmann::json msg = nlohmann::json::parse(text, nullptr, false);
+    if (msg.is_discarded()) return ControlError{nullptr, "/", "not valid JSON"};
+    if (!msg.is_object()) {
+        return ControlError{nullptr, "/",
+                            "expected a JSON object, got " + config::describe_json(msg)};
+    }
+    nlohmann::json id = nullptr;
+    if (auto it = msg.find("id"); it != msg.end()) {
+        if (!it->is_number() && !it->is_string()) {
+            return ControlError{nullptr, "/id",
+                                "expected a number or a string, got " + config::describe_json(*it)};
+        }
+        id = *it;
+        msg.erase("id");
+    }
+    auto type_it = msg.find("type");
+    if (type_it == msg.end() || !type_it->is_string()) {
+        return ControlError{id, "/type", "expected \"view\", \"render\" or \"playback\""};
+    }
+    const std::string type = *type_it;
+    config::ErrorList errors;
+    ObjectReader r(msg, "", errors);
+    std::string ignored;
+    r.string("type", ignored);
+    ControlMessage out{id, ViewChange{}};
+    if (type == "view") {
+        out.change = read_view(msg, r);
+    } else if (type == "render") {
+        out.change = read_render(msg, r);
+    } else if (type == "playback") {
+        out.change = read_playback(msg, r);
+    } else {
+        return ControlError{
+            id, "/type",
+            "unknown message type \"" + type + "\"; expected \"view\", \"render\" or \"playback\""};
+    }
+    r.finish();
+    if (!errors.empty()) {
+        const auto& first = errors.entries().front();
+        std::string message = first.message;
+        for (std::size_t i = 1; i < errors.entries().size(); ++i) {
+            message += "; " + errors.entries()[i].pointer + ": " + errors.entries()[i].message;
+        }
+        return ControlError{id, first.pointer, message};
+    }
+    return out;
+}
+
+std::string error_reply(const ControlError& error) {
+    nlohmann::json j = {{"type", "error"}, {"field", error.field}, {"message", error.message}};
+    if (!error.id.is_null()) j["id"] = error.id;
+    return j.dump();
+}
+
+std::string ack_reply(const nlohmann::json& id, std::string_view type) {
+    nlohmann::json j = {{"type", "ack"}, {"of", type}};
+    if (!id.is_null()) j["id"] = id;
+    return j.dump();
+}
+
+std::string_view layout_name(config::Layout layout) {
+    return layout == config::Layout::box ? "box" : "horseshoe";
+}
+
+std::string_view field_name(config::RenderField field) {
+    switch (field) {
+        case config::RenderField::intensity:
+            return "intensity";
+        case config::RenderField::flow:
+            return "flow";
+        case config::RenderField::object:
+            break;
+    }
+    return "object";
+}
+
+std::string_view span_name(config::SpanMode span) {
+    switch (span) {
+        case config::SpanMode::none:
+            return "none";
+        case config::SpanMode::dynamic:
+            return "dynamic";
+        case config::SpanMode::fixed:
+            break;
+    }
+    return "static";
+}
+
+}  // namespace vvr::server

@@ -1,0 +1,182 @@
+#include "vvr/server/daemon.hpp"
+
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+
+#include "vvr/pipeline/source.hpp"
+#include "vvr/version.hpp"
+
+namespace vvr::server {
+namespace {
+
+nlohmann::json view_json(const ViewState& v) {
+    const auto& r = v.render;
+    return {{"azimuth", r.camera.azimuth_deg},
+            {"elevation", r.camera.elevation_deg},
+            {"distance", r.camera.distance},
+            {"layout", layout_name(r.layout)},
+            {"field", field_name(r.field)},
+            {"transfer_function",
+             r.transfer_function.points.empty() ? r.transfer_function.preset : "custom"},
+            {"span", span_name(r.span)}};
+}
+
+}  // namespace
+
+Daemon::Daemon(const config::DaemonConfig& config)
+    : config_(config), started_(std::chrono::steady_clock::now()) {
+    for (const auto& s : config.sources) ids_.push_back(s.id);
+}
+
+Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config,
+                                              const render::EglOptions& egl) {
+    if (Status s = config::check_daemon_config(config); !s) return s.error();
+    // Inputs that cannot be right (a malformed spec, an unknown scene) stop
+    // the start; one that is merely absent now is retried by its runner.
+    for (std::size_t i = 0; i < config.sources.size(); ++i) {
+        const auto& src = config.sources[i];
+        auto opened = pipeline::open_source(src.input, src.input_settings);
+        if (!opened && opened.error().kind == ErrorKind::usage) {
+            return usage_error("/sources/" + std::to_string(i) +
+                               "/input: " + opened.error().message);
+        }
+        if (!opened) spdlog::warn("source {}: {} (will retry)", src.id, opened.error().message);
+    }
+    std::unique_ptr<Daemon> d(new Daemon(config));
+    Daemon* self = d.get();
+    auto render = RenderService::start(d->ids_, config.render, config.stream, egl,
+                                       [self](std::size_t source) {
+                                           if (HttpServer* h = self->notify_.load())
+                                               h->notify_image(source);
+                                       });
+    if (!render) return render.error();
+    d->render_ = std::move(render).value();
+    spdlog::info("renderer: {}", d->render_->renderer());
+    for (std::size_t i = 0; i < config.sources.size(); ++i) {
+        d->runners_.push_back(std::make_unique<SourceRunner>(i, config.sources[i], config.pipeline,
+                                                             config.stream, config.render.bricks,
+                                                             *d->render_));
+    }
+    auto http = HttpServer::start(config.server, *d);
+    if (!http) return http.error();
+    d->http_ = std::move(http).value();
+    d->notify_ = d->http_.get();
+    for (auto& r : d->runners_) r->start();
+    return d;
+}
+
+Daemon::~Daemon() { stop(); }
+
+void Daemon::stop() {
+    if (stopped_) return;
+    stopped_ = true;
+    for (auto& r : runners_) r->stop();
+    notify_ = nullptr;
+    if (render_) render_->stop();
+    if (http_) http_->stop();
+}
+
+std::string Daemon::url() const {
+    const std::string host =
+        config_.server.listen == "0.0.0.0" ? "127.0.0.1" : config_.server.listen;
+    return std::string(http_->tls() ? "https" : "http") + "://" + host + ":" +
+           std::to_string(port()) + "/";
+}
+
+DaemonSnapshot Daemon::snapshot() const {
+    DaemonSnapshot d;
+    d.version = kVersion;
+    d.uptime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
+    d.renderer = render_->renderer();
+    for (std::size_t i = 0; i < runners_.size(); ++i) {
+        d.sources.push_back({runners_[i]->status(), render_->stats(i)});
+    }
+    if (http_) d.server = http_->counters();
+    return d;
+}
+
+StreamImagePtr Daemon::latest(std::size_t source) const { return render_->latest(source); }
+bool Daemon::image_current(std::size_t source) const { return render_->image_current(source); }
+void Daemon::request_image(std::size_t source) { render_->request_image(source); }
+void Daemon::watch(std::size_t source, int delta) { render_->watch(source, delta); }
+
+std::string Daemon::control(std::size_t source, const ControlMessage& message) {
+    if (const auto* v = std::get_if<ViewChange>(&message.change)) {
+        render_->change_view(source, *v);
+        return ack_reply(message.id, "view");
+    }
+    if (const auto* r = std::get_if<RenderChange>(&message.change)) {
+        render_->change_render(source, *r);
+        return ack_reply(message.id, "render");
+    }
+    const auto& p = std::get<PlaybackChange>(message.change);
+    SourceRunner& runner = *runners_.at(source);
+    using Action = PlaybackChange::Action;
+    if (!runner.status().seekable) {
+        return error_reply({message.id, "/action",
+                            "source " + runner.id() +
+                                " is live: pause, resume, seek and speed are for files and "
+                                "synthetic scenes"});
+    }
+    switch (p.action) {
+        case Action::pause:
+            runner.pause();
+            break;
+        case Action::resume:
+            runner.resume();
+            break;
+        case Action::speed:
+            runner.set_speed(p.speed);
+            break;
+        case Action::seek:
+            if (Status s = runner.seek(p.position_s); !s) {
+                return error_reply({message.id, "/position_s", s.error().message});
+            }
+            break;
+    }
+    nlohmann::json reply = nlohmann::json::parse(ack_reply(message.id, "playback"));
+    reply["status"] = source_json({runner.status(), render_->stats(source)});
+    return reply.dump();
+}
+
+std::string Daemon::hello(std::size_t source) const {
+    nlohmann::json j = {
+        {"type", "hello"},
+        {"protocol", "vvr.v1"},
+        {"version", kVersion},
+        {"source", ids_.at(source)},
+        {"sources", ids_},
+        {"renderer", render_->renderer()},
+        {"view", view_json(render_->view(source))},
+        {"status", source_json({runners_.at(source)->status(), render_->stats(source)})}};
+    return j.dump();
+}
+
+std::string Daemon::source_status(std::size_t source) const {
+    nlohmann::json j = source_json({runners_.at(source)->status(), render_->stats(source)});
+    j["type"] = "status";
+    return j.dump();
+}
+
+std::string Daemon::api_status() const { return status_json(snapshot()).dump(2) + "\n"; }
+
+std::string Daemon::api_sources() const {
+    nlohmann::json out = nlohmann::json::array();
+    for (std::size_t i = 0; i < runners_.size(); ++i) {
+        const SourceStatus s = runners_[i]->status();
+        out.push_back(
+            {{"id", s.id},
+             {"input", s.input},
+             {"width", s.width},
+             {"height", s.height},
+             {"fps", s.fps},
+             {"seekable", s.seekable},
+             {"duration_s", s.duration_s ? nlohmann::json(*s.duration_s) : nlohmann::json(nullptr)},
+             {"view", view_json(render_->view(i))}});
+    }
+    return out.dump(2) + "\n";
+}
+
+std::string Daemon::metrics() const { return prometheus_text(snapshot()); }
+
+}  // namespace vvr::server

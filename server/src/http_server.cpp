@@ -1,0 +1,759 @@
+#include "vvr/server/http_server.hpp"
+
+#include <libwebsockets.h>
+
+#include <algorithm>
+#include <cstring>
+#include <deque>
+#include <map>
+#include <optional>
+#include <set>
+
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+
+#include "web_assets.hpp"
+
+namespace vvr::server {
+namespace {
+
+constexpr std::size_t kChunk = 64 * 1024;  // HTTP body bytes per write
+constexpr std::size_t kMaxOutbox = 64;     // queued text replies per WebSocket
+constexpr lws_usec_t kStatusPeriod = LWS_USEC_PER_SEC;
+constexpr lws_usec_t kSnapshotTimeout = 10 * LWS_USEC_PER_SEC;
+constexpr char kBoundary[] = "vvrframe";
+
+// A buffer with the LWS_PRE bytes libwebsockets writes frame headers into.
+struct Framed {
+    std::vector<unsigned char> bytes;
+    explicit Framed(std::string_view payload) : bytes(LWS_PRE + payload.size()) {
+        std::memcpy(bytes.data() + LWS_PRE, payload.data(), payload.size());
+    }
+    Framed(std::string_view head, const std::vector<std::uint8_t>& body, std::string_view tail)
+        : bytes(LWS_PRE + head.size() + body.size() + tail.size()) {
+        unsigned char* p = bytes.data() + LWS_PRE;
+        std::memcpy(p, head.data(), head.size());
+        std::memcpy(p + head.size(), body.data(), body.size());
+        std::memcpy(p + head.size() + body.size(), tail.data(), tail.size());
+    }
+    unsigned char* payload() { return bytes.data() + LWS_PRE; }
+    std::size_t size() const { return bytes.size() - LWS_PRE; }
+};
+
+// One image framed for every kind of client, built once on first use.
+struct FramedImage {
+    StreamImagePtr image;
+    Framed metadata;
+    Framed jpeg;
+    std::optional<Framed> mjpeg_part;  // built when an MJPEG client first wants it
+    explicit FramedImage(StreamImagePtr img)
+        : image(img), metadata(img->metadata), jpeg({}, img->jpeg, {}) {}
+};
+
+struct WsSession {
+    lws* wsi = nullptr;
+    std::size_t source = 0;
+    bool valid_source = true;
+    std::uint64_t sent_seq = 0;
+    std::shared_ptr<FramedImage> binary_next;  // metadata sent, image not yet
+    std::deque<std::string> outbox;
+    std::string rx;
+    bool rx_done = true;  // the last message ended; the next fragment starts a new one
+    bool rx_too_big = false;
+    bool rx_binary = false;
+};
+
+struct HttpSession {
+    enum class Kind { response, mjpeg, snapshot } kind = Kind::response;
+    // A response: status line and headers sent, body pending.
+    std::string body;
+    std::string_view body_view;  // into body, or into an embedded file
+    std::size_t offset = 0;
+    std::vector<unsigned char> buffer;
+    // MJPEG and snapshots.
+    std::size_t source = 0;
+    std::uint64_t after_seq = 0;  // a snapshot waits for an image newer than this
+    std::uint64_t sent_seq = 0;
+    bool timed_out = false;  // a snapshot that waited too long: send what there is
+    bool counted = false;    // counted as a stream client
+};
+
+std::string lower(std::string s) {
+    std::transform(s.begin(), s.end(), s.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return s;
+}
+
+std::string header(lws* wsi, lws_token_indexes token) {
+    const int n = lws_hdr_total_length(wsi, token);
+    if (n <= 0) return {};
+    std::string out(static_cast<std::size_t>(n) + 1, '\0');
+    if (lws_hdr_copy(wsi, out.data(), n + 1, token) < 0) return {};
+    out.resize(static_cast<std::size_t>(n));
+    return out;
+}
+
+std::optional<std::string> url_arg(lws* wsi, const char* name_eq) {
+    char buf[512];
+    const char* v = lws_get_urlarg_by_name(wsi, name_eq, buf, sizeof buf);
+    if (!v) return std::nullopt;
+    return std::string(v);
+}
+
+std::optional<std::string> cookie(lws* wsi, std::string_view name) {
+    const std::string all = header(wsi, WSI_TOKEN_HTTP_COOKIE);
+    std::string_view rest = all;
+    while (!rest.empty()) {
+        const auto semi = rest.find(';');
+        std::string_view item = rest.substr(0, semi);
+        rest = semi == std::string_view::npos ? std::string_view{} : rest.substr(semi + 1);
+        while (!item.empty() && item.front() == ' ') item.remove_prefix(1);
+        if (item.size() > name.size() && item.starts_with(name) && item[name.size()] == '=') {
+            return std::string(item.substr(name.size() + 1));
+        }
+    }
+    return std::nullopt;
+}
+
+}  // namespace
+
+bool token_matches(std::string_view presented, std::string_view token) {
+    if (token.empty()) return false;
+    // Time depends on the presented length only, never on where a mismatch is.
+    unsigned diff = presented.size() == token.size() ? 0u : 1u;
+    for (std::size_t i = 0; i < presented.size(); ++i) {
+        diff |= static_cast<unsigned char>(presented[i]) ^
+                static_cast<unsigned char>(token[i % token.size()]);
+    }
+    return diff == 0;
+}
+
+std::string_view mime_type(std::string_view name) {
+    auto ends = [&](std::string_view ext) { return name.ends_with(ext); };
+    if (ends(".html")) return "text/html; charset=utf-8";
+    if (ends(".js")) return "text/javascript; charset=utf-8";
+    if (ends(".css")) return "text/css; charset=utf-8";
+    if (ends(".svg")) return "image/svg+xml";
+    if (ends(".json")) return "application/json";
+    if (ends(".txt")) return "text/plain; charset=utf-8";
+    return "application/octet-stream";
+}
+
+bool unsafe_path(std::string_view path) {
+    if (path.empty() || path.front() != '/') return true;
+    if (path.find("..") != std::string_view::npos) return true;
+    if (path.find("//") != std::string_view::npos) return true;
+    return std::any_of(path.begin(), path.end(), [](char c) {
+        return c == '\\' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
+    });
+}
+
+struct HttpServer::Impl {
+    config::ServerSettings settings;
+    StreamBackend& backend;
+    lws_context* context = nullptr;
+    std::set<WsSession*> ws_sessions;
+    std::set<HttpSession*> stream_sessions;            // MJPEG and waiting snapshots
+    std::vector<std::shared_ptr<FramedImage>> framed;  // per source, the newest
+
+    std::mutex mu;
+    std::vector<bool> new_image;  // guarded by mu: per source, since the last wake
+    ServerCounters counters;      // guarded by mu
+
+    Impl(const config::ServerSettings& s, StreamBackend& b)
+        : settings(s),
+          backend(b),
+          framed(b.source_ids().size()),
+          new_image(b.source_ids().size(), false) {}
+
+    int clients() const {
+        return static_cast<int>(ws_sessions.size()) +
+               static_cast<int>(std::count_if(
+                   stream_sessions.begin(), stream_sessions.end(),
+                   [](const HttpSession* s) { return s->kind == HttpSession::Kind::mjpeg; }));
+    }
+
+    void count(auto update) {
+        std::lock_guard lock(mu);
+        update(counters);
+    }
+
+    std::optional<std::size_t> source_index(lws* wsi, bool* given) {
+        const auto arg = url_arg(wsi, "source=");
+        *given = arg.has_value();
+        if (!arg) return 0;
+        const auto& ids = backend.source_ids();
+        const auto it = std::find(ids.begin(), ids.end(), *arg);
+        if (it == ids.end()) return std::nullopt;
+        return static_cast<std::size_t>(it - ids.begin());
+    }
+
+    std::string unknown_source_message(lws* wsi) {
+        std::string known;
+        for (const auto& id : backend.source_ids()) known += (known.empty() ? "" : ", ") + id;
+        return "no source \"" + url_arg(wsi, "source=").value_or("") + "\"; sources: " + known;
+    }
+
+    // Token from the Authorization header, the token query parameter or the
+    // vvr_token cookie (set when a browser first presents the token).
+    bool authorized(lws* wsi, bool* via_query) {
+        *via_query = false;
+        if (settings.token.empty()) return true;
+        const std::string auth = header(wsi, WSI_TOKEN_HTTP_AUTHORIZATION);
+        if (lower(auth.substr(0, 7)) == "bearer " &&
+            token_matches(std::string_view(auth).substr(7), settings.token)) {
+            return true;
+        }
+        if (auto q = url_arg(wsi, "token="); q && token_matches(*q, settings.token)) {
+            *via_query = true;
+            return true;
+        }
+        if (auto c = cookie(wsi, "vvr_token"); c && token_matches(*c, settings.token)) return true;
+        return false;
+    }
+
+    std::shared_ptr<FramedImage> framed_latest(std::size_t source) {
+        StreamImagePtr img = backend.latest(source);
+        if (!img) return nullptr;
+        auto& f = framed[source];
+        if (!f || f->image->seq != img->seq) f = std::make_shared<FramedImage>(img);
+        return f;
+    }
+
+    // Sends the status line and headers, and queues the body.
+    int respond(lws* wsi, HttpSession& s, unsigned status, std::string_view type,
+                std::string_view body, const std::vector<std::string>& extra = {}) {
+        unsigned char buf[LWS_PRE + 2048];
+        unsigned char* start = buf + LWS_PRE;
+        unsigned char* p = start;
+        unsigned char* end = buf + sizeof buf - 1;
+        const std::string content_type(type);
+        if (lws_add_http_common_headers(wsi, status, content_type.c_str(), body.size(), &p, end))
+            return 1;
+        if (lws_add_http_header_by_name(
+                wsi, reinterpret_cast<const unsigned char*>("cache-control:"),
+                reinterpret_cast<const unsigned char*>("no-store"), 8, &p, end))
+            return 1;
+        for (const auto& h : extra) {
+            const auto colon = h.find(':');
+            const std::string name = lower(h.substr(0, colon + 1));
+            const std::string value = h.substr(colon + 2);
+            if (lws_add_http_header_by_name(wsi,
+                                            reinterpret_cast<const unsigned char*>(name.c_str()),
+                                            reinterpret_cast<const unsigned char*>(value.c_str()),
+                                            static_cast<int>(value.size()), &p, end))
+                return 1;
+        }
+        if (lws_finalize_write_http_header(wsi, start, &p, end)) return 1;
+        s.kind = HttpSession::Kind::response;
+        s.body_view = body;
+        s.offset = 0;
+        lws_callback_on_writable(wsi);
+        return 0;
+    }
+
+    int respond_text(lws* wsi, HttpSession& s, unsigned status, std::string text,
+                     std::string_view type = "text/plain; charset=utf-8",
+                     const std::vector<std::string>& extra = {}) {
+        s.body = std::move(text);
+        return respond(wsi, s, status, type, s.body, extra);
+    }
+
+    int respond_image(lws* wsi, HttpSession& s, const StreamImage& img) {
+        s.body.assign(img.jpeg.begin(), img.jpeg.end());
+        count([&](ServerCounters& c) { ++c.images_sent; });
+        return respond(wsi, s, HTTP_STATUS_OK, "image/jpeg", s.body);
+    }
+
+    int write_body(lws* wsi, HttpSession& s) {
+        const std::size_t n = std::min(kChunk, s.body_view.size() - s.offset);
+        s.buffer.resize(LWS_PRE + n);
+        std::memcpy(s.buffer.data() + LWS_PRE, s.body_view.data() + s.offset, n);
+        s.offset += n;
+        const bool last = s.offset == s.body_view.size();
+        if (lws_write(wsi, s.buffer.data() + LWS_PRE, n,
+                      last ? LWS_WRITE_HTTP_FINAL : LWS_WRITE_HTTP) != static_cast<int>(n))
+            return -1;
+        count([&](ServerCounters& c) { c.bytes_sent += n; });
+        if (!last) {
+            lws_callback_on_writable(wsi);
+            return 0;
+        }
+        s.body.clear();
+        s.body_view = {};
+        return lws_http_transaction_completed(wsi) ? -1 : 0;
+    }
+
+    int on_http(lws* wsi, HttpSession& s, std::string_view path) {
+        count([](ServerCounters& c) { ++c.http_requests; });
+        if (lws_hdr_total_length(wsi, WSI_TOKEN_GET_URI) <= 0) {
+            count([](ServerCounters& c) { ++c.rejected; });
+            return respond_text(wsi, s, HTTP_STATUS_METHOD_NOT_ALLOWED, "only GET is served\n",
+                                "text/plain; charset=utf-8", {"allow: GET"});
+        }
+        if (unsafe_path(path)) {
+            count([](ServerCounters& c) { ++c.rejected; });
+            return respond_text(wsi, s, HTTP_STATUS_BAD_REQUEST, "bad path\n");
+        }
+        bool via_query = false;
+        if (!authorized(wsi, &via_query)) {
+            count([](ServerCounters& c) { ++c.rejected; });
+            return respond_text(wsi, s, HTTP_STATUS_UNAUTHORIZED,
+                                "a token is required (Authorization: Bearer TOKEN, or ?token=)\n",
+                                "text/plain; charset=utf-8",
+                                {"www-authenticate: Bearer realm=\"vvr\""});
+        }
+        if (path == "/healthz") return respond_text(wsi, s, HTTP_STATUS_OK, "ok\n");
+        if (path == "/api/status")
+            return respond_text(wsi, s, HTTP_STATUS_OK, backend.api_status(), "application/json");
+        if (path == "/api/sources")
+            return respond_text(wsi, s, HTTP_STATUS_OK, backend.api_sources(), "application/json");
+        if (path == "/metrics") {
+            return respond_text(wsi, s, HTTP_STATUS_OK, backend.metrics(),
+                                "text/plain; version=0.0.4; charset=utf-8");
+        }
+        if (path == "/api/snapshot.jpg" || path == "/stream.mjpg") {
+            bool given = false;
+            const auto source = source_index(wsi, &given);
+            if (!source) {
+                count([](ServerCounters& c) { ++c.rejected; });
+                return respond_text(wsi, s, HTTP_STATUS_NOT_FOUND,
+                                    unknown_source_message(wsi) + "\n");
+            }
+            return path == "/stream.mjpg" ? start_mjpeg(wsi, s, *source)
+                                          : start_snapshot(wsi, s, *source);
+        }
+        // The viewer.
+        const std::string_view name = path == "/" ? std::string_view("index.html") : path.substr(1);
+        for (const auto& f : detail::web_files()) {
+            if (f.name != name) continue;
+            std::vector<std::string> extra;
+            if (via_query) {
+                // The page's own requests (scripts, the WebSocket) carry the token as a cookie.
+                extra.push_back("set-cookie: vvr_token=" + settings.token +
+                                "; Path=/; HttpOnly; SameSite=Strict");
+            }
+            return respond(wsi, s, HTTP_STATUS_OK, mime_type(f.name), f.text, extra);
+        }
+        return respond_text(wsi, s, HTTP_STATUS_NOT_FOUND, "not found\n");
+    }
+
+    int start_snapshot(lws* wsi, HttpSession& s, std::size_t source) {
+        if (backend.image_current(source)) {
+            if (auto img = backend.latest(source)) return respond_image(wsi, s, *img);
+        }
+        const auto img = backend.latest(source);
+        s.kind = HttpSession::Kind::snapshot;
+        s.source = source;
+        s.after_seq = img ? img->seq : 0;
+        stream_sessions.insert(&s);
+        backend.request_image(source);
+        lws_set_timer_usecs(wsi, kSnapshotTimeout);
+        return 0;
+    }
+
+    int start_mjpeg(lws* wsi, HttpSession& s, std::size_t source) {
+        if (clients() >= settings.max_clients) {
+            count([](ServerCounters& c) { ++c.rejected; });
+            return respond_text(
+                wsi, s, HTTP_STATUS_SERVICE_UNAVAILABLE,
+                "too many clients (max_clients " + std::to_string(settings.max_clients) + ")\n");
+        }
+        unsigned char buf[LWS_PRE + 1024];
+        unsigned char* start = buf + LWS_PRE;
+        unsigned char* p = start;
+        unsigned char* end = buf + sizeof buf - 1;
+        const std::string type = std::string("multipart/x-mixed-replace; boundary=") + kBoundary;
+        if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, type.c_str(),
+                                        LWS_ILLEGAL_HTTP_CONTENT_LEN, &p, end) ||
+            lws_add_http_header_by_name(
+                wsi, reinterpret_cast<const unsigned char*>("cache-control:"),
+                reinterpret_cast<const unsigned char*>("no-store"), 8, &p, end) ||
+            lws_finalize_write_http_header(wsi, start, &p, end))
+            return 1;
+        s.kind = HttpSession::Kind::mjpeg;
+        s.source = source;
+        s.counted = true;
+        stream_sessions.insert(&s);
+        backend.watch(source, +1);
+        count([](ServerCounters& c) { ++c.mjpeg_clients; });
+        lws_set_timeout(wsi, NO_PENDING_TIMEOUT, 0);
+        lws_callback_on_writable(wsi);
+        return 0;
+    }
+
+    int write_mjpeg(lws* wsi, HttpSession& s) {
+        auto f = framed_latest(s.source);
+        if (!f || f->image->seq == s.sent_seq) return 0;
+        if (s.sent_seq != 0 && f->image->seq > s.sent_seq + 1) {
+            count([&](ServerCounters& c) { c.images_skipped += f->image->seq - s.sent_seq - 1; });
+        }
+        if (!f->mjpeg_part) {
+            const std::string head = std::string("--") + kBoundary +
+                                     "\r\nContent-Type: image/jpeg\r\nContent-Length: " +
+                                     std::to_string(f->image->jpeg.size()) + "\r\n\r\n";
+            f->mjpeg_part.emplace(head, f->image->jpeg, "\r\n");
+        }
+        Framed& part = *f->mjpeg_part;
+        if (lws_write(wsi, part.payload(), part.size(), LWS_WRITE_HTTP) !=
+            static_cast<int>(part.size()))
+            return -1;
+        s.sent_seq = f->image->seq;
+        count([&](ServerCounters& c) {
+            ++c.images_sent;
+            c.bytes_sent += part.size();
+        });
+        return 0;
+    }
+
+    void end_stream(HttpSession& s) {
+        stream_sessions.erase(&s);
+        if (s.counted) {
+            backend.watch(s.source, -1);
+            count([](ServerCounters& c) { --c.mjpeg_clients; });
+            s.counted = false;
+        }
+    }
+
+    // On the service thread after notify_image(): wake the clients of sources
+    // with a new image.
+    void dispatch_images() {
+        std::vector<bool> fresh;
+        {
+            std::lock_guard lock(mu);
+            fresh = new_image;
+            std::fill(new_image.begin(), new_image.end(), false);
+        }
+        for (WsSession* ws : ws_sessions) {
+            if (ws->valid_source && fresh[ws->source]) lws_callback_on_writable(ws->wsi);
+        }
+        for (HttpSession* s : stream_sessions) {
+            if (!fresh[s->source]) continue;
+            if (s->kind == HttpSession::Kind::mjpeg) {
+                lws_callback_on_writable(lws_wsi_of(s));
+            } else if (s->kind == HttpSession::Kind::snapshot) {
+                auto img = backend.latest(s->source);
+                if (img && img->seq > s->after_seq && !img->preview)
+                    lws_callback_on_writable(lws_wsi_of(s));
+            }
+        }
+    }
+
+    // Sessions remember their connection through this map (lws owns both).
+    std::map<HttpSession*, lws*> wsi_of;
+    lws* lws_wsi_of(HttpSession* s) { return wsi_of.at(s); }
+
+    // --- WebSocket -------------------------------------------------------
+
+    void queue_text(WsSession& ws, std::string text) {
+        if (ws.outbox.size() >= kMaxOutbox) ws.outbox.pop_front();
+        ws.outbox.push_back(std::move(text));
+        lws_callback_on_writable(ws.wsi);
+    }
+
+    int ws_write_text(WsSession& ws, std::string_view text) {
+        Framed f(text);
+        if (lws_write(ws.wsi, f.payload(), f.size(), LWS_WRITE_TEXT) != static_cast<int>(f.size()))
+            return -1;
+        count([&](ServerCounters& c) { c.bytes_sent += f.size(); });
+        return 0;
+    }
+
+    int ws_writable(WsSession& ws) {
+        if (!ws.outbox.empty()) {
+            const std::string text = std::move(ws.outbox.front());
+            ws.outbox.pop_front();
+            if (ws_write_text(ws, text)) return -1;
+            if (!ws.outbox.empty() || ws.binary_next || ws.valid_source)
+                lws_callback_on_writable(ws.wsi);
+            return 0;
+        }
+        if (!ws.valid_source) {
+            lws_close_reason(ws.wsi, LWS_CLOSE_STATUS_POLICY_VIOLATION, nullptr, 0);
+            return -1;
+        }
+        if (ws.binary_next) {
+            Framed& jpeg = ws.binary_next->jpeg;
+            if (lws_write(ws.wsi, jpeg.payload(), jpeg.size(), LWS_WRITE_BINARY) !=
+                static_cast<int>(jpeg.size()))
+                return -1;
+            ws.binary_next.reset();
+            count([&](ServerCounters& c) {
+                ++c.images_sent;
+                c.bytes_sent += jpeg.size();
+            });
+            lws_callback_on_writable(ws.wsi);  // a newer image may be waiting
+            return 0;
+        }
+        auto f = framed_latest(ws.source);
+        if (!f || f->image->seq == ws.sent_seq) return 0;
+        if (ws.sent_seq != 0 && f->image->seq > ws.sent_seq + 1) {
+            count([&](ServerCounters& c) { c.images_skipped += f->image->seq - ws.sent_seq - 1; });
+        }
+        Framed& meta = f->metadata;
+        if (lws_write(ws.wsi, meta.payload(), meta.size(), LWS_WRITE_TEXT) !=
+            static_cast<int>(meta.size()))
+            return -1;
+        ws.sent_seq = f->image->seq;
+        ws.binary_next = f;
+        lws_callback_on_writable(ws.wsi);
+        return 0;
+    }
+
+    void ws_receive(WsSession& ws, const char* data, std::size_t len) {
+        if (ws.rx_done) {
+            ws.rx.clear();
+            ws.rx_too_big = false;
+            ws.rx_binary = lws_frame_is_binary(ws.wsi) != 0;
+        }
+        if (!ws.rx_too_big && !ws.rx_binary) {
+            if (ws.rx.size() + len > static_cast<std::size_t>(settings.max_message_bytes)) {
+                ws.rx_too_big = true;
+                ws.rx.clear();
+            } else {
+                ws.rx.append(data, len);
+            }
+        }
+        ws.rx_done = lws_is_final_fragment(ws.wsi) && lws_remaining_packet_payload(ws.wsi) == 0;
+        if (!ws.rx_done) return;
+        if (ws.rx_binary) {
+            queue_text(ws, error_reply({nullptr, "/",
+                                        "binary messages are not accepted; send "
+                                        "JSON text"}));
+        } else if (ws.rx_too_big) {
+            queue_text(
+                ws, error_reply({nullptr, "/",
+                                 "message exceeds " + std::to_string(settings.max_message_bytes) +
+                                     " bytes (/server/max_message_bytes)"}));
+        } else {
+            auto parsed = parse_control(ws.rx);
+            if (auto* err = std::get_if<ControlError>(&parsed)) {
+                queue_text(ws, error_reply(*err));
+            } else {
+                queue_text(ws, backend.control(ws.source, std::get<ControlMessage>(parsed)));
+            }
+        }
+        ws.rx.clear();
+    }
+};
+
+namespace {
+
+int http_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std::size_t len) {
+    auto* impl = static_cast<HttpServer::Impl*>(lws_context_user(lws_get_context(wsi)));
+    auto** slot = static_cast<HttpSession**>(user);
+    switch (reason) {
+        case LWS_CALLBACK_HTTP: {
+            if (!*slot) {
+                *slot = new HttpSession;
+                impl->wsi_of[*slot] = wsi;
+            }
+            HttpSession& s = **slot;
+            impl->end_stream(s);
+            s = HttpSession{};
+            const std::string path(static_cast<const char*>(in), len);
+            return impl->on_http(wsi, s, path);
+        }
+        case LWS_CALLBACK_HTTP_WRITEABLE: {
+            if (!*slot) return 0;
+            HttpSession& s = **slot;
+            switch (s.kind) {
+                case HttpSession::Kind::response:
+                    if (s.body_view.empty() && s.offset == 0) return 0;
+                    return impl->write_body(wsi, s);
+                case HttpSession::Kind::mjpeg:
+                    return impl->write_mjpeg(wsi, s);
+                case HttpSession::Kind::snapshot: {
+                    auto img = impl->backend.latest(s.source);
+                    const bool fresh = img && img->seq > s.after_seq && !img->preview;
+                    if (!fresh && !s.timed_out) return 0;
+                    impl->end_stream(s);
+                    lws_set_timer_usecs(wsi, LWS_SET_TIMER_USEC_CANCEL);
+                    if (img) return impl->respond_image(wsi, s, *img);
+                    return impl->respond_text(wsi, s, HTTP_STATUS_SERVICE_UNAVAILABLE,
+                                              "no image yet: the source has delivered no frames\n");
+                }
+            }
+            return 0;
+        }
+        case LWS_CALLBACK_TIMER:
+            if (*slot && (*slot)->kind == HttpSession::Kind::snapshot) {
+                (*slot)->timed_out = true;
+                lws_callback_on_writable(wsi);
+            }
+            return 0;
+        case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION:
+            // A WebSocket without the vvr.v1 subprotocol.
+            impl->count([](ServerCounters& c) { ++c.rejected; });
+            return 1;
+        case LWS_CALLBACK_EVENT_WAIT_CANCELLED:
+            impl->dispatch_images();
+            return 0;
+        case LWS_CALLBACK_HTTP_DROP_PROTOCOL:
+        case LWS_CALLBACK_CLOSED_HTTP:
+            if (*slot) {
+                impl->end_stream(**slot);
+                impl->wsi_of.erase(*slot);
+                delete *slot;
+                *slot = nullptr;
+            }
+            return 0;
+        default:
+            break;
+    }
+    return lws_callback_http_dummy(wsi, reason, user, in, len);
+}
+
+int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std::size_t len) {
+    auto* impl = static_cast<HttpServer::Impl*>(lws_context_user(lws_get_context(wsi)));
+    auto** slot = static_cast<WsSession**>(user);
+    switch (reason) {
+        case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
+            if (header(wsi, WSI_TOKEN_GET_URI) != "/ws") {
+                impl->count([](ServerCounters& c) { ++c.rejected; });
+                return 1;
+            }
+            bool via_query = false;
+            if (!impl->authorized(wsi, &via_query)) {
+                spdlog::info("WebSocket refused: no valid token");
+                impl->count([](ServerCounters& c) { ++c.rejected; });
+                return 1;
+            }
+            if (impl->clients() >= impl->settings.max_clients) {
+                spdlog::warn("WebSocket refused: {} clients (/server/max_clients)",
+                             impl->settings.max_clients);
+                impl->count([](ServerCounters& c) { ++c.rejected; });
+                return 1;
+            }
+            return 0;
+        }
+        case LWS_CALLBACK_ESTABLISHED: {
+            auto* ws = new WsSession;
+            *slot = ws;
+            ws->wsi = wsi;
+            bool given = false;
+            const auto source = impl->source_index(wsi, &given);
+            impl->ws_sessions.insert(ws);
+            impl->count([](ServerCounters& c) { ++c.ws_clients; });
+            if (!source) {
+                ws->valid_source = false;
+                impl->queue_text(
+                    *ws, error_reply({nullptr, "/source", impl->unknown_source_message(wsi)}));
+                return 0;
+            }
+            ws->source = *source;
+            impl->backend.watch(ws->source, +1);
+            impl->queue_text(*ws, impl->backend.hello(ws->source));
+            lws_set_timer_usecs(wsi, kStatusPeriod);
+            return 0;
+        }
+        case LWS_CALLBACK_SERVER_WRITEABLE:
+            return *slot ? impl->ws_writable(**slot) : 0;
+        case LWS_CALLBACK_RECEIVE:
+            if (*slot && (*slot)->valid_source)
+                impl->ws_receive(**slot, static_cast<const char*>(in), len);
+            return 0;
+        case LWS_CALLBACK_TIMER:
+            if (*slot && (*slot)->valid_source) {
+                impl->queue_text(**slot, impl->backend.source_status((*slot)->source));
+                lws_set_timer_usecs(wsi, kStatusPeriod);
+            }
+            return 0;
+        case LWS_CALLBACK_CLOSED:
+            if (*slot) {
+                WsSession* ws = *slot;
+                impl->ws_sessions.erase(ws);
+                if (ws->valid_source) impl->backend.watch(ws->source, -1);
+                impl->count([](ServerCounters& c) { --c.ws_clients; });
+                delete ws;
+                *slot = nullptr;
+            }
+            return 0;
+        default:
+            break;
+    }
+    return 0;
+}
+
+void log_lws(int level, const char* line) {
+    std::string_view text(line);
+    while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.remove_suffix(1);
+    if (level & LLL_ERR)
+        spdlog::error("libwebsockets: {}", text);
+    else
+        spdlog::warn("libwebsockets: {}", text);
+}
+
+}  // namespace
+
+Result<std::unique_ptr<HttpServer>> HttpServer::start(const config::ServerSettings& settings,
+                                                      StreamBackend& backend) {
+    std::unique_ptr<HttpServer> server(new HttpServer);
+    server->impl_ = std::make_unique<Impl>(settings, backend);
+    lws_set_log_level(LLL_ERR | LLL_WARN, log_lws);
+
+    static const lws_protocols protocols[] = {
+        {"http", http_callback, sizeof(HttpSession*), 0, 0, nullptr, 0},
+        {"vvr.v1", ws_callback, sizeof(WsSession*), 16 * 1024, 0, nullptr, 1 << 20},
+        {nullptr, nullptr, 0, 0, 0, nullptr, 0}};
+
+    lws_context_creation_info info;
+    std::memset(&info, 0, sizeof info);
+    info.port = settings.port;
+    info.iface = settings.listen.c_str();
+    info.protocols = protocols;
+    info.user = server->impl_.get();
+    info.max_http_header_data = 4096;
+    info.options = LWS_SERVER_OPTION_HTTP_HEADERS_SECURITY_BEST_PRACTICES_ENFORCE |
+                   LWS_SERVER_OPTION_VALIDATE_UTF8;
+    if (!settings.tls_cert.empty()) {
+        info.options |= LWS_SERVER_OPTION_DO_SSL_GLOBAL_INIT;
+        info.ssl_cert_filepath = settings.tls_cert.c_str();
+        info.ssl_private_key_filepath = settings.tls_key.c_str();
+        server->tls_ = true;
+    }
+    server->context_ = lws_create_context(&info);
+    if (!server->context_) {
+        return runtime_error(
+            "cannot listen on " + settings.listen + ":" + std::to_string(settings.port) +
+            " (port in use, an address not on this machine" +
+            (server->tls_ ? ", or unreadable /server/tls_cert or tls_key" : "") + ")");
+    }
+    server->impl_->context = server->context_;
+    lws_vhost* vhost = lws_get_vhost_by_name(server->context_, "default");
+    server->port_ = vhost ? lws_get_vhost_listen_port(vhost) : settings.port;
+    server->thread_ = std::thread([s = server.get()] {
+        while (!s->stop_) {
+            if (lws_service(s->context_, 0) < 0) break;
+        }
+        // Destroying the context closes every connection; their CLOSED
+        // callbacks run here, on the service thread.
+        lws_context_destroy(s->context_);
+        s->context_ = nullptr;
+    });
+    return server;
+}
+
+HttpServer::~HttpServer() { stop(); }
+
+void HttpServer::stop() {
+    if (!thread_.joinable()) return;
+    stop_ = true;
+    lws_cancel_service(context_);
+    thread_.join();
+}
+
+void HttpServer::notify_image(std::size_t source) {
+    {
+        std::lock_guard lock(impl_->mu);
+        impl_->new_image.at(source) = true;
+    }
+    if (!stop_) lws_cancel_service(context_);
+}
+
+ServerCounters HttpServer::counters() const {
+    std::lock_guard lock(impl_->mu);
+    return impl_->counters;
+}
+
+}  // namespace vvr::server

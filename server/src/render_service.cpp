@@ -1,0 +1,437 @@
+#include "vvr/server/render_service.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <future>
+#include <optional>
+
+#include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
+
+#include "vvr/render/brick_ring.hpp"
+#include "vvr/render/volume_renderer.hpp"
+#include "vvr/server/jpeg.hpp"
+
+namespace vvr::server {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// After the last interactive view change, the full-resolution image follows
+// this much later (a drag sends changes far more often).
+constexpr auto kRefineDelay = std::chrono::milliseconds(200);
+
+double unix_ms(std::chrono::system_clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(t.time_since_epoch()).count();
+}
+
+// The wall-clock time of a steady-clock instant (frames carry steady times).
+double unix_ms_of(Clock::time_point t) {
+    const auto now_steady = Clock::now();
+    const auto now_system = std::chrono::system_clock::now();
+    return unix_ms(now_system) - std::chrono::duration<double, std::milli>(now_steady - t).count();
+}
+
+nlohmann::json view_json(const ViewState& v, float effective_distance) {
+    const auto& r = v.render;
+    const auto& tf = r.transfer_function;
+    const auto& g = v.geometry;
+    return {{"azimuth", r.camera.azimuth_deg},
+            {"elevation", r.camera.elevation_deg},
+            {"distance", r.camera.distance},
+            {"effective_distance", effective_distance},
+            {"layout", layout_name(r.layout)},
+            {"field", field_name(r.field)},
+            {"transfer_function", tf.points.empty() ? tf.preset : std::string("custom")},
+            {"span", span_name(r.span)},
+            {"geometry",
+             {{"glyphs", g.glyphs},
+              {"glyph_scale", g.glyph_scale},
+              {"streamline_steps", g.streamline_steps},
+              {"streamline_dt", g.streamline_dt},
+              {"seeds", g.seeds},
+              {"vt", g.vt},
+              {"animate", g.animate}}}};
+}
+
+}  // namespace
+
+struct RenderService::Slot {
+    std::string id;
+    ViewState view;
+    std::uint64_t view_version = 1;
+    bool interactive = false;
+    Clock::time_point view_changed;
+    std::optional<StreamShape> shape;  // a new stream, not yet seen by the render thread
+    std::uint64_t epoch = 0;
+    std::vector<pipeline::BrickPtr> pending;
+    std::uint64_t dropped = 0;
+    int watchers = 0;
+    int requests = 0;
+    StreamImagePtr latest;
+    std::uint64_t next_seq = 1;
+    // Set by the render thread.
+    std::uint64_t ring_version = 0;  // 0: nothing to show yet
+    std::uint64_t rendered_ring_version = 0;
+    std::uint64_t rendered_view_version = 0;
+    bool rendered_preview = false;
+    RenderStats stats;
+    RateMeter images;
+
+    bool refine_due(Clock::time_point now) const {
+        return rendered_preview && !interactive_recent(now);
+    }
+    bool interactive_recent(Clock::time_point now) const {
+        return interactive && now - view_changed < kRefineDelay;
+    }
+    bool stale() const {
+        return ring_version != 0 &&
+               (ring_version != rendered_ring_version || view_version != rendered_view_version);
+    }
+};
+
+// The render thread's own part of a slot.
+struct RenderService::Local {
+    std::optional<StreamShape> shape;
+    std::optional<render::BrickRing> ring;
+};
+
+RenderService::RenderService(std::vector<std::string> ids, const config::RenderSettings& render,
+                             const config::StreamSettings& stream, ImageCallback on_image)
+    : stream_(stream), on_image_(std::move(on_image)) {
+    for (auto& id : ids) {
+        auto slot = std::make_unique<Slot>();
+        slot->id = std::move(id);
+        slot->view.render = render;
+        slots_.push_back(std::move(slot));
+    }
+}
+
+Result<std::unique_ptr<RenderService>> RenderService::start(std::vector<std::string> source_ids,
+                                                            const config::RenderSettings& render,
+                                                            const config::StreamSettings& stream,
+                                                            const render::EglOptions& egl,
+                                                            ImageCallback on_image) {
+    std::unique_ptr<RenderService> service(
+        new RenderService(std::move(source_ids), render, stream, std::move(on_image)));
+    std::promise<Status> started;
+    auto result = started.get_future();
+    service->thread_ = std::thread([svc = service.get(), egl, &started] {
+        svc->run(egl, [&](Status s) { started.set_value(s); });
+    });
+    Status s = result.get();
+    if (!s) {
+        service->thread_.join();
+        return s.error();
+    }
+    return service;
+}
+
+RenderService::~RenderService() { stop(); }
+
+void RenderService::stop() {
+    {
+        std::lock_guard lock(mu_);
+        stop_ = true;
+    }
+    wake_.notify_all();
+    if (thread_.joinable()) thread_.join();
+}
+
+void RenderService::begin_stream(std::size_t source, const StreamShape& shape) {
+    std::lock_guard lock(mu_);
+    Slot& s = *slots_.at(source);
+    s.shape = shape;
+    s.epoch = shape.epoch;
+    s.pending.clear();
+    wake_.notify_all();
+}
+
+void RenderService::submit(std::size_t source, std::uint64_t epoch, pipeline::BrickPtr brick,
+                           std::uint64_t dropped_frames) {
+    std::lock_guard lock(mu_);
+    Slot& s = *slots_.at(source);
+    if (epoch != s.epoch) return;  // from a stream that a seek has replaced
+    s.dropped = dropped_frames;
+    // A growing brick supersedes the snapshot of the same brick still waiting.
+    if (!s.pending.empty() && s.pending.back()->index == brick->index) {
+        s.pending.back() = std::move(brick);
+    } else {
+        s.pending.push_back(std::move(brick));
+    }
+    // Bricks older than the ring holds would be overwritten unseen.
+    const auto k = static_cast<std::size_t>(s.view.render.bricks);
+    if (s.pending.size() > k) s.pending.erase(s.pending.begin());
+    wake_.notify_all();
+}
+
+void RenderService::watch(std::size_t source, int delta) {
+    std::lock_guard lock(mu_);
+    Slot& s = *slots_.at(source);
+    s.watchers += delta;
+    s.stats.watchers = s.watchers;
+    wake_.notify_all();
+}
+
+void RenderService::change_view(std::size_t source, const ViewChange& change) {
+    std::lock_guard lock(mu_);
+    Slot& s = *slots_.at(source);
+    auto& cam = s.view.render.camera;
+    if (change.azimuth_deg) cam.azimuth_deg = *change.azimuth_deg;
+    if (change.elevation_deg) cam.elevation_deg = *change.elevation_deg;
+    if (change.distance) cam.distance = *change.distance;
+    s.interactive = change.interactive;
+    s.view_changed = Clock::now();
+    ++s.view_version;
+    wake_.notify_all();
+}
+
+void RenderService::change_render(std::size_t source, const RenderChange& change) {
+    std::lock_guard lock(mu_);
+    Slot& s = *slots_.at(source);
+    change.apply(s.view.render, s.view.geometry);
+    s.interactive = false;
+    ++s.view_version;
+    wake_.notify_all();
+}
+
+void RenderService::request_image(std::size_t source) {
+    std::lock_guard lock(mu_);
+    ++slots_.at(source)->requests;
+    wake_.notify_all();
+}
+
+StreamImagePtr RenderService::latest(std::size_t source) const {
+    std::lock_guard lock(mu_);
+    return slots_.at(source)->latest;
+}
+
+bool RenderService::image_current(std::size_t source) const {
+    std::lock_guard lock(mu_);
+    const Slot& s = *slots_.at(source);
+    return s.latest && !s.stale() && !s.rendered_preview && s.shape == std::nullopt &&
+           s.pending.empty();
+}
+
+ViewState RenderService::view(std::size_t source) const {
+    std::lock_guard lock(mu_);
+    return slots_.at(source)->view;
+}
+
+RenderStats RenderService::stats(std::size_t source) const {
+    std::lock_guard lock(mu_);
+    const Slot& s = *slots_.at(source);
+    RenderStats out = s.stats;
+    out.fps = s.images.rate(Clock::now());
+    return out;
+}
+
+bool RenderService::has_work_locked() const {
+    const auto now = Clock::now();
+    for (const auto& p : slots_) {
+        const Slot& s = *p;
+        if (s.shape || !s.pending.empty()) return true;
+        if (s.ring_version == 0) continue;
+        if (s.requests > 0) return true;
+        if (s.watchers > 0 && (s.stale() || s.refine_due(now))) return true;
+    }
+    return false;
+}
+
+void RenderService::run(const render::EglOptions& egl, std::function<void(Status)> started) {
+    auto context = render::EglContext::create(egl);
+    if (!context) {
+        started(context.error());
+        return;
+    }
+    auto renderer = render::VolumeRenderer::create();
+    if (!renderer) {
+        started(renderer.error());
+        return;
+    }
+    auto encoder = JpegEncoder::create();
+    if (!encoder) {
+        started(encoder.error());
+        return;
+    }
+    renderer_ = context->info().gl_renderer + " (" + context->info().platform + ")";
+    started(Status{});
+    started = nullptr;  // the promise it refers to is gone once start() returns
+
+    std::vector<Local> locals(slots_.size());
+    std::size_t next_first = 0;  // round robin: who renders first
+    for (;;) {
+        struct Job {
+            std::optional<StreamShape> shape;
+            std::vector<pipeline::BrickPtr> bricks;
+            ViewState view;
+            std::uint64_t view_version = 0;
+            std::uint64_t dropped = 0;
+            bool wanted = false;  // watched or requested
+            bool preview = false;
+        };
+        std::vector<Job> jobs(slots_.size());
+        {
+            std::unique_lock lock(mu_);
+            for (;;) {
+                if (stop_ || has_work_locked()) break;
+                // Sleep until woken, or until the next full-resolution refine.
+                std::optional<Clock::time_point> deadline;
+                for (const auto& p : slots_) {
+                    if (p->rendered_preview && p->watchers > 0) {
+                        const auto t = p->view_changed + kRefineDelay;
+                        if (!deadline || t < *deadline) deadline = t;
+                    }
+                }
+                if (deadline)
+                    wake_.wait_until(lock, *deadline);
+                else
+                    wake_.wait(lock);
+            }
+            if (stop_) break;
+            const auto now = Clock::now();
+            for (std::size_t i = 0; i < slots_.size(); ++i) {
+                Slot& s = *slots_[i];
+                Job& j = jobs[i];
+                j.shape = std::exchange(s.shape, std::nullopt);
+                j.bricks = std::exchange(s.pending, {});
+                j.view = s.view;
+                j.view_version = s.view_version;
+                j.dropped = s.dropped;
+                j.wanted = s.watchers > 0 || s.requests > 0;
+                j.preview = s.interactive_recent(now) && s.requests == 0;
+            }
+        }
+
+        for (std::size_t n = 0; n < slots_.size(); ++n) {
+            const std::size_t i = (next_first + n) % slots_.size();
+            Job& j = jobs[i];
+            Local& L = locals[i];
+            Slot& slot = *slots_[i];
+            const config::RenderSettings& rs = j.view.render;
+            bool pushed = false;
+            if (j.shape) {
+                L.shape = j.shape;
+                L.ring.reset();
+            }
+            for (const auto& brick : j.bricks) {
+                if (!L.ring && L.shape) {
+                    render::RingSettings ring;
+                    ring.bricks = rs.bricks;
+                    ring.frames_per_brick = L.shape->frames_per_brick;
+                    ring.span_stride = render::span_stride_for(
+                        ring.frames_per_brick,
+                        static_cast<int>(std::lround(rs.span_interval_s * L.shape->fps)));
+                    ring.field = rs.field;
+                    ring.flow_max = rs.flow_max;
+                    auto created = render::BrickRing::create(L.shape->frame_size, ring);
+                    if (!created) {
+                        spdlog::error("source {}: {}", slot.id, created.error().message);
+                        break;
+                    }
+                    L.ring.emplace(std::move(created).value());
+                }
+                if (!L.ring) break;
+                if (Status s = L.ring->push(brick); !s) {
+                    spdlog::error("source {}: brick {}: {}", slot.id, brick->index,
+                                  s.error().message);
+                    continue;
+                }
+                pushed = true;
+            }
+            if (L.ring && (L.ring->settings().field != rs.field ||
+                           L.ring->settings().flow_max != rs.flow_max)) {
+                if (Status s = L.ring->set_field(rs.field, rs.flow_max); !s) {
+                    spdlog::error("source {}: {}", slot.id, s.error().message);
+                }
+                pushed = true;
+            }
+            bool render_now = false;
+            {
+                std::lock_guard lock(mu_);
+                if (j.shape) slot.ring_version = 0;
+                if (pushed) {
+                    ++slot.ring_version;
+                    slot.stats.bricks += j.bricks.size();
+                }
+                const bool refine = slot.refine_due(Clock::now());
+                render_now = j.wanted && L.ring && L.ring->end_frame() > 0 &&
+                             (slot.stale() || refine || slot.requests > 0);
+            }
+            if (!render_now) continue;
+
+            const float scale = j.preview ? stream_.preview_scale : 1.0f;
+            auto image = renderer->render(*L.ring, rs, std::nullopt, scale);
+            if (!image) {
+                spdlog::error("source {}: render: {}", slot.id, image.error().message);
+                std::lock_guard lock(mu_);
+                slot.requests = 0;
+                slot.rendered_ring_version = slot.ring_version;
+                slot.rendered_view_version = j.view_version;
+                continue;
+            }
+            const auto t0 = Clock::now();
+            auto jpeg = encoder->encode(*image, stream_.jpeg_quality);
+            const double encode_ms =
+                std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+            if (!jpeg) {
+                spdlog::error("source {}: JPEG: {}", slot.id, jpeg.error().message);
+                continue;
+            }
+            const auto& resident = L.ring->resident();
+            const pipeline::Brick& newest = *resident.back();
+            const pipeline::Frame& frame = *newest.frames.back()->frame;
+            const auto& stats = renderer->last();
+            const auto& cam = renderer->camera();
+            auto out = std::make_shared<StreamImage>();
+            out->source = i;
+            out->width = image->cols;
+            out->height = image->rows;
+            out->preview = j.preview;
+            out->jpeg = std::move(jpeg).value();
+            {
+                std::lock_guard lock(mu_);
+                const auto now = Clock::now();
+                out->seq = slot.next_seq++;
+                slot.images.add(now);
+                nlohmann::json meta = {
+                    {"type", "image"},
+                    {"source", slot.id},
+                    {"seq", out->seq},
+                    {"width", out->width},
+                    {"height", out->height},
+                    {"bytes", out->jpeg.size()},
+                    {"preview", j.preview},
+                    {"frames", {L.ring->first_frame(), L.ring->end_frame()}},
+                    {"brick", newest.index},
+                    {"growing", newest.growing},
+                    {"newest_frame", frame.seq},
+                    {"media_time_s", frame.timestamp_s},
+                    {"capture_ms", unix_ms_of(frame.ingest)},
+                    {"rendered_ms", unix_ms(std::chrono::system_clock::now())},
+                    {"render_ms", stats.render_ms},
+                    {"encode_ms", encode_ms},
+                    {"fps", slot.images.rate(now)},
+                    {"dropped", j.dropped},
+                    {"view", view_json(j.view, glm::length(cam.eye - cam.target))}};
+                out->metadata = meta.dump();
+                slot.latest = out;
+                slot.requests = 0;
+                slot.rendered_ring_version = slot.ring_version;
+                slot.rendered_view_version = j.view_version;
+                slot.rendered_preview = j.preview;
+                ++slot.stats.images;
+                if (j.preview) ++slot.stats.previews;
+                slot.stats.render_ms = stats.render_ms;
+                slot.stats.encode_ms = encode_ms;
+                slot.stats.jpeg_bytes = out->jpeg.size();
+            }
+            if (on_image_) on_image_(i);
+        }
+        next_first = (next_first + 1) % slots_.size();
+    }
+    // GL objects go before the context, on this thread.
+    locals.clear();
+}
+
+}  // namespace vvr::server

@@ -1,0 +1,237 @@
+#include "vvr/server/source_runner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <spdlog/spdlog.h>
+
+namespace vvr::server {
+namespace {
+
+constexpr std::chrono::milliseconds kFirstRetry{500};
+constexpr std::chrono::milliseconds kMaxRetry{30000};
+
+double unix_ms_of(pipeline::Clock::time_point t) {
+    const auto now_steady = pipeline::Clock::now();
+    const auto now_system = std::chrono::system_clock::now();
+    return std::chrono::duration<double, std::milli>(now_system.time_since_epoch()).count() -
+           std::chrono::duration<double, std::milli>(now_steady - t).count();
+}
+
+}  // namespace
+
+std::string_view state_name(SourceState state) {
+    switch (state) {
+        case SourceState::starting:
+            return "starting";
+        case SourceState::streaming:
+            return "streaming";
+        case SourceState::paused:
+            return "paused";
+        case SourceState::ended:
+            return "ended";
+        case SourceState::reconnecting:
+            return "reconnecting";
+        case SourceState::error:
+            break;
+    }
+    return "error";
+}
+
+SourceRunner::SourceRunner(std::size_t index, config::SourceSettings source,
+                           const config::PipelineSettings& pipeline,
+                           const config::StreamSettings& stream, int ring_bricks,
+                           RenderService& render)
+    : index_(index),
+      source_(std::move(source)),
+      pipeline_(pipeline),
+      stream_(stream),
+      ring_bricks_(ring_bricks),
+      render_(render),
+      control_(std::make_shared<pipeline::PlaybackControl>(
+          source_.input_settings.pace == config::Pacing::realtime ? 1.0 : 0.0)) {
+    status_.id = source_.id;
+    status_.input = source_.input;
+    status_.speed = control_->speed();
+}
+
+SourceRunner::~SourceRunner() { stop(); }
+
+void SourceRunner::start() {
+    thread_ = std::thread([this] { run(); });
+}
+
+void SourceRunner::stop() {
+    {
+        std::lock_guard lock(mu_);
+        stop_ = true;
+        control_->cancel();
+    }
+    wake_.notify_all();
+    if (thread_.joinable()) thread_.join();
+}
+
+void SourceRunner::pause() { control_->pause(); }
+void SourceRunner::resume() { control_->resume(); }
+
+void SourceRunner::set_speed(double speed) {
+    control_->set_speed(speed);
+    std::lock_guard lock(mu_);
+    status_.speed = control_->speed();
+}
+
+Status SourceRunner::seek(double position_s) {
+    std::lock_guard lock(mu_);
+    if (!status_.seekable || status_.fps <= 0.0 || !status_.duration_s) {
+        return usage_error("source " + source_.id + " (" + source_.input +
+                           ") cannot seek: only files and synthetic scenes can");
+    }
+    const auto pass = static_cast<std::int64_t>(std::llround(*status_.duration_s * status_.fps));
+    const auto frame = std::clamp<std::int64_t>(
+        static_cast<std::int64_t>(std::floor(position_s * status_.fps)), 0, pass - 1);
+    seek_frame_ = frame;
+    control_->cancel();  // ends the running pipeline's stream; run() starts the next
+    wake_.notify_all();
+    return {};
+}
+
+SourceStatus SourceRunner::status() const {
+    std::lock_guard lock(mu_);
+    SourceStatus s = status_;
+    if (pipeline_now_) {
+        const pipeline::PipelineStats p = pipeline_now_->stats();
+        s.frames = frames_before_ + p.frames_in;
+        s.dropped = dropped_before_ + p.dropped;
+    }
+    s.fps_in = frames_rate_.rate(pipeline::Clock::now());
+    s.paused = control_->paused();
+    if (s.state == SourceState::streaming && s.paused) s.state = SourceState::paused;
+    return s;
+}
+
+void SourceRunner::set_state(SourceState state, std::string reason) {
+    status_.state = state;
+    status_.reason = std::move(reason);
+}
+
+bool SourceRunner::wait_or_stop(std::chrono::milliseconds delay) {
+    std::unique_lock lock(mu_);
+    wake_.wait_for(lock, delay, [this] { return stop_ || seek_frame_.has_value(); });
+    return !stop_;
+}
+
+void SourceRunner::run() {
+    auto retry = kFirstRetry;
+    std::int64_t start = 0;
+    std::int64_t refill = 0;
+    for (;;) {
+        {
+            std::lock_guard lock(mu_);
+            if (stop_) break;
+            if (seek_frame_) {
+                // The window that ends at the seek position: its frames at once, then play.
+                const std::int64_t ring_frames =
+                    static_cast<std::int64_t>(ring_bricks_) *
+                    pipeline::frames_per_brick(pipeline_.brick_seconds, status_.fps);
+                start = std::max<std::int64_t>(0, *seek_frame_ - (ring_frames - 1));
+                refill = *seek_frame_ - start;
+                seek_frame_.reset();
+                control_->rearm();
+            }
+        }
+        const Status s = run_stream(start, refill);
+        std::unique_lock lock(mu_);
+        if (stop_) break;
+        if (seek_frame_) continue;
+        start = 0;
+        refill = 0;
+        if (!s) {
+            spdlog::warn("source {}: {}; retrying in {} ms", source_.id, s.error().message,
+                         retry.count());
+            set_state(SourceState::reconnecting, s.error().message);
+            lock.unlock();
+            if (!wait_or_stop(retry)) break;
+            retry = std::min(retry * 2, kMaxRetry);
+            continue;
+        }
+        retry = kFirstRetry;
+        spdlog::info("source {}: end of {}", source_.id, source_.input);
+        set_state(SourceState::ended);
+        wake_.wait(lock, [this] { return stop_ || seek_frame_.has_value(); });
+    }
+}
+
+Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill) {
+    auto opened = pipeline::open_source(source_.input, source_.input_settings);
+    if (!opened) return opened.error();
+    std::unique_ptr<pipeline::Source> source = std::move(opened).value();
+    const pipeline::SourceInfo info = source->info();
+    if (info.seekable) {
+        // The object field compares with the input's own first frame, also
+        // when play starts later in the file.
+        if (!reference_ && pipeline_.object_field.reference == config::ReferenceMode::first_frame) {
+            auto first = source->next();
+            if (!first) return first.error();
+            if (first->has_value())
+                reference_ = std::make_shared<pipeline::Frame>(std::move(**first));
+        }
+        if (Status s = source->seek(start_position); !s) return s;
+        source = std::make_unique<pipeline::PlaybackSource>(std::move(source), control_, refill);
+    }
+    pipeline::PipelineOptions options;
+    options.pipeline = pipeline_;
+    // Files and scenes are paced by the playback control, without loss;
+    // cameras keep the newest frames.
+    options.pace = info.seekable ? config::Pacing::fast : source_.input_settings.pace;
+    options.live_edge_hz = stream_.live_edge_hz;
+    options.reference = reference_;
+    auto created = pipeline::Pipeline::create(std::move(source), options);
+    if (!created) return created.error();
+    pipeline::Pipeline& pipe = **created;
+
+    std::uint64_t epoch = 0;
+    {
+        std::lock_guard lock(mu_);
+        epoch = ++epoch_;
+        status_.width = info.width;
+        status_.height = info.height;
+        status_.fps = info.fps;
+        status_.seekable = info.seekable;
+        status_.duration_s.reset();
+        if (info.pass_frames && info.fps > 0.0) {
+            status_.duration_s = static_cast<double>(*info.pass_frames) / info.fps;
+        }
+        set_state(SourceState::streaming);
+        pipeline_now_ = &pipe;
+    }
+    render_.begin_stream(index_, {epoch, pipe.working_size(), pipe.frames_per_brick(), info.fps});
+    pipe.start();
+    std::uint64_t frames_counted = 0;
+    while (auto brick = pipe.next_brick()) {
+        const pipeline::PipelineStats stats = pipe.stats();
+        const pipeline::Frame& newest = *(*brick)->frames.back()->frame;
+        std::lock_guard lock(mu_);
+        render_.submit(index_, epoch, *brick, dropped_before_ + stats.dropped);
+        frames_rate_.add(pipeline::Clock::now(),
+                         static_cast<double>(stats.frames_in - frames_counted));
+        frames_counted = stats.frames_in;
+        status_.last_frame_unix_ms = unix_ms_of(newest.ingest);
+        if (!(*brick)->growing) ++status_.bricks;
+        if (info.pass_frames && info.fps > 0.0) {
+            status_.position_s = static_cast<double>(newest.seq % *info.pass_frames) / info.fps;
+        }
+        if (stop_ || seek_frame_) break;
+    }
+    pipe.stop();
+    const pipeline::PipelineStats stats = pipe.stats();
+    std::lock_guard lock(mu_);
+    pipeline_now_ = nullptr;
+    frames_before_ += stats.frames_in;
+    dropped_before_ += stats.dropped;
+    status_.frames = frames_before_;
+    status_.dropped = dropped_before_;
+    return pipe.status();
+}
+
+}  // namespace vvr::server

@@ -1,0 +1,133 @@
+#include "vvr/server/status.hpp"
+
+#include <cstdio>
+#include <functional>
+
+namespace vvr::server {
+namespace {
+
+std::string number(double v) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return buf;
+}
+
+// One metric family: HELP, TYPE and a sample per source (ids are
+// [A-Za-z0-9_-], so labels need no escaping).
+void per_source(std::string& out, const DaemonSnapshot& d, const char* name, const char* type,
+                const char* help, const std::function<double(const SourceSnapshot&)>& value) {
+    out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n";
+    for (const auto& s : d.sources) {
+        out += std::string(name) + "{source=\"" + s.source.id + "\"} " + number(value(s)) + "\n";
+    }
+}
+
+void single(std::string& out, const char* name, const char* type, const char* help, double v) {
+    out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" +
+           name + " " + number(v) + "\n";
+}
+
+}  // namespace
+
+nlohmann::json source_json(const SourceSnapshot& snap) {
+    const SourceStatus& s = snap.source;
+    const RenderStats& r = snap.render;
+    nlohmann::json j = {
+        {"id", s.id},
+        {"input", s.input},
+        {"state", state_name(s.state)},
+        {"width", s.width},
+        {"height", s.height},
+        {"fps", s.fps},
+        {"fps_in", s.fps_in},
+        {"fps_out", r.fps},
+        {"frames", s.frames},
+        {"dropped", s.dropped},
+        {"bricks", s.bricks},
+        {"images", r.images},
+        {"previews", r.previews},
+        {"render_ms", r.render_ms},
+        {"encode_ms", r.encode_ms},
+        {"jpeg_bytes", r.jpeg_bytes},
+        {"watchers", r.watchers},
+        {"last_frame_ms",
+         s.last_frame_unix_ms ? nlohmann::json(*s.last_frame_unix_ms) : nlohmann::json(nullptr)}};
+    if (!s.reason.empty()) j["reason"] = s.reason;
+    nlohmann::json playback = {{"seekable", s.seekable},
+                               {"paused", s.paused},
+                               {"speed", s.speed},
+                               {"position_s", s.position_s}};
+    playback["duration_s"] = s.duration_s ? nlohmann::json(*s.duration_s) : nlohmann::json(nullptr);
+    j["playback"] = playback;
+    return j;
+}
+
+nlohmann::json status_json(const DaemonSnapshot& d) {
+    nlohmann::json sources = nlohmann::json::array();
+    for (const auto& s : d.sources) sources.push_back(source_json(s));
+    const ServerCounters& c = d.server;
+    return {{"version", d.version},
+            {"uptime_s", d.uptime_s},
+            {"renderer", d.renderer},
+            {"server",
+             {{"http_requests", c.http_requests},
+              {"ws_clients", c.ws_clients},
+              {"mjpeg_clients", c.mjpeg_clients},
+              {"images_sent", c.images_sent},
+              {"images_skipped", c.images_skipped},
+              {"bytes_sent", c.bytes_sent},
+              {"rejected", c.rejected}}},
+            {"sources", sources}};
+}
+
+std::string prometheus_text(const DaemonSnapshot& d) {
+    std::string out;
+    out += "# HELP vvr_build_info The running version.\n# TYPE vvr_build_info gauge\n";
+    out += "vvr_build_info{version=\"" + d.version + "\"} 1\n";
+    single(out, "vvr_uptime_seconds", "gauge", "Seconds since the daemon started.", d.uptime_s);
+    using S = SourceSnapshot;
+    per_source(out, d, "vvr_source_up", "gauge",
+               "1 while the source delivers frames (or is paused).", [](const S& s) {
+                   return s.source.state == SourceState::streaming ||
+                                  s.source.state == SourceState::paused
+                              ? 1.0
+                              : 0.0;
+               });
+    per_source(out, d, "vvr_frames_total", "counter", "Frames read from the source.",
+               [](const S& s) { return static_cast<double>(s.source.frames); });
+    per_source(out, d, "vvr_frames_dropped_total", "counter",
+               "Frames dropped because the pipeline fell behind.",
+               [](const S& s) { return static_cast<double>(s.source.dropped); });
+    per_source(out, d, "vvr_bricks_total", "counter", "Bricks completed.",
+               [](const S& s) { return static_cast<double>(s.source.bricks); });
+    per_source(out, d, "vvr_images_total", "counter", "Images rendered and encoded.",
+               [](const S& s) { return static_cast<double>(s.render.images); });
+    per_source(out, d, "vvr_frames_per_second", "gauge", "Frames read per second lately.",
+               [](const S& s) { return s.source.fps_in; });
+    per_source(out, d, "vvr_images_per_second", "gauge", "Images rendered per second lately.",
+               [](const S& s) { return s.render.fps; });
+    per_source(out, d, "vvr_render_seconds", "gauge", "Render time of the last image.",
+               [](const S& s) { return s.render.render_ms / 1000.0; });
+    per_source(out, d, "vvr_watchers", "gauge", "Clients watching the source.",
+               [](const S& s) { return static_cast<double>(s.render.watchers); });
+    const ServerCounters& c = d.server;
+    single(out, "vvr_http_requests_total", "counter", "HTTP requests served.",
+           static_cast<double>(c.http_requests));
+    single(out, "vvr_websocket_clients", "gauge", "WebSocket clients connected.",
+           static_cast<double>(c.ws_clients));
+    single(out, "vvr_mjpeg_clients", "gauge", "MJPEG clients connected.",
+           static_cast<double>(c.mjpeg_clients));
+    single(out, "vvr_images_sent_total", "counter", "Images sent to clients.",
+           static_cast<double>(c.images_sent));
+    single(out, "vvr_images_skipped_total", "counter",
+           "Images a client skipped because a newer one came first.",
+           static_cast<double>(c.images_skipped));
+    single(out, "vvr_sent_bytes_total", "counter", "Bytes sent to clients.",
+           static_cast<double>(c.bytes_sent));
+    single(out, "vvr_rejected_requests_total", "counter",
+           "Requests refused (no token, bad path, too many clients).",
+           static_cast<double>(c.rejected));
+    return out;
+}
+
+}  // namespace vvr::server
