@@ -67,6 +67,10 @@ int main(int argc, char** argv) {
     app.add_option("--source", sources,
                    "[ID=]INPUT: a source instead of the configured ones (repeatable); INPUT as "
                    "for vvr (a file, synthetic:NAME, v4l2:/dev/videoN)");
+    std::optional<std::string> web_dir;
+    app.add_option("--web-dir", web_dir,
+                   "Serve the viewer from this folder instead of the built-in copy "
+                   "(/server/web_dir)");
     app.add_option("--egl", egl, "EGL platform")
         ->check(CLI::IsMember({"auto", "device", "surfaceless"}))
         ->capture_default_str();
@@ -95,6 +99,7 @@ int main(int argc, char** argv) {
     }
     if (listen) config.server.listen = *listen;
     if (port) config.server.port = *port;
+    if (web_dir) config.server.web_dir = *web_dir;
     if (!sources.empty()) {
         config.sources.clear();
         for (const auto& flag : sources) {

@@ -27,6 +27,7 @@ void read_server(ObjectReader r, ServerSettings& out) {
     r.string("token", out.token);
     r.string("tls_cert", out.tls_cert);
     r.string("tls_key", out.tls_key);
+    r.string("web_dir", out.web_dir);
     if (out.tls_cert.empty() != out.tls_key.empty()) {
         r.error(out.tls_cert.empty() ? "tls_cert" : "tls_key",
                 "TLS needs both tls_cert and tls_key");

@@ -196,9 +196,34 @@ void Pipeline::run_bricker() {
         }
         return bricks_.push(std::make_shared<const Brick>(std::move(*brick)));
     };
+    // The live edge also shows frames that stopped coming (a paused replay,
+    // a stalled camera): the wait for results ends at the next snapshot time.
+    Clock::time_point next_snapshot = Clock::now() + live_edge;
+    auto take_snapshot = [&] {
+        next_snapshot = Clock::now() + live_edge;
+        // None when the brick gained no frames (a result that came out of order).
+        auto snapshot = bricker.snapshot();
+        if (!snapshot) return true;
+        last_delivery = snapshot->done;
+        {
+            std::lock_guard lock(mu_);
+            ++growing_out_;
+        }
+        return bricks_.push(std::make_shared<const Brick>(std::move(*snapshot)));
+    };
     bool open = true;
     while (open) {
-        auto result = results_.pop();
+        std::optional<Numbered> result;
+        if (live_edge > Clock::duration::zero()) {
+            bool timed_out = false;
+            result = results_.pop_until(next_snapshot, &timed_out);
+            if (timed_out) {
+                open = take_snapshot();
+                continue;
+            }
+        } else {
+            result = results_.pop();
+        }
         if (!result) break;
         pending.emplace(result->index, std::move(result->frame));
         for (auto it = pending.begin(); it != pending.end() && it->first == next_index;
@@ -210,15 +235,7 @@ void Pipeline::run_bricker() {
         }
         if (open && live_edge > Clock::duration::zero() &&
             Clock::now() - last_delivery >= live_edge) {
-            // None when the brick gained no frames (a result that came out of order).
-            if (auto snapshot = bricker.snapshot()) {
-                last_delivery = snapshot->done;
-                {
-                    std::lock_guard lock(mu_);
-                    ++growing_out_;
-                }
-                open = bricks_.push(std::make_shared<const Brick>(std::move(*snapshot)));
-            }
+            open = take_snapshot();
         }
     }
     // Every index below the last popped job reaches here, so nothing is pending

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cstring>
 #include <deque>
+#include <filesystem>
+#include <fstream>
 #include <map>
 #include <optional>
 #include <set>
@@ -325,17 +327,40 @@ struct HttpServer::Impl {
         }
         // The viewer.
         const std::string_view name = path == "/" ? std::string_view("index.html") : path.substr(1);
-        for (const auto& f : detail::web_files()) {
-            if (f.name != name) continue;
-            std::vector<std::string> extra;
-            if (via_query) {
-                // The page's own requests (scripts, the WebSocket) carry the token as a cookie.
-                extra.push_back("set-cookie: vvr_token=" + settings.token +
-                                "; Path=/; HttpOnly; SameSite=Strict");
+        std::vector<std::string> extra;
+        if (via_query) {
+            // The page's own requests (scripts, the WebSocket) carry the token as a cookie.
+            extra.push_back("set-cookie: vvr_token=" + settings.token +
+                            "; Path=/; HttpOnly; SameSite=Strict");
+        }
+        if (!settings.web_dir.empty()) {
+            if (auto text = read_web_file(name)) {
+                return respond_text(wsi, s, HTTP_STATUS_OK, std::move(*text), mime_type(name),
+                                    extra);
             }
-            return respond(wsi, s, HTTP_STATUS_OK, mime_type(f.name), f.text, extra);
+            return respond_text(wsi, s, HTTP_STATUS_NOT_FOUND, "not found\n");
+        }
+        for (const auto& f : detail::web_files()) {
+            if (f.name == name)
+                return respond(wsi, s, HTTP_STATUS_OK, mime_type(f.name), f.text, extra);
         }
         return respond_text(wsi, s, HTTP_STATUS_NOT_FOUND, "not found\n");
+    }
+
+    // A regular file inside /server/web_dir (symbolic links may not lead out).
+    std::optional<std::string> read_web_file(std::string_view name) const {
+        namespace fs = std::filesystem;
+        std::error_code ec;
+        const fs::path root = fs::canonical(settings.web_dir, ec);
+        if (ec) return std::nullopt;
+        const fs::path file = fs::canonical(root / fs::path(name), ec);
+        if (ec || !fs::is_regular_file(file, ec)) return std::nullopt;
+        const auto rel = file.lexically_relative(root);
+        if (rel.empty() || *rel.begin() == "..") return std::nullopt;
+        std::ifstream in(file, std::ios::binary);
+        std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        if (!in && !in.eof()) return std::nullopt;
+        return text;
     }
 
     int start_snapshot(lws* wsi, HttpSession& s, std::size_t source) {
@@ -464,8 +489,7 @@ struct HttpServer::Impl {
             const std::string text = std::move(ws.outbox.front());
             ws.outbox.pop_front();
             if (ws_write_text(ws, text)) return -1;
-            if (!ws.outbox.empty() || ws.binary_next || ws.valid_source)
-                lws_callback_on_writable(ws.wsi);
+            lws_callback_on_writable(ws.wsi);  // more text, an image, or the close
             return 0;
         }
         if (!ws.valid_source) {

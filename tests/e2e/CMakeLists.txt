@@ -3,3 +3,8 @@ set(VVR_TEST_LIBS vvr::pipeline nlohmann_json::nlohmann_json)
 vvr_add_test(e2e_vvr_cli integration vvr_cli_test.cpp)
 target_compile_definitions(e2e_vvr_cli PRIVATE VVR_EXE="$<TARGET_FILE:vvr>")
 add_dependencies(e2e_vvr_cli vvr)
+
+vvr_add_test(e2e_vvrd integration vvrd_test.cpp)
+target_link_libraries(e2e_vvrd PRIVATE ${OpenCV_LIBS})
+target_compile_definitions(e2e_vvrd PRIVATE VVRD_EXE="$<TARGET_FILE:vvrd>")
+add_dependencies(e2e_vvrd vvrd)

@@ -22,6 +22,7 @@ struct ServerSettings {
     std::string token;                 // non-empty: every request must carry it
     std::string tls_cert;              // PEM certificate and key: HTTPS and WSS (both or neither)
     std::string tls_key;
+    std::string web_dir;  // serve the viewer from this folder instead of the embedded copy
 
     bool operator==(const ServerSettings&) const = default;
 };

@@ -59,6 +59,21 @@ class BoundedQueue {
         return std::move(numbered->second);
     }
 
+    // As pop(), but gives up at `deadline`: then std::nullopt with *timed_out set.
+    template <typename TimePoint>
+    std::optional<T> pop_until(TimePoint deadline, bool* timed_out) {
+        std::unique_lock lock(mu_);
+        *timed_out =
+            !not_empty_.wait_until(lock, deadline, [&] { return closed_ || !items_.empty(); });
+        if (items_.empty()) return std::nullopt;
+        ++popped_;
+        std::optional<T> out(std::move(items_.front()));
+        items_.pop_front();
+        lock.unlock();
+        not_full_.notify_one();
+        return out;
+    }
+
     // As pop(), with the item's position in dequeue order (0, 1, 2, ...
     // without gaps), so consumers on several threads can restore the order.
     std::optional<std::pair<std::uint64_t, T>> pop_numbered() {

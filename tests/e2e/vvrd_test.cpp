@@ -1,0 +1,511 @@
+// Runs vvrd as a user (or a browser, an NVR) would: a synthetic scene on a
+// free loopback port, talked to over HTTP and the vvr.v1 WebSocket.
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "daemon_process.hpp"
+#include "net_client.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using nlohmann::json;
+using vvr::test::DaemonProcess;
+using vvr::test::http_get;
+using vvr::test::WsClient;
+
+constexpr int kWidth = 480;
+constexpr int kHeight = 360;
+
+// Small images and 1 s bricks keep the tests quick; the live edge at 4 Hz.
+const char* kConfig = R"({
+  "server": {"port": 0, "max_message_bytes": 1024},
+  "stream": {"live_edge_hz": 4},
+  "sources": [{"id": "test", "input": "synthetic:left-box"}],
+  "pipeline": {"brick_seconds": 1.0},
+  "render": {"width": 480, "height": 360, "bricks": 4}
+})";
+
+cv::Mat decode(const std::string& bytes) {
+    std::vector<unsigned char> buf(bytes.begin(), bytes.end());
+    return cv::imdecode(buf, cv::IMREAD_COLOR);
+}
+
+double mean_abs_diff(const cv::Mat& a, const cv::Mat& b) {
+    cv::Mat d;
+    cv::absdiff(a, b, d);
+    const cv::Scalar m = cv::mean(d);
+    return (m[0] + m[1] + m[2]) / 3.0;
+}
+
+struct Image {
+    json meta;
+    cv::Mat pixels;
+};
+
+class Vvrd : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        dir_ = fs::temp_directory_path() /
+               (std::string("vvrd_test_") +
+                ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(dir_);
+        fs::create_directories(dir_);
+        std::ofstream(path("vvrd.json")) << kConfig;
+    }
+    void TearDown() override {
+        if (HasFailure() && daemon_)
+            std::cerr << "vvrd log (" << path("vvrd.log") << "):\n" << daemon_->log();
+        daemon_.reset();
+        fs::remove_all(dir_);
+    }
+
+    std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+    // Starts vvrd with the test config and these extra arguments; the port.
+    int start(std::vector<std::string> args = {}, std::vector<std::string> env = {}) {
+        args.insert(args.begin(), {"--config", path("vvrd.json"), "--log-level", "debug"});
+        daemon_ = std::make_unique<DaemonProcess>(VVRD_EXE, args, env, path("vvrd.log"));
+        const auto url = daemon_->wait_for_url();
+        if (!url) {
+            ADD_FAILURE() << "vvrd printed no URL";
+            return 0;
+        }
+        EXPECT_EQ(url->rfind("http://127.0.0.1:", 0), 0u) << *url;
+        return DaemonProcess::port_of(*url);
+    }
+
+    // The next text message of `type`, skipping others (status, images).
+    static std::optional<json> next_of_type(WsClient& ws, const std::string& type,
+                                            std::chrono::milliseconds timeout = 20s) {
+        const auto deadline = vvr::test::Clock::now() + timeout;
+        while (vvr::test::Clock::now() < deadline) {
+            auto m = ws.receive(std::chrono::duration_cast<std::chrono::milliseconds>(
+                deadline - vvr::test::Clock::now()));
+            if (!m) return std::nullopt;
+            if (m->binary) continue;
+            json j = json::parse(m->data);
+            if (j["type"] == type) return j;
+        }
+        return std::nullopt;
+    }
+
+    // The next image: its metadata and the JPEG message right after it.
+    static std::optional<Image> next_image(WsClient& ws, std::chrono::milliseconds timeout = 20s) {
+        auto meta = next_of_type(ws, "image", timeout);
+        if (!meta) return std::nullopt;
+        auto jpeg = ws.receive(timeout);
+        EXPECT_TRUE(jpeg && jpeg->binary) << "an image message is followed by its JPEG";
+        if (!jpeg || !jpeg->binary) return std::nullopt;
+        EXPECT_EQ(jpeg->data.size(), (*meta)["bytes"].get<std::size_t>());
+        return Image{*meta, decode(jpeg->data)};
+    }
+
+    static std::optional<Image> next_image_where(WsClient& ws, auto predicate,
+                                                 std::chrono::milliseconds timeout = 30s) {
+        const auto deadline = vvr::test::Clock::now() + timeout;
+        while (vvr::test::Clock::now() < deadline) {
+            auto img = next_image(ws, 20s);
+            if (!img) return std::nullopt;
+            if (predicate(img->meta)) return img;
+        }
+        return std::nullopt;
+    }
+
+    fs::path dir_;
+    std::unique_ptr<DaemonProcess> daemon_;
+};
+
+TEST_F(Vvrd, HelpAndVersion) {
+    DaemonProcess version(VVRD_EXE, {"--version"}, {}, path("version.log"));
+    EXPECT_EQ(version.wait_for_url(10s).value_or(""), std::string("vvrd 0.1.0"));
+    EXPECT_EQ(version.wait(10s), 0);
+    DaemonProcess help(VVRD_EXE, {"--help"}, {}, path("help.log"));
+    EXPECT_NE(help.wait_for_url(10s).value_or("").find("vvrd"), std::string::npos);
+    EXPECT_EQ(help.wait(10s), 0);
+}
+
+TEST_F(Vvrd, StreamsImagesThatDecodeToTheConfiguredSizeWithAdvancingFrames) {
+    const int port = start();
+    ASSERT_GT(port, 0);
+    auto ws = WsClient::connect(port, "/ws?source=test");
+    ASSERT_TRUE(ws);
+    auto hello = next_of_type(*ws, "hello");
+    ASSERT_TRUE(hello);
+    EXPECT_EQ((*hello)["protocol"], "vvr.v1");
+    EXPECT_EQ((*hello)["source"], "test");
+    EXPECT_EQ((*hello)["sources"], json::array({"test"}));
+
+    std::vector<Image> images;
+    while (images.size() < 6) {
+        auto img = next_image(*ws);
+        ASSERT_TRUE(img) << "image " << images.size();
+        images.push_back(std::move(*img));
+    }
+    for (std::size_t i = 0; i < images.size(); ++i) {
+        const json& m = images[i].meta;
+        ASSERT_FALSE(images[i].pixels.empty()) << "image " << i << " is not a JPEG";
+        EXPECT_EQ(images[i].pixels.cols, kWidth);
+        EXPECT_EQ(images[i].pixels.rows, kHeight);
+        EXPECT_EQ(m["source"], "test");
+        EXPECT_LE(m["capture_ms"].get<double>(), m["rendered_ms"].get<double>() + 1.0);
+        EXPECT_GE(m["render_ms"].get<double>(), 0.0);
+        if (i > 0) {
+            const json& prev = images[i - 1].meta;
+            EXPECT_GT(m["seq"].get<int>(), prev["seq"].get<int>());
+            EXPECT_GE(m["frames"][1].get<int>(), prev["frames"][1].get<int>());
+        }
+    }
+    EXPECT_GT(images.back().meta["frames"][1].get<int>(),
+              images.front().meta["frames"][1].get<int>())
+        << "the frame range advances";
+    EXPECT_GT(images.back().meta["newest_frame"].get<int>(),
+              images.front().meta["newest_frame"].get<int>());
+}
+
+TEST_F(Vvrd, ControlMessagesChangeTheNextImage) {
+    const int port = start();
+    auto ws = WsClient::connect(port, "/ws");  // no source: the first one
+    ASSERT_TRUE(ws);
+    auto first = next_image(*ws);
+    ASSERT_TRUE(first);
+    ASSERT_TRUE(ws->send_text(R"({"type":"view","azimuth":70,"elevation":50,"id":7})"));
+    auto ack = next_of_type(*ws, "ack");
+    ASSERT_TRUE(ack);
+    EXPECT_EQ((*ack)["of"], "view");
+    EXPECT_EQ((*ack)["id"], 7);
+    auto turned = next_image_where(*ws, [](const json& m) {
+        return m["view"]["azimuth"] == 70 && m["view"]["elevation"] == 50 && !m["preview"];
+    });
+    ASSERT_TRUE(turned);
+    EXPECT_GT(mean_abs_diff(first->pixels, turned->pixels), 2.0) << "the view changed the image";
+
+    ASSERT_TRUE(ws->send_text(
+        R"({"type":"render","layout":"box","transfer_function":{"preset":"grey"},"field":"intensity"})"));
+    auto box = next_image_where(*ws, [](const json& m) {
+        return m["view"]["layout"] == "box" && m["view"]["transfer_function"] == "grey";
+    });
+    ASSERT_TRUE(box);
+    EXPECT_EQ(box->meta["view"]["field"], "intensity");
+    EXPECT_GT(mean_abs_diff(turned->pixels, box->pixels), 2.0);
+
+    // A drag renders previews at a lower resolution, then the full image.
+    ASSERT_TRUE(ws->send_text(R"({"type":"view","azimuth":10,"interactive":true})"));
+    auto preview = next_image_where(*ws, [](const json& m) { return m["view"]["azimuth"] == 10; });
+    ASSERT_TRUE(preview);
+    EXPECT_TRUE(preview->meta["preview"].get<bool>());
+    EXPECT_EQ(preview->pixels.cols, kWidth);
+    auto full = next_image_where(*ws, [](const json& m) { return !m["preview"].get<bool>(); });
+    ASSERT_TRUE(full);
+    EXPECT_EQ(full->meta["view"]["azimuth"], 10);
+}
+
+TEST_F(Vvrd, BadControlMessagesGetAnErrorNamingTheFieldAndTheStreamGoesOn) {
+    const int port = start();
+    auto ws = WsClient::connect(port, "/ws?source=test");
+    ASSERT_TRUE(ws);
+    ASSERT_TRUE(next_image(*ws));
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"not json", "/"},
+        {"[1,2]", "/"},
+        {R"({"azimuth":5})", "/type"},
+        {R"({"type":"zoom"})", "/type"},
+        {R"({"type":"view","azimuth":500})", "/azimuth"},
+        {R"({"type":"view","azimuth":"left"})", "/azimuth"},
+        {R"({"type":"view","zoom":2})", "/zoom"},
+        {R"({"type":"render","layout":"cube"})", "/layout"},
+        {R"({"type":"render","transfer_function":{"points":[{"value":0.5},{"value":0.2}]}})",
+         "/transfer_function/points/1/value"},
+        {R"({"type":"render","seeds":"some"})", "/seeds"},
+        {R"({"type":"playback","action":"rewind"})", "/action"},
+        {R"({"type":"playback","action":"seek"})", "/position_s"},
+        {R"({"type":"view","id":[1]})", "/id"},
+        {R"({"type":"view","pad":")" + std::string(2000, 'x') + R"("})", "/"},
+    };
+    for (const auto& [text, field] : cases) {
+        ASSERT_TRUE(ws->send_text(text));
+        auto err = next_of_type(*ws, "error");
+        ASSERT_TRUE(err) << text;
+        EXPECT_EQ((*err)["field"], field) << text << " -> " << err->dump();
+        EXPECT_FALSE((*err)["message"].get<std::string>().empty());
+    }
+    // Still connected, still served.
+    auto after = next_image(*ws);
+    ASSERT_TRUE(after);
+    EXPECT_EQ(after->pixels.cols, kWidth);
+}
+
+TEST_F(Vvrd, RestEndpointsAnswer) {
+    const int port = start();
+    // Let a few bricks through.
+    auto ws = WsClient::connect(port, "/ws");
+    ASSERT_TRUE(ws);
+    ASSERT_TRUE(next_image_where(*ws, [](const json& m) { return m["brick"].get<int>() >= 1; }));
+
+    const auto health = http_get(port, "/healthz");
+    EXPECT_EQ(health.status, 200);
+    EXPECT_EQ(health.body, "ok\n");
+
+    const auto status = http_get(port, "/api/status");
+    ASSERT_EQ(status.status, 200);
+    EXPECT_EQ(status.header("content-type"), "application/json");
+    const json st = json::parse(status.body);
+    EXPECT_EQ(st["version"], "0.1.0");
+    EXPECT_GT(st["uptime_s"].get<double>(), 0.0);
+    EXPECT_FALSE(st["renderer"].get<std::string>().empty());
+    ASSERT_EQ(st["sources"].size(), 1u);
+    const json& s = st["sources"][0];
+    EXPECT_EQ(s["id"], "test");
+    EXPECT_EQ(s["state"], "streaming");
+    EXPECT_GT(s["frames"].get<int>(), 25);
+    EXPECT_GE(s["bricks"].get<int>(), 1);
+    EXPECT_GT(s["fps_in"].get<double>(), 5.0);
+    EXPECT_GT(s["images"].get<int>(), 0);
+    EXPECT_TRUE(s["last_frame_ms"].is_number());
+    EXPECT_EQ(s["playback"]["duration_s"], 40.0);
+
+    const auto sources = http_get(port, "/api/sources");
+    ASSERT_EQ(sources.status, 200);
+    const json src = json::parse(sources.body);
+    ASSERT_EQ(src.size(), 1u);
+    EXPECT_EQ(src[0]["id"], "test");
+    EXPECT_EQ(src[0]["width"], 384);
+
+    const auto metrics = http_get(port, "/metrics");
+    ASSERT_EQ(metrics.status, 200);
+    EXPECT_EQ(metrics.header("content-type").rfind("text/plain; version=0.0.4", 0), 0u);
+    EXPECT_NE(metrics.body.find("# TYPE vvr_frames_total counter\n"), std::string::npos);
+    const std::string sample = "vvr_frames_total{source=\"test\"} ";
+    const auto at = metrics.body.find(sample);
+    ASSERT_NE(at, std::string::npos) << metrics.body;
+    EXPECT_GT(std::atof(metrics.body.c_str() + at + sample.size()), 25.0);
+    EXPECT_NE(metrics.body.find("vvr_websocket_clients 1\n"), std::string::npos) << metrics.body;
+
+    const auto snapshot = http_get(port, "/api/snapshot.jpg?source=test");
+    ASSERT_EQ(snapshot.status, 200);
+    EXPECT_EQ(snapshot.header("content-type"), "image/jpeg");
+    const cv::Mat snap = decode(snapshot.body);
+    EXPECT_EQ(snap.cols, kWidth);
+    EXPECT_EQ(snap.rows, kHeight);
+    EXPECT_EQ(http_get(port, "/api/snapshot.jpg?source=nope").status, 404);
+
+    const auto page = http_get(port, "/");
+    ASSERT_EQ(page.status, 200);
+    EXPECT_EQ(page.header("content-type"), "text/html; charset=utf-8");
+    EXPECT_NE(page.header("content-security-policy").find("script-src 'self'"), std::string::npos);
+    EXPECT_NE(page.body.find("app.js"), std::string::npos);
+    EXPECT_EQ(http_get(port, "/app.js").header("content-type"), "text/javascript; charset=utf-8");
+    EXPECT_EQ(http_get(port, "/style.css").header("content-type"), "text/css; charset=utf-8");
+    EXPECT_EQ(http_get(port, "/no-such-page").status, 404);
+}
+
+TEST_F(Vvrd, MjpegStreamDeliversJpegParts) {
+    const int port = start();
+    auto s = vvr::test::Socket::connect(port);
+    ASSERT_TRUE(s);
+    ASSERT_TRUE(s->send_all("GET /stream.mjpg?source=test HTTP/1.1\r\nHost: x\r\n\r\n"));
+    const auto deadline = vvr::test::Clock::now() + 30s;
+    auto head = s->read_until("\r\n\r\n", deadline);
+    ASSERT_TRUE(head);
+    const auto response = vvr::test::parse_head(*head);
+    EXPECT_EQ(response.status, 200);
+    EXPECT_EQ(response.header("content-type"), "multipart/x-mixed-replace; boundary=vvrframe");
+    for (int part = 0; part < 3; ++part) {
+        auto boundary = s->read_until("--vvrframe\r\n", deadline);
+        ASSERT_TRUE(boundary) << "part " << part;
+        auto part_head = s->read_until("\r\n\r\n", deadline);
+        ASSERT_TRUE(part_head);
+        const auto h = vvr::test::parse_head("HTTP/1.1 200 OK\r\n" + *part_head);
+        EXPECT_EQ(h.header("content-type"), "image/jpeg");
+        auto body = s->read_exact(std::stoul(h.header("content-length")), deadline);
+        ASSERT_TRUE(body);
+        const cv::Mat img = decode(*body);
+        EXPECT_EQ(img.cols, kWidth) << "part " << part;
+        EXPECT_EQ(img.rows, kHeight);
+    }
+}
+
+TEST_F(Vvrd, PathsOutsideTheWebRootAreRefused) {
+    const int port = start();
+    for (const std::string target :
+         {"/../CMakeLists.txt", "/..%2fCMakeLists.txt", "/%2e%2e/%2e%2e/etc/passwd",
+          "/web/../../README.md", "//etc/passwd", "/..\\README.md", "/%2e%2e%5cREADME.md"}) {
+        const auto r = http_get(port, target);
+        EXPECT_NE(r.status, 200) << target;
+        EXPECT_GE(r.status, 400) << target;
+        EXPECT_EQ(r.body.find("cmake_minimum_required"), std::string::npos) << target;
+        EXPECT_EQ(r.body.find("root:"), std::string::npos) << target;
+    }
+    EXPECT_EQ(http_get(port, "/healthz").status, 200) << "and it still serves";
+}
+
+TEST_F(Vvrd, WithATokenEveryRequestNeedsIt) {
+    const int port = start({}, {"VVR_TOKEN=s3cret-token"});
+    ASSERT_GT(port, 0);
+    for (const std::string target : {"/", "/healthz", "/api/status", "/metrics", "/app.js",
+                                     "/api/snapshot.jpg", "/stream.mjpg"}) {
+        const auto r = http_get(port, target);
+        EXPECT_EQ(r.status, 401) << target;
+        EXPECT_NE(r.header("www-authenticate").find("Bearer"), std::string::npos) << target;
+    }
+    EXPECT_EQ(http_get(port, "/healthz", {"Authorization: Bearer wrong"}).status, 401);
+    EXPECT_EQ(http_get(port, "/healthz", {"Authorization: Bearer s3cret-toke"}).status, 401);
+    EXPECT_EQ(http_get(port, "/healthz", {"Authorization: Bearer s3cret-token"}).status, 200);
+    EXPECT_EQ(http_get(port, "/healthz?token=s3cret-token").status, 200);
+    EXPECT_EQ(http_get(port, "/healthz", {"Cookie: a=b; vvr_token=s3cret-token"}).status, 200);
+    // The page opened with ?token= leaves a cookie for its own requests.
+    const auto page = http_get(port, "/?token=s3cret-token");
+    EXPECT_EQ(page.status, 200);
+    EXPECT_NE(page.header("set-cookie").find("vvr_token=s3cret-token"), std::string::npos);
+    EXPECT_NE(page.header("set-cookie").find("HttpOnly"), std::string::npos);
+
+    int code = 0;
+    EXPECT_FALSE(WsClient::connect(port, "/ws", "vvr.v1", {}, 0, &code));
+    EXPECT_NE(code, 101);
+    EXPECT_FALSE(WsClient::connect(port, "/ws?token=nope", "vvr.v1", {}, 0, &code));
+    auto ws = WsClient::connect(port, "/ws?token=s3cret-token");
+    ASSERT_TRUE(ws);
+    EXPECT_TRUE(next_of_type(*ws, "hello"));
+    auto ws2 = WsClient::connect(port, "/ws", "vvr.v1", {"Authorization: Bearer s3cret-token"});
+    ASSERT_TRUE(ws2);
+    EXPECT_TRUE(next_of_type(*ws2, "hello"));
+}
+
+TEST_F(Vvrd, WebSocketsNeedTheProtocolAndAKnownSource) {
+    const int port = start();
+    int code = 0;
+    EXPECT_FALSE(WsClient::connect(port, "/ws", "", {}, 0, &code)) << "no subprotocol";
+    EXPECT_FALSE(WsClient::connect(port, "/ws", "chat", {}, 0, &code)) << "another subprotocol";
+    EXPECT_FALSE(WsClient::connect(port, "/elsewhere", "vvr.v1", {}, 0, &code)) << "another path";
+    auto ws = WsClient::connect(port, "/ws?source=nope");
+    ASSERT_TRUE(ws);
+    auto err = next_of_type(*ws, "error");
+    ASSERT_TRUE(err);
+    EXPECT_EQ((*err)["field"], "/source");
+    EXPECT_NE((*err)["message"].get<std::string>().find("test"), std::string::npos)
+        << "names the sources there are";
+    EXPECT_FALSE(ws->receive(5s)) << "then the server closes";
+    EXPECT_TRUE(ws->closed());
+}
+
+TEST_F(Vvrd, SigtermStopsCleanlyWithinTwoSeconds) {
+    const int port = start();
+    auto ws = WsClient::connect(port, "/ws");
+    ASSERT_TRUE(ws);
+    ASSERT_TRUE(next_image(*ws));
+    auto mjpeg = vvr::test::Socket::connect(port);
+    ASSERT_TRUE(mjpeg);
+    ASSERT_TRUE(mjpeg->send_all("GET /stream.mjpg HTTP/1.1\r\nHost: x\r\n\r\n"));
+    std::chrono::milliseconds took{};
+    const auto rc = daemon_->stop(SIGTERM, 2000ms, &took);
+    ASSERT_TRUE(rc) << "still running 2 s after SIGTERM";
+    EXPECT_EQ(*rc, 0);
+    EXPECT_LT(took.count(), 2000);
+    EXPECT_NE(daemon_->log().find("stopped in"), std::string::npos);
+    EXPECT_FALSE(ws->receive(2s));
+    EXPECT_TRUE(ws->closed()) << "the WebSocket was closed";
+}
+
+TEST_F(Vvrd, ASlowClientDoesNotSlowAnother) {
+    const int port = start();
+    auto fast = WsClient::connect(port, "/ws");
+    ASSERT_TRUE(fast);
+    ASSERT_TRUE(next_image(*fast));
+    auto count_images = [&](std::chrono::seconds span) {
+        int n = 0;
+        const auto end = vvr::test::Clock::now() + span;
+        while (vvr::test::Clock::now() < end) {
+            auto m = fast->receive(std::chrono::duration_cast<std::chrono::milliseconds>(
+                end - vvr::test::Clock::now()));
+            if (m && m->binary) ++n;
+        }
+        return n;
+    };
+    const int alone = count_images(4s);
+    // A client with a tiny receive buffer that never reads: its socket fills
+    // after the first images and stays full.
+    auto slow = WsClient::connect(port, "/ws", "vvr.v1", {}, 2048);
+    ASSERT_TRUE(slow);
+    std::this_thread::sleep_for(1s);
+    const int with_slow = count_images(4s);
+    EXPECT_GE(alone, 4) << "images in 4 s";
+    EXPECT_GE(with_slow, alone * 6 / 10)
+        << "alone " << alone << ", beside a slow client " << with_slow;
+    const json st = json::parse(http_get(port, "/api/status").body);
+    EXPECT_EQ(st["server"]["ws_clients"], 2);
+}
+
+TEST_F(Vvrd, PlaybackPausesSeeksAndResumes) {
+    const int port = start();
+    auto ws = WsClient::connect(port, "/ws");
+    ASSERT_TRUE(ws);
+    ASSERT_TRUE(next_image(*ws));
+    ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"pause"})"));
+    auto ack = next_of_type(*ws, "ack");
+    ASSERT_TRUE(ack);
+    EXPECT_EQ((*ack)["of"], "playback");
+    EXPECT_TRUE((*ack)["status"]["playback"]["paused"].get<bool>());
+    std::this_thread::sleep_for(500ms);
+    const auto frames = [&] {
+        return json::parse(http_get(port, "/api/status").body)["sources"][0]["frames"].get<int>();
+    };
+    const int paused_at = frames();
+    std::this_thread::sleep_for(1s);
+    EXPECT_EQ(frames(), paused_at) << "no frames are read while paused";
+    EXPECT_EQ(json::parse(http_get(port, "/api/status").body)["sources"][0]["state"], "paused");
+
+    // Seek while paused: the ring refills with the window that ends there.
+    ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"seek","position_s":20})"));
+    ASSERT_TRUE(next_of_type(*ws, "ack"));
+    auto seeked = next_image_where(*ws, [](const json& m) {
+        const double t = m["media_time_s"].get<double>();
+        return t > 19.0 && t < 20.5;
+    });
+    ASSERT_TRUE(seeked) << "an image of the window ending at 20 s";
+    std::this_thread::sleep_for(500ms);
+    const json st = json::parse(http_get(port, "/api/status").body)["sources"][0];
+    EXPECT_NEAR(st["playback"]["position_s"].get<double>(), 20.0, 0.5);
+
+    ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"speed","speed":2})"));
+    ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"resume"})"));
+    auto moving =
+        next_image_where(*ws, [](const json& m) { return m["media_time_s"].get<double>() > 21.0; });
+    ASSERT_TRUE(moving) << "plays on after resume";
+    const json after = json::parse(http_get(port, "/api/status").body)["sources"][0];
+    EXPECT_EQ(after["playback"]["speed"], 2.0);
+    EXPECT_EQ(after["state"], "streaming");
+}
+
+TEST_F(Vvrd, ConfigErrorsRefuseToStartAndNameTheKey) {
+    std::ofstream(path("bad.json")) << R"({"server": {"port": 70000, "colour": 1}})";
+    DaemonProcess bad(VVRD_EXE, {"--config", path("bad.json")}, {}, path("bad.log"));
+    EXPECT_EQ(bad.wait(10s), 2);
+    EXPECT_NE(bad.log().find("/server/port"), std::string::npos) << bad.log();
+    EXPECT_NE(bad.log().find("/server/colour"), std::string::npos) << bad.log();
+
+    DaemonProcess open(VVRD_EXE, {"--listen", "0.0.0.0", "--port", "0"}, {}, path("open.log"));
+    EXPECT_EQ(open.wait(10s), 2);
+    EXPECT_NE(open.log().find("/server/listen"), std::string::npos) << open.log();
+
+    DaemonProcess scene(VVRD_EXE, {"--port", "0", "--source", "synthetic:no-such-scene"}, {},
+                        path("scene.log"));
+    EXPECT_EQ(scene.wait(10s), 2);
+    EXPECT_NE(scene.log().find("/sources/0/input"), std::string::npos) << scene.log();
+
+    const int port = start();
+    DaemonProcess busy(VVRD_EXE, {"--port", std::to_string(port)}, {}, path("busy.log"));
+    EXPECT_EQ(busy.wait(20s), 1);
+    EXPECT_NE(busy.log().find("cannot listen"), std::string::npos) << busy.log();
+}
+
+}  // namespace
