@@ -1,0 +1,125 @@
+// Replay control: seeking sources, refill frames at once, pause, speed and
+// cancellation.
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <thread>
+
+#include <opencv2/core.hpp>
+
+#include "vvr/pipeline/playback.hpp"
+#include "vvr/pipeline/source.hpp"
+
+namespace {
+
+using namespace vvr::pipeline;
+using namespace std::chrono_literals;
+
+std::unique_ptr<Source> scene(bool loop = false) {
+    vvr::config::InputSettings settings;
+    settings.loop = loop;
+    auto s = open_synthetic_source("left-box", settings);
+    EXPECT_TRUE(s) << (s ? "" : s.error().message);
+    return std::move(s).value();
+}
+
+double diff(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_L1); }
+
+TEST(Seek, ASceneSeeksToTheFrameItWouldReachByReading) {
+    auto reader = scene();
+    cv::Mat at_300;
+    for (int i = 0; i <= 300; ++i) {
+        auto f = reader->next();
+        ASSERT_TRUE(f && f->has_value());
+        if (i == 300) at_300 = (*f)->colour;
+    }
+    auto seeker = scene();
+    ASSERT_TRUE(seeker->info().seekable);
+    ASSERT_EQ(seeker->info().pass_frames, 1000);
+    ASSERT_TRUE(seeker->seek(300));
+    auto f = seeker->next();
+    ASSERT_TRUE(f && f->has_value());
+    EXPECT_EQ((*f)->seq, 300);
+    EXPECT_DOUBLE_EQ((*f)->timestamp_s, 12.0);
+    EXPECT_EQ(diff((*f)->colour, at_300), 0.0);
+    EXPECT_FALSE(seeker->seek(1000)) << "past the end";
+    EXPECT_FALSE(seeker->seek(-1));
+}
+
+TEST(Seek, LoopingScenesKnowTheirPassLength) {
+    auto s = scene(true);
+    EXPECT_FALSE(s->info().frame_count);
+    EXPECT_EQ(s->info().pass_frames, 1000);
+}
+
+TEST(Playback, RefillFramesComeAtOnceThenPlayPacesAtSpeed) {
+    auto control = std::make_shared<PlaybackControl>(1.0);
+    auto src = scene();
+    ASSERT_TRUE(src->seek(100));
+    PlaybackSource playback(std::move(src), control, 50);
+    const auto t0 = Clock::now();
+    for (int i = 0; i < 50; ++i) ASSERT_TRUE(playback.next());
+    const auto refill = Clock::now() - t0;
+    // Then 11 paced frames at 25 fps: 10 frame periods = 400 ms of media time.
+    const auto t1 = Clock::now();
+    for (int i = 0; i < 11; ++i) ASSERT_TRUE(playback.next());
+    const auto paced = Clock::now() - t1;
+    EXPECT_GE(paced, 390ms);
+    EXPECT_LT(refill, 2s) << "the refill (2 s of media time) is not paced";
+
+    control->set_speed(4.0);
+    const auto t2 = Clock::now();
+    for (int i = 0; i < 11; ++i) ASSERT_TRUE(playback.next());
+    const auto fast = Clock::now() - t2;
+    EXPECT_GE(fast, 95ms) << "four times faster: 100 ms";
+    EXPECT_LT(fast, paced);
+}
+
+TEST(Playback, PauseHoldsFramesUntilResume) {
+    auto control = std::make_shared<PlaybackControl>(1.0);
+    PlaybackSource playback(scene(), control);
+    ASSERT_TRUE(playback.next());
+    control->pause();
+    std::atomic<bool> got{false};
+    std::thread reader([&] {
+        auto f = playback.next();
+        got = f && f->has_value();
+    });
+    std::this_thread::sleep_for(200ms);
+    EXPECT_FALSE(got) << "no frame while paused";
+    EXPECT_TRUE(control->paused());
+    control->resume();
+    reader.join();
+    EXPECT_TRUE(got);
+}
+
+TEST(Playback, CancelEndsAWaitingStreamAndRearmLetsItPlay) {
+    auto control = std::make_shared<PlaybackControl>(1.0);
+    PlaybackSource playback(scene(), control);
+    control->pause();
+    std::optional<bool> ended;
+    std::thread reader([&] {
+        auto f = playback.next();
+        ended = f && !f->has_value();
+    });
+    std::this_thread::sleep_for(50ms);
+    control->cancel();
+    reader.join();
+    ASSERT_TRUE(ended);
+    EXPECT_TRUE(*ended) << "a cancelled wait ends the stream";
+    control->rearm();
+    control->resume();
+    auto f = playback.next();
+    ASSERT_TRUE(f && f->has_value());
+}
+
+TEST(Playback, SpeedZeroIsAsFastAsPossible) {
+    auto control = std::make_shared<PlaybackControl>(0.0);
+    PlaybackSource playback(scene(), control);
+    const auto t0 = Clock::now();
+    for (int i = 0; i < 50; ++i) ASSERT_TRUE(playback.next());
+    EXPECT_LT(Clock::now() - t0, 1900ms) << "50 frames are 2 s of media time";
+}
+
+}  // namespace

@@ -1,0 +1,119 @@
+// The vvr.v1 control messages: what is accepted, and errors that name the field.
+
+#include <gtest/gtest.h>
+
+#include "vvr/server/control.hpp"
+
+namespace {
+
+using namespace vvr::server;
+
+ControlError error_of(std::string_view text) {
+    auto parsed = parse_control(text);
+    EXPECT_TRUE(std::holds_alternative<ControlError>(parsed)) << text;
+    return std::holds_alternative<ControlError>(parsed) ? std::get<ControlError>(parsed)
+                                                        : ControlError{};
+}
+
+ControlMessage message_of(std::string_view text) {
+    auto parsed = parse_control(text);
+    if (auto* e = std::get_if<ControlError>(&parsed)) {
+        ADD_FAILURE() << text << ": " << e->field << ": " << e->message;
+        return {};
+    }
+    return std::get<ControlMessage>(parsed);
+}
+
+TEST(Control, ViewKeepsWhatIsNotGiven) {
+    const auto m = message_of(R"({"type":"view","azimuth":-120.5,"interactive":true,"id":3})");
+    const auto& v = std::get<ViewChange>(m.change);
+    EXPECT_FLOAT_EQ(*v.azimuth_deg, -120.5f);
+    EXPECT_FALSE(v.elevation_deg);
+    EXPECT_FALSE(v.distance);
+    EXPECT_TRUE(v.interactive);
+    EXPECT_EQ(m.id, 3);
+}
+
+TEST(Control, RenderChangesApplyToTheSettings) {
+    const auto m = message_of(
+        R"({"type":"render","layout":"box","field":"flow","span":"dynamic","glyphs":true,)"
+        R"("streamline_steps":30,"seeds":"random:100","vt":0.5,"animate":true})");
+    const auto& c = std::get<RenderChange>(m.change);
+    vvr::config::RenderSettings render;
+    GeometryView geometry;
+    c.apply(render, geometry);
+    EXPECT_EQ(render.layout, vvr::config::Layout::box);
+    EXPECT_EQ(render.field, vvr::config::RenderField::flow);
+    EXPECT_EQ(render.transfer_function.preset, "heat") << "the flow field's own function";
+    EXPECT_EQ(render.span, vvr::config::SpanMode::dynamic);
+    EXPECT_TRUE(geometry.glyphs);
+    EXPECT_EQ(geometry.streamline_steps, 30);
+    EXPECT_EQ(geometry.seeds, "random:100");
+    EXPECT_FLOAT_EQ(geometry.vt, 0.5f);
+    EXPECT_TRUE(geometry.animate);
+    // Untouched: the camera and the sizes.
+    EXPECT_EQ(render.width, 800);
+    EXPECT_EQ(render.camera, vvr::config::CameraSettings{});
+}
+
+TEST(Control, ControlPointsReplaceThePreset) {
+    const auto m = message_of(
+        R"({"type":"render","transfer_function":{"points":[)"
+        R"({"value":0,"r":0,"g":0,"b":0,"a":0},{"value":1,"r":1,"g":0.5,"b":0,"a":0.8}]}})");
+    vvr::config::RenderSettings render;
+    GeometryView geometry;
+    std::get<RenderChange>(m.change).apply(render, geometry);
+    ASSERT_EQ(render.transfer_function.points.size(), 2u);
+    EXPECT_FLOAT_EQ(render.transfer_function.points[1].a, 0.8f);
+}
+
+TEST(Control, Playback) {
+    using Action = PlaybackChange::Action;
+    EXPECT_EQ(std::get<PlaybackChange>(message_of(R"({"type":"playback","action":"pause"})").change)
+                  .action,
+              Action::pause);
+    const auto seek = std::get<PlaybackChange>(
+        message_of(R"({"type":"playback","action":"seek","position_s":12.5})").change);
+    EXPECT_EQ(seek.action, Action::seek);
+    EXPECT_DOUBLE_EQ(seek.position_s, 12.5);
+    const auto fast = std::get<PlaybackChange>(
+        message_of(R"({"type":"playback","action":"speed","speed":0})").change);
+    EXPECT_DOUBLE_EQ(fast.speed, 0.0);
+}
+
+TEST(Control, ErrorsNameTheField) {
+    EXPECT_EQ(error_of("{").field, "/");
+    EXPECT_EQ(error_of("42").field, "/");
+    EXPECT_EQ(error_of(R"({"type":5})").field, "/type");
+    EXPECT_EQ(error_of(R"({"type":"fly"})").field, "/type");
+    EXPECT_EQ(error_of(R"({"type":"view","elevation":91})").field, "/elevation");
+    EXPECT_EQ(error_of(R"({"type":"view","distance":-1})").field, "/distance");
+    EXPECT_EQ(error_of(R"({"type":"view","interactive":"yes"})").field, "/interactive");
+    EXPECT_EQ(error_of(R"({"type":"view","azimuth":1,"tilt":2})").field, "/tilt");
+    EXPECT_EQ(error_of(R"({"type":"render","field":"colour"})").field, "/field");
+    EXPECT_EQ(error_of(R"({"type":"render","transfer_function":{"preset":"rainbow"}})").field,
+              "/transfer_function/preset");
+    EXPECT_EQ(error_of(R"({"type":"render","streamline_steps":1.5})").field, "/streamline_steps");
+    EXPECT_EQ(error_of(R"({"type":"render","seeds":"first:0"})").field, "/seeds");
+    EXPECT_EQ(error_of(R"({"type":"playback"})").field, "/action");
+    EXPECT_EQ(error_of(R"({"type":"playback","action":"speed","speed":20})").field, "/speed");
+    EXPECT_EQ(error_of(R"({"type":"playback","action":"speed","speed":0.01})").field, "/speed");
+    EXPECT_EQ(error_of(R"({"type":"view","id":{}})").field, "/id");
+    const auto e = error_of(R"({"type":"view","azimuth":500,"id":"a"})");
+    EXPECT_EQ(e.id, "a") << "the id comes back with the error";
+    EXPECT_NE(e.message.find("500"), std::string::npos) << e.message;
+}
+
+TEST(Control, RepliesAreJson) {
+    const auto err = nlohmann::json::parse(error_reply({9, "/azimuth", "too far"}));
+    EXPECT_EQ(err["type"], "error");
+    EXPECT_EQ(err["field"], "/azimuth");
+    EXPECT_EQ(err["message"], "too far");
+    EXPECT_EQ(err["id"], 9);
+    const auto ack = nlohmann::json::parse(ack_reply(nullptr, "view"));
+    EXPECT_EQ(ack["type"], "ack");
+    EXPECT_EQ(ack["of"], "view");
+    EXPECT_FALSE(ack.contains("id"));
+}
+
+}  // namespace
