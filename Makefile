@@ -11,14 +11,16 @@ all: deps
 deps:
 	@bash scripts/install-deps.sh
 
-# The main job: the pipeline over the built-in synthetic scene, with its brick summary, and the
-# horseshoe of the scene's story (its first 18 s: the figure enters, leaves the box and goes).
+# The main job: the daemon on the built-in synthetic scene, looping at real time, with the viewer
+# on http://127.0.0.1:8080/ (Ctrl-C stops it). First, the offline tool renders the scene's story
+# (its first 18 s: the figure enters, leaves the box and goes) as two pictures.
 demo: deps
 	cmake --preset release
-	cmake --build --preset release -j $(JOBS) --target vvr
-	./build/release/apps/vvr/vvr process '$(DEMO_INPUT)' --out build/demo
+	cmake --build --preset release -j $(JOBS) --target vvr vvrd
 	./build/release/apps/vvr/vvr render '$(DEMO_INPUT)' --to 450 --out build/demo/horseshoe.png
 	./build/release/apps/vvr/vvr render '$(DEMO_INPUT)' --to 450 --layout box --out build/demo/box.png
+	@echo "vvrd: open the viewer at the URL below (Ctrl-C stops the daemon)"
+	./build/release/apps/vvrd/vvrd --source 'left-box=$(DEMO_INPUT)'
 
 test: deps
 	cmake --preset dev
@@ -37,8 +39,9 @@ tsan: deps
 
 bench: deps
 	cmake --preset release -DVVR_BUILD_BENCH=ON
-	cmake --build --preset release -j $(JOBS) --target vvr_bench vvr
+	cmake --build --preset release -j $(JOBS) --target vvr_bench vvrd_bench vvr vvrd
 	./build/release/bench/vvr_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
+	./build/release/bench/vvrd_bench ./build/release/apps/vvrd/vvrd
 
 format:
 	git ls-files '*.cpp' '*.hpp' | xargs clang-format -i

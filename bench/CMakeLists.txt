@@ -3,3 +3,9 @@
 file(GLOB VVR_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(vvr_bench ${VVR_BENCH_SOURCES})
 target_link_libraries(vvr_bench PRIVATE vvr::pipeline vvr::render benchmark::benchmark benchmark::benchmark_main vvr_warnings)
+
+# vvrd_bench VVRD [SECONDS]: the daemon end to end (latency, images/s, CPU with 1 and 20 clients).
+add_executable(vvrd_bench service/vvrd_bench.cpp)
+target_include_directories(vvrd_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/e2e)
+target_link_libraries(vvrd_bench PRIVATE nlohmann_json::nlohmann_json Threads::Threads vvr_warnings)
+add_dependencies(vvrd_bench vvrd)

@@ -77,6 +77,8 @@ class DaemonProcess {
         return std::nullopt;
     }
 
+    pid_t pid() const { return pid_; }
+
     static int port_of(const std::string& url) {
         const auto colon = url.rfind(':');
         return colon == std::string::npos ? 0 : std::atoi(url.c_str() + colon + 1);

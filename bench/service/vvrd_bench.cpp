@@ -1,0 +1,153 @@
+// vvrd_bench VVRD [SECONDS]: the daemon end to end, as its users see it.
+//
+// Starts vvrd (default config: 800x600, 3 s bricks, live edge at 3 Hz) on the
+// synthetic left-box scene, connects 1 and then 20 WebSocket clients, and
+// reports for each run: the latency from the newest frame's capture to the
+// image's arrival at a local client (live-edge images and brick-completion
+// images apart), images per second per client, and the daemon's CPU use
+// (from /proc, user + system) — so the cost of 20 clients compares with 1 in
+// the same run.
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <fstream>
+#include <mutex>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "daemon_process.hpp"
+#include "net_client.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using vvr::test::Clock;
+
+double now_unix_ms() {
+    return std::chrono::duration<double, std::milli>(
+               std::chrono::system_clock::now().time_since_epoch())
+        .count();
+}
+
+// User + system CPU seconds of a process.
+double cpu_seconds(pid_t pid) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    // Fields after the command name (which may hold spaces) start after ')'.
+    std::istringstream rest(text.substr(text.rfind(')') + 2));
+    std::string field;
+    unsigned long utime = 0;
+    unsigned long stime = 0;
+    for (int i = 3; i <= 15 && rest >> field; ++i) {
+        if (i == 14) utime = std::stoul(field);
+        if (i == 15) stime = std::stoul(field);
+    }
+    return static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+double percentile(std::vector<double> v, double p) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5)];
+}
+
+struct RunResult {
+    std::vector<double> live_edge_ms;
+    std::vector<double> brick_ms;
+    std::uint64_t images = 0;  // over all clients
+    double cpu_percent = 0.0;
+    double seconds = 0.0;
+};
+
+RunResult run(int port, pid_t pid, int clients, std::chrono::seconds span) {
+    std::vector<vvr::test::WsClient> ws;
+    for (int i = 0; i < clients; ++i) {
+        auto c = vvr::test::WsClient::connect(port, "/ws");
+        if (!c) {
+            std::fprintf(stderr, "client %d could not connect\n", i);
+            std::exit(1);
+        }
+        ws.push_back(std::move(*c));
+    }
+    std::this_thread::sleep_for(2s);  // every client past its hello and first image
+    RunResult r;
+    std::mutex mu;
+    std::atomic<bool> measuring{false};
+    std::atomic<bool> done{false};
+    std::vector<std::thread> threads;
+    for (int i = 0; i < clients; ++i) {
+        threads.emplace_back([&, i] {
+            auto& c = ws[static_cast<std::size_t>(i)];
+            std::optional<nlohmann::json> meta;
+            while (!done) {
+                auto m = c.receive(200ms);
+                if (!m) continue;
+                if (!m->binary) {
+                    auto j = nlohmann::json::parse(m->data);
+                    if (j["type"] == "image") meta = std::move(j);
+                    continue;
+                }
+                if (!meta || !measuring) continue;
+                const double latency = now_unix_ms() - (*meta)["capture_ms"].get<double>();
+                std::lock_guard lock(mu);
+                ++r.images;
+                if (i == 0 && !(*meta)["preview"].get<bool>()) {
+                    ((*meta)["growing"].get<bool>() ? r.live_edge_ms : r.brick_ms)
+                        .push_back(latency);
+                }
+            }
+        });
+    }
+    const double cpu0 = cpu_seconds(pid);
+    const auto t0 = Clock::now();
+    measuring = true;
+    std::this_thread::sleep_for(span);
+    measuring = false;
+    r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    r.cpu_percent = 100.0 * (cpu_seconds(pid) - cpu0) / r.seconds;
+    done = true;
+    for (auto& t : threads) t.join();
+    return r;
+}
+
+void report(const char* name, int clients, const RunResult& r) {
+    std::printf(
+        "%-10s clients %2d  images/s per client %5.2f  live-edge latency median %6.1f ms p90 %6.1f "
+        "(n=%zu)  brick latency median %6.1f ms (n=%zu)  daemon CPU %5.1f%%\n",
+        name, clients, static_cast<double>(r.images) / r.seconds / clients,
+        percentile(r.live_edge_ms, 0.5), percentile(r.live_edge_ms, 0.9), r.live_edge_ms.size(),
+        percentile(r.brick_ms, 0.5), r.brick_ms.size(), r.cpu_percent);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 2) {
+        std::fprintf(stderr, "usage: %s VVRD [SECONDS]\n", argv[0]);
+        return 2;
+    }
+    const auto span = std::chrono::seconds(argc > 2 ? std::atoi(argv[2]) : 15);
+    vvr::test::DaemonProcess daemon(argv[1], {"--port", "0", "--log-level", "warn"}, {},
+                                    "/tmp/vvrd_bench.log");
+    const auto url = daemon.wait_for_url();
+    if (!url) {
+        std::fprintf(stderr, "vvrd did not start:\n%s", daemon.log().c_str());
+        return 1;
+    }
+    const int port = vvr::test::DaemonProcess::port_of(*url);
+    std::this_thread::sleep_for(4s);  // past the first brick
+    const RunResult one = run(port, daemon.pid(), 1, span);
+    report("1 client", 1, one);
+    const RunResult twenty = run(port, daemon.pid(), 20, span);
+    report("20 clients", 20, twenty);
+    std::printf("CPU with 20 clients / with 1: %.2f\n",
+                one.cpu_percent > 0 ? twenty.cpu_percent / one.cpu_percent : 0.0);
+    daemon.stop(SIGTERM, 3000ms);
+    return 0;
+}
