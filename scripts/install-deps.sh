@@ -25,6 +25,7 @@ packages=(
     glslang-tools
     libturbojpeg0-dev
     libwebsockets-dev
+    openssl
     chromium
 )
 

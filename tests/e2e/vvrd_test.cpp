@@ -486,6 +486,45 @@ TEST_F(Vvrd, PlaybackPausesSeeksAndResumes) {
     EXPECT_EQ(after["state"], "streaming");
 }
 
+std::string shell(const std::string& command) {
+    std::string out;
+    FILE* pipe = popen(command.c_str(), "r");
+    if (!pipe) return out;
+    char buf[4096];
+    while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) out.append(buf, n);
+    pclose(pipe);
+    return out;
+}
+
+TEST_F(Vvrd, ServesHttpsWhenACertificateIsConfigured) {
+    shell("openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost -keyout " +
+          path("key.pem") + " -out " + path("cert.pem") + " 2>&1");
+    ASSERT_TRUE(fs::exists(path("cert.pem")));
+    std::ofstream(path("tls.json")) << R"({"server": {"port": 0, "tls_cert": ")" +
+                                           path("cert.pem") + R"(", "tls_key": ")" +
+                                           path("key.pem") + R"("}})";
+    daemon_ = std::make_unique<DaemonProcess>(
+        VVRD_EXE, std::vector<std::string>{"--config", path("tls.json")},
+        std::vector<std::string>{}, path("vvrd.log"));
+    const auto url = daemon_->wait_for_url();
+    ASSERT_TRUE(url);
+    EXPECT_EQ(url->rfind("https://127.0.0.1:", 0), 0u) << *url;
+    const int port = DaemonProcess::port_of(*url);
+    const std::string reply = shell(
+        "printf 'GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n' | "
+        "timeout 10 openssl s_client -quiet -connect 127.0.0.1:" +
+        std::to_string(port) + " 2>/dev/null");
+    EXPECT_EQ(reply.rfind("HTTP/1.1 200", 0), 0u) << reply;
+    EXPECT_NE(reply.find("\r\n\r\nok\n"), std::string::npos) << reply;
+    EXPECT_EQ(http_get(port, "/healthz", {}, 3s).status, 0) << "no plain HTTP on a TLS port";
+
+    std::ofstream(path("missing.json"))
+        << R"({"server": {"port": 0, "tls_cert": "/nonexistent/cert.pem", "tls_key": "/nonexistent/key.pem"}})";
+    DaemonProcess missing(VVRD_EXE, {"--config", path("missing.json")}, {}, path("missing.log"));
+    EXPECT_EQ(missing.wait(20s), 1);
+    EXPECT_NE(missing.log().find("tls_cert"), std::string::npos) << missing.log();
+}
+
 TEST_F(Vvrd, ConfigErrorsRefuseToStartAndNameTheKey) {
     std::ofstream(path("bad.json")) << R"({"server": {"port": 70000, "colour": 1}})";
     DaemonProcess bad(VVRD_EXE, {"--config", path("bad.json")}, {}, path("bad.log"));
