@@ -36,8 +36,9 @@ for p in "${packages[@]}"; do
     fi
 done
 
-if [ ${#missing[@]} -eq 0 ]; then
-    exit 0
+# Node.js for the browser tests: the machine's own if it has one, Debian's otherwise.
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+    missing+=(nodejs npm)
 fi
 
 if [ "$(id -u)" -ne 0 ]; then
@@ -46,7 +47,16 @@ else
     SUDO=
 fi
 
-echo "install-deps: installing ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -qq
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+if [ ${#missing[@]} -gt 0 ]; then
+    echo "install-deps: installing ${missing[*]}"
+    export DEBIAN_FRONTEND=noninteractive
+    $SUDO apt-get update -qq
+    $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+# playwright-core (drives Debian's chromium in tests/browser), as locked.
+cd "$(dirname "$0")/.."
+if [ ! -f tests/browser/node_modules/playwright-core/package.json ]; then
+    echo "install-deps: npm ci in tests/browser"
+    npm ci --prefix tests/browser --no-audit --no-fund --loglevel=error
+fi

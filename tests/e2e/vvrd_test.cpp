@@ -398,6 +398,25 @@ TEST_F(Vvrd, WebSocketsNeedTheProtocolAndAKnownSource) {
     EXPECT_TRUE(ws->closed());
 }
 
+TEST_F(Vvrd, ClientsBeyondTheLimitAreRefused) {
+    std::ofstream(path("vvrd.json")) << R"({"server": {"port": 0, "max_clients": 2}})";
+    const int port = start();
+    auto a = WsClient::connect(port, "/ws");
+    auto b = WsClient::connect(port, "/ws");
+    ASSERT_TRUE(a && b);
+    ASSERT_TRUE(next_of_type(*a, "hello"));
+    ASSERT_TRUE(next_of_type(*b, "hello"));
+    int code = 0;
+    EXPECT_FALSE(WsClient::connect(port, "/ws", "vvr.v1", {}, 0, &code)) << "a third WebSocket";
+    EXPECT_EQ(http_get(port, "/stream.mjpg").status, 503) << "or an MJPEG client";
+    EXPECT_EQ(http_get(port, "/healthz").status, 200) << "plain requests are not clients";
+    a.reset();
+    std::this_thread::sleep_for(300ms);
+    auto c = WsClient::connect(port, "/ws");
+    ASSERT_TRUE(c) << "a place came free";
+    EXPECT_TRUE(next_of_type(*c, "hello"));
+}
+
 TEST_F(Vvrd, SigtermStopsCleanlyWithinTwoSeconds) {
     const int port = start();
     auto ws = WsClient::connect(port, "/ws");

@@ -114,6 +114,40 @@ TEST_F(FileSourceTest, LoopRestartsWithContinuousSequenceNumbers) {
     EXPECT_EQ(cv::norm(frames[5].grey, frames[0].grey, cv::NORM_INF), 0.0);
 }
 
+TEST_F(FileSourceTest, SeekGivesTheFrameReadingWouldReach) {
+    // FFV1 with keyframes far apart: the seek decodes forward from a keyframe.
+    const std::string path =
+        write_video("seek.mkv", cv::VideoWriter::fourcc('F', 'F', 'V', '1'), 25, 40, {96, 64});
+    config::InputSettings settings;
+    settings.loop = true;
+    auto reader = open_source(path, settings);
+    ASSERT_TRUE(reader.ok()) << reader.error().message;
+    EXPECT_TRUE((*reader)->info().seekable);
+    EXPECT_EQ((*reader)->info().pass_frames, 40) << "known while looping too";
+    const auto frames = read_all(**reader, 40);
+    ASSERT_EQ(frames.size(), 40u);
+    auto seeker = open_source(path, settings);
+    ASSERT_TRUE(seeker.ok());
+    for (const int position : {27, 3, 39, 0}) {
+        ASSERT_TRUE((*seeker)->seek(position)) << position;
+        auto f = (*seeker)->next();
+        ASSERT_TRUE(f.ok() && f->has_value()) << position;
+        EXPECT_EQ((*f)->seq, position);
+        EXPECT_DOUBLE_EQ((*f)->timestamp_s, position / 25.0);
+        EXPECT_EQ(cv::norm((*f)->grey, frames[static_cast<std::size_t>(position)].grey,
+                           cv::NORM_INF),
+                  0.0)
+            << "frame " << position;
+    }
+    EXPECT_FALSE((*seeker)->seek(40)) << "past the end";
+    // After the last frame a looping file starts again at frame 0.
+    ASSERT_TRUE((*seeker)->seek(39));
+    ASSERT_TRUE((*seeker)->next());
+    auto wrapped = (*seeker)->next();
+    ASSERT_TRUE(wrapped.ok() && wrapped->has_value());
+    EXPECT_EQ(cv::norm((*wrapped)->grey, frames[0].grey, cv::NORM_INF), 0.0);
+}
+
 TEST_F(FileSourceTest, ImageSequenceUsesFallbackFps) {
     for (int i = 0; i < 6; ++i) {
         char name[32];

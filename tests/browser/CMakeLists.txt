@@ -1,0 +1,9 @@
+# The web viewer in headless Chromium (label browser). Needs node, Debian's
+# chromium and playwright-core: npm ci --prefix tests/browser.
+# The script resolves playwright-core from its own folder (ESM ignores
+# NODE_PATH); NODE_PATH is for anything CommonJS it may load.
+add_test(NAME browser_viewer
+         COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/viewer.test.mjs $<TARGET_FILE:vvrd>
+                 ${CMAKE_CURRENT_BINARY_DIR}/artifacts)
+set_tests_properties(browser_viewer PROPERTIES LABELS browser TIMEOUT 120
+                     ENVIRONMENT NODE_PATH=${CMAKE_CURRENT_SOURCE_DIR}/node_modules)

@@ -1,0 +1,302 @@
+// Browser test of the viewer that vvrd serves: starts vvrd on a synthetic
+// source, drives the page in headless Chromium (Debian's, through
+// playwright-core) and checks that images stream, that dragging orbits the
+// view, that a transfer function change reaches the server, that the page
+// logs no errors (CSP violations included), and that vvrd stops cleanly.
+//
+//   node viewer.test.mjs <path-to-vvrd> <artifact-dir>
+//
+// VVR_WEB_DIR=web serves the viewer from that folder instead of the copy
+// built into vvrd (for working on the viewer without rebuilding).
+// CHROMIUM overrides /usr/bin/chromium.
+
+import { spawn } from 'node:child_process';
+import { mkdirSync } from 'node:fs';
+import { createRequire } from 'node:module';
+import path from 'node:path';
+import readline from 'node:readline';
+
+const TEST_BUDGET_MS = 55_000;
+const STARTUP_MS = 20_000;
+const STEP_MS = 15_000;
+const EXIT_MS = 2_000;
+
+const [vvrdPath, artifactDir] = process.argv.slice(2);
+if (!vvrdPath || !artifactDir) {
+    console.error('usage: node viewer.test.mjs <path-to-vvrd> <artifact-dir>');
+    process.exit(2);
+}
+
+// ESM ignores NODE_PATH: resolve playwright-core next to this script.
+let chromium;
+try {
+    ({ chromium } = createRequire(import.meta.url)('playwright-core'));
+} catch (e) {
+    console.error(`cannot load playwright-core (${e.message}); run: npm ci --prefix tests/browser`);
+    process.exit(2);
+}
+
+const started = Date.now();
+// The promise's value, or null if it takes longer than `ms`.
+function within(promise, ms) {
+    let timer;
+    const late = new Promise((resolve) => { timer = setTimeout(() => resolve(null), ms); });
+    return Promise.race([promise, late]).finally(() => clearTimeout(timer));
+}
+const seconds = (ms) => (ms / 1000).toFixed(1) + ' s';
+let passed = 0;
+let failed = 0;
+
+async function step(name, body) {
+    const t0 = Date.now();
+    try {
+        const note = await body();
+        passed++;
+        console.log(`ok ${passed} - ${name} (${seconds(Date.now() - t0)})${note ? ': ' + note : ''}`);
+    } catch (e) {
+        failed++;
+        console.log(`not ok ${passed + failed} - ${name} (${seconds(Date.now() - t0)})`);
+        throw e;
+    }
+}
+
+function check(condition, message) {
+    if (!condition) throw new Error(message);
+}
+
+// --- vvrd --------------------------------------------------------------
+
+let vvrd = null;
+const vvrdLog = [];
+let vvrdExit = null;  // resolves to {code, signal}
+
+function startVvrd() {
+    const args = ['--port', '0', '--source', 'synthetic:left-box'];
+    if (process.env.VVR_WEB_DIR) args.push('--web-dir', path.resolve(process.env.VVR_WEB_DIR));
+    vvrd = spawn(vvrdPath, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+    vvrdExit = new Promise((resolve) => {
+        vvrd.on('exit', (code, signal) => resolve({ code, signal }));
+        // A binary that cannot start gives no 'exit'.
+        vvrd.on('error', (error) => resolve({ code: null, signal: null, error }));
+    });
+    readline.createInterface({ input: vvrd.stderr }).on('line', (line) => {
+        vvrdLog.push(line);
+        if (vvrdLog.length > 200) vvrdLog.shift();
+    });
+    return new Promise((resolve, reject) => {
+        const timer = setTimeout(() => {
+            reject(new Error(`vvrd printed no URL within ${seconds(STARTUP_MS)}`));
+        }, STARTUP_MS);
+        vvrdExit.then(({ code, signal, error }) => {
+            clearTimeout(timer);
+            reject(new Error(error ? `cannot start ${vvrdPath}: ${error.message}`
+                : `vvrd exited before listening (code ${code}, signal ${signal})`));
+        });
+        const lines = readline.createInterface({ input: vvrd.stdout });
+        lines.once('line', (line) => {
+            clearTimeout(timer);
+            const url = line.trim();
+            if (/^https?:\/\/\S+\/$/.test(url)) resolve(url);
+            else reject(new Error(`vvrd's first line is not a URL: ${JSON.stringify(line)}`));
+        });
+    });
+}
+
+// --- Page helpers ------------------------------------------------------
+
+// A cheap fingerprint of the canvas pixels, and the fraction of them that
+// differ from a fingerprint taken earlier (sampled on a grid).
+async function canvasPixels(page) {
+    return page.evaluate(() => {
+        const canvas = document.getElementById('view');
+        const data = canvas.getContext('2d').getImageData(0, 0, canvas.width, canvas.height).data;
+        const samples = [];
+        for (let i = 0; i < data.length; i += 4 * 97) samples.push(data[i], data[i + 1], data[i + 2]);
+        return samples;
+    });
+}
+
+function differingFraction(a, b) {
+    if (a.length !== b.length) return 1;
+    let differ = 0;
+    for (let i = 0; i < a.length; i += 3) {
+        const d = Math.abs(a[i] - b[i]) + Math.abs(a[i + 1] - b[i + 1]) + Math.abs(a[i + 2] - b[i + 2]);
+        if (d > 24) differ++;
+    }
+    return differ / (a.length / 3);
+}
+
+const lastImage = (page) => page.evaluate(() => window.vvr && window.vvr.lastImage);
+
+// Waits for a full-quality image newer than `afterSeq` whose metadata
+// matches `want`: {azimuthAwayFrom, by} and/or {transferFunction}. (The page's
+// CSP forbids eval, so the condition travels as data, not as code.)
+async function waitForImage(page, afterSeq, want, what) {
+    try {
+        await page.waitForFunction(([after, w]) => {
+            const img = window.vvr && window.vvr.lastImage;
+            if (!img || img.seq <= after || img.preview) return false;
+            if (w.azimuthAwayFrom !== undefined && !(Math.abs(img.view.azimuth - w.azimuthAwayFrom) > w.by)) {
+                return false;
+            }
+            if (w.transferFunction !== undefined && img.view.transfer_function !== w.transferFunction) {
+                return false;
+            }
+            return true;
+        }, [afterSeq, want], { timeout: STEP_MS, polling: 100 });
+    } catch {
+        const img = await lastImage(page);
+        throw new Error(`no image with ${what} within ${seconds(STEP_MS)}; last image: ${JSON.stringify(img)}`);
+    }
+    return lastImage(page);
+}
+
+// --- The test ----------------------------------------------------------
+
+async function main() {
+    mkdirSync(artifactDir, { recursive: true });
+    let browser = null;
+    const pageErrors = [];
+    try {
+        let url;
+        await step('vvrd starts and prints its URL', async () => {
+            url = await startVvrd();
+            return url;
+        });
+
+        let page;
+        await step('Chromium starts', async () => {
+            const executablePath = process.env.CHROMIUM || '/usr/bin/chromium';
+            browser = await chromium.launch({
+                executablePath,
+                headless: true,
+                args: ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run',
+                    '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+            });
+            page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+            return `${executablePath} ${browser.version()}`;
+        });
+        page.on('console', (msg) => {
+            if (msg.type() === 'error') pageErrors.push(`console: ${msg.text()}`);
+        });
+        page.on('pageerror', (e) => pageErrors.push(`page error: ${e.message}`));
+        const noErrors = (when) => {
+            check(pageErrors.length === 0, `the page logged errors ${when}:\n  ${pageErrors.join('\n  ')}`);
+        };
+
+        await step('the viewer loads, connects and shows updating images', async () => {
+            const response = await page.goto(url, { waitUntil: 'load' });
+            check(response && response.ok(), `GET ${url}: HTTP ${response && response.status()}`);
+            const canvas = await page.$('canvas#view');
+            check(canvas, 'the page has no <canvas id="view"> (is the built-in viewer a placeholder?)');
+            await page.waitForFunction(
+                () => document.body.dataset.connection === 'live' && Number(document.body.dataset.images) >= 2,
+                null, { timeout: STEP_MS, polling: 100 },
+            ).catch(async () => {
+                const d = await page.evaluate(() => ({ ...document.body.dataset }));
+                throw new Error(`not live with 2 images within ${seconds(STEP_MS)}: ${JSON.stringify(d)}`);
+            });
+            const first = Number(await page.evaluate(() => document.body.dataset.images));
+            await page.waitForFunction(
+                (n) => Number(document.body.dataset.images) > n, first, { timeout: STEP_MS, polling: 100 },
+            ).catch(() => { throw new Error(`the image count stayed at ${first}`); });
+            noErrors('while loading');
+            const img = await lastImage(page);
+            check(img && img.type === 'image' && img.source === 'left-box',
+                `window.vvr.lastImage is not left-box image metadata: ${JSON.stringify(img)}`);
+            return `${await page.evaluate(() => document.body.dataset.images)} images, seq ${img.seq}`;
+        });
+
+        await step('dragging orbits the view', async () => {
+            const before = await waitForImage(page, 0, {}, 'full quality');
+            const pixels = await canvasPixels(page);
+            const box = await page.locator('canvas#view').boundingBox();
+            const x = box.x + box.width / 2;
+            const y = box.y + box.height / 2;
+            await page.mouse.move(x, y);
+            await page.mouse.down();
+            for (let i = 1; i <= 8; i++) {
+                await page.mouse.move(x + i * 15, y + i * 3);
+                await page.waitForTimeout(40);
+            }
+            await page.mouse.up();
+            const released = (await lastImage(page)).seq;
+            const az0 = before.view.azimuth;
+            const after = await waitForImage(page, released,
+                { azimuthAwayFrom: az0, by: 20 }, `an azimuth 20° away from ${az0}`);
+            const diff = differingFraction(pixels, await canvasPixels(page));
+            check(diff > 0.02, `the canvas barely changed after the drag (${(diff * 100).toFixed(1)}% of pixels)`);
+            const deg = (x) => Number(x.toFixed(1));
+            return `azimuth ${deg(az0)}° → ${deg(after.view.azimuth)}°, elevation ${deg(before.view.elevation)}° → ` +
+                `${deg(after.view.elevation)}°, ${(diff * 100).toFixed(0)}% of pixels changed`;
+        });
+
+        await step('choosing the grey transfer function re-renders in grey', async () => {
+            const before = await waitForImage(page, 0, {}, 'full quality');
+            check(before.view.transfer_function !== 'grey',
+                `the transfer function is already grey: ${JSON.stringify(before.view)}`);
+            const pixels = await canvasPixels(page);
+            await page.selectOption('#tf', 'grey');
+            const after = await waitForImage(page, before.seq,
+                { transferFunction: 'grey' }, 'transfer_function "grey"');
+            const diff = differingFraction(pixels, await canvasPixels(page));
+            check(diff > 0.02, `the canvas barely changed with grey (${(diff * 100).toFixed(1)}% of pixels)`);
+            const shown = await page.$eval('#tf', (s) => s.value);
+            check(shown === 'grey', `the menu shows "${shown}" after the change`);
+            return `${before.view.transfer_function} → ${after.view.transfer_function}, ` +
+                `${(diff * 100).toFixed(0)}% of pixels changed`;
+        });
+
+        await step('screenshot and no page errors', async () => {
+            const img = await lastImage(page);
+            await waitForImage(page, img.seq, {}, 'full quality');
+            // The status line refreshes every second; let it catch up with the image.
+            await page.waitForTimeout(1100);
+            const file = path.join(artifactDir, 'viewer.png');
+            await page.screenshot({ path: file });
+            noErrors('during the test');
+            return file;
+        });
+
+        await step('vvrd stops on SIGTERM with code 0 and the viewer notices', async () => {
+            const t0 = Date.now();
+            vvrd.kill('SIGTERM');
+            const result = await within(vvrdExit, EXIT_MS);
+            check(result, `vvrd still runs ${seconds(EXIT_MS)} after SIGTERM`);
+            check(result.code === 0, `vvrd exited with code ${result.code}, signal ${result.signal}`);
+            const took = Date.now() - t0;
+            vvrd = null;
+            // Its failed reconnects log errors from here on; those are expected.
+            await page.waitForFunction(
+                () => document.body.dataset.connection === 'reconnecting', null, { timeout: 5000, polling: 100 },
+            ).catch(async () => {
+                const c = await page.evaluate(() => document.body.dataset.connection);
+                throw new Error(`the viewer says "${c}" after vvrd stopped, not "reconnecting"`);
+            });
+            return `exited in ${took} ms`;
+        });
+    } finally {
+        if (browser) await browser.close().catch(() => {});
+        if (vvrd) {
+            vvrd.kill('SIGKILL');
+            await within(vvrdExit, EXIT_MS);
+        }
+    }
+}
+
+const watchdog = setTimeout(() => {
+    console.error(`the test ran over ${seconds(TEST_BUDGET_MS)}`);
+    if (vvrd) vvrd.kill('SIGKILL');
+    process.exit(1);
+}, TEST_BUDGET_MS);
+
+try {
+    await main();
+} catch (e) {
+    console.error(`\nFAILED: ${e.message}`);
+    if (vvrdLog.length) console.error(`\nvvrd's last log lines:\n${vvrdLog.slice(-30).join('\n')}`);
+    process.exitCode = 1;
+} finally {
+    clearTimeout(watchdog);
+}
+console.log(`browser viewer: ${passed} passed, ${failed} failed (${seconds(Date.now() - started)})`);
