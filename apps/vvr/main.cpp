@@ -4,9 +4,10 @@
 
 #include <cstdio>
 
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
+
+#include "../common/logging.hpp"
 
 #include "commands.hpp"
 #include "vvr/config/config.hpp"
@@ -22,17 +23,6 @@ Result<config::VvrConfig> load_config(const std::string& path) {
 }
 
 }  // namespace vvr::app
-
-namespace {
-
-void setup_logging(const std::string& level) {
-    auto logger = spdlog::stderr_color_mt("vvr");
-    logger->set_pattern("%Y-%m-%d %H:%M:%S.%e %^%l%$ %v");
-    logger->set_level(spdlog::level::from_str(level));
-    spdlog::set_default_logger(logger);
-}
-
-}  // namespace
 
 int main(int argc, char** argv) {
     using namespace vvr::app;
@@ -129,7 +119,7 @@ int main(int argc, char** argv) {
         const int rc = app.exit(e);
         return rc == 0 ? 0 : 2;
     }
-    setup_logging(log_level);
+    vvr::app::setup_logging("vvr", log_level);
     if (process_cmd->parsed()) {
         process.progress = !no_progress && isatty(STDERR_FILENO);
         return run_process(process);

@@ -7,9 +7,10 @@
 #include <cstdlib>
 #include <filesystem>
 
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
+
+#include "../common/logging.hpp"
 
 #include "vvr/config/daemon.hpp"
 #include "vvr/render/egl_context.hpp"
@@ -17,13 +18,6 @@
 #include "vvr/version.hpp"
 
 namespace {
-
-void setup_logging(const std::string& level) {
-    auto logger = spdlog::stderr_color_mt("vvrd");
-    logger->set_pattern("%Y-%m-%d %H:%M:%S.%e %^%l%$ %v");
-    logger->set_level(spdlog::level::from_str(level));
-    spdlog::set_default_logger(logger);
-}
 
 // "[ID=]INPUT": an id is taken only where the text before '=' is one (so
 // "synthetic:scene?speed=2" stays a whole input).
@@ -86,7 +80,7 @@ int main(int argc, char** argv) {
         const int rc = app.exit(e);
         return rc == 0 ? 0 : 2;
     }
-    setup_logging(log_level);
+    vvr::app::setup_logging("vvrd", log_level);
 
     vvr::config::DaemonConfig config;
     if (!config_path.empty()) {

@@ -7,21 +7,6 @@
 #include "vvr/version.hpp"
 
 namespace vvr::server {
-namespace {
-
-nlohmann::json view_json(const ViewState& v) {
-    const auto& r = v.render;
-    return {{"azimuth", r.camera.azimuth_deg},
-            {"elevation", r.camera.elevation_deg},
-            {"distance", r.camera.distance},
-            {"layout", layout_name(r.layout)},
-            {"field", field_name(r.field)},
-            {"transfer_function",
-             r.transfer_function.points.empty() ? r.transfer_function.preset : "custom"},
-            {"span", span_name(r.span)}};
-}
-
-}  // namespace
 
 Daemon::Daemon(const config::DaemonConfig& config)
     : config_(config), started_(std::chrono::steady_clock::now()) {

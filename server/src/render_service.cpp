@@ -11,6 +11,7 @@
 #include "vvr/render/brick_ring.hpp"
 #include "vvr/render/volume_renderer.hpp"
 #include "vvr/server/jpeg.hpp"
+#include "vvr/server/wall_clock.hpp"
 
 namespace vvr::server {
 namespace {
@@ -21,25 +22,16 @@ using Clock = std::chrono::steady_clock;
 // this much later (a drag sends changes far more often).
 constexpr auto kRefineDelay = std::chrono::milliseconds(200);
 
-double unix_ms(std::chrono::system_clock::time_point t) {
-    return std::chrono::duration<double, std::milli>(t.time_since_epoch()).count();
-}
+}  // namespace
 
-// The wall-clock time of a steady-clock instant (frames carry steady times).
-double unix_ms_of(Clock::time_point t) {
-    const auto now_steady = Clock::now();
-    const auto now_system = std::chrono::system_clock::now();
-    return unix_ms(now_system) - std::chrono::duration<double, std::milli>(now_steady - t).count();
-}
-
-nlohmann::json view_json(const ViewState& v, float effective_distance) {
+nlohmann::json view_json(const ViewState& v) {
     const auto& r = v.render;
     const auto& tf = r.transfer_function;
     const auto& g = v.geometry;
     return {{"azimuth", r.camera.azimuth_deg},
             {"elevation", r.camera.elevation_deg},
             {"distance", r.camera.distance},
-            {"effective_distance", effective_distance},
+            {"effective_distance", v.effective_distance},
             {"layout", layout_name(r.layout)},
             {"field", field_name(r.field)},
             {"transfer_function", tf.points.empty() ? tf.preset : std::string("custom")},
@@ -53,8 +45,6 @@ nlohmann::json view_json(const ViewState& v, float effective_distance) {
               {"vt", g.vt},
               {"animate", g.animate}}}};
 }
-
-}  // namespace
 
 struct RenderService::Slot {
     std::string id;
@@ -389,31 +379,32 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
             out->height = image->rows;
             out->preview = j.preview;
             out->jpeg = std::move(jpeg).value();
+            j.view.effective_distance = glm::length(cam.eye - cam.target);
             {
                 std::lock_guard lock(mu_);
                 const auto now = Clock::now();
+                slot.view.effective_distance = j.view.effective_distance;
                 out->seq = slot.next_seq++;
                 slot.images.add(now);
-                nlohmann::json meta = {
-                    {"type", "image"},
-                    {"source", slot.id},
-                    {"seq", out->seq},
-                    {"width", out->width},
-                    {"height", out->height},
-                    {"bytes", out->jpeg.size()},
-                    {"preview", j.preview},
-                    {"frames", {L.ring->first_frame(), L.ring->end_frame()}},
-                    {"brick", newest.index},
-                    {"growing", newest.growing},
-                    {"newest_frame", frame.seq},
-                    {"media_time_s", frame.timestamp_s},
-                    {"capture_ms", unix_ms_of(frame.ingest)},
-                    {"rendered_ms", unix_ms(std::chrono::system_clock::now())},
-                    {"render_ms", stats.render_ms},
-                    {"encode_ms", encode_ms},
-                    {"fps", slot.images.rate(now)},
-                    {"dropped", j.dropped},
-                    {"view", view_json(j.view, glm::length(cam.eye - cam.target))}};
+                nlohmann::json meta = {{"type", "image"},
+                                       {"source", slot.id},
+                                       {"seq", out->seq},
+                                       {"width", out->width},
+                                       {"height", out->height},
+                                       {"bytes", out->jpeg.size()},
+                                       {"preview", j.preview},
+                                       {"frames", {L.ring->first_frame(), L.ring->end_frame()}},
+                                       {"brick", newest.index},
+                                       {"growing", newest.growing},
+                                       {"newest_frame", frame.seq},
+                                       {"media_time_s", frame.timestamp_s},
+                                       {"capture_ms", unix_ms_of(frame.ingest)},
+                                       {"rendered_ms", unix_ms(std::chrono::system_clock::now())},
+                                       {"render_ms", stats.render_ms},
+                                       {"encode_ms", encode_ms},
+                                       {"fps", slot.images.rate(now)},
+                                       {"dropped", j.dropped},
+                                       {"view", view_json(j.view)}};
                 out->metadata = meta.dump();
                 slot.latest = out;
                 slot.requests = 0;

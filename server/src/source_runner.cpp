@@ -6,18 +6,13 @@
 
 #include <spdlog/spdlog.h>
 
+#include "vvr/server/wall_clock.hpp"
+
 namespace vvr::server {
 namespace {
 
 constexpr std::chrono::milliseconds kFirstRetry{500};
 constexpr std::chrono::milliseconds kMaxRetry{30000};
-
-double unix_ms_of(pipeline::Clock::time_point t) {
-    const auto now_steady = pipeline::Clock::now();
-    const auto now_system = std::chrono::system_clock::now();
-    return std::chrono::duration<double, std::milli>(now_system.time_since_epoch()).count() -
-           std::chrono::duration<double, std::milli>(now_steady - t).count();
-}
 
 }  // namespace
 

@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include <nlohmann/json.hpp>
 #include <opencv2/core/types.hpp>
 
 #include "vvr/config/daemon.hpp"
@@ -57,7 +58,12 @@ struct RenderStats {
 struct ViewState {
     config::RenderSettings render;
     GeometryView geometry;
+    float effective_distance = 0.0f;  // the camera's distance in the last image (0: none yet)
 };
+
+// As the protocol's "view" object: the camera, layout, field, transfer
+// function, span and geometry parameters.
+nlohmann::json view_json(const ViewState& view);
 
 class RenderService {
   public:
