@@ -245,6 +245,30 @@ TEST_F(Vvrd, BadControlMessagesGetAnErrorNamingTheFieldAndTheStreamGoesOn) {
     EXPECT_EQ(after->pixels.cols, kWidth);
 }
 
+TEST_F(Vvrd, NothingIsRenderedForASourceNobodyWatches) {
+    const int port = start();
+    std::this_thread::sleep_for(2500ms);  // two 1 s bricks and live-edge snapshots
+    const json before = json::parse(http_get(port, "/api/status").body)["sources"][0];
+    EXPECT_GE(before["bricks"].get<int>(), 1);
+    EXPECT_EQ(before["images"], 0) << "no watcher, no render";
+    EXPECT_EQ(before["watchers"], 0);
+    auto ws = WsClient::connect(port, "/ws");
+    ASSERT_TRUE(ws);
+    auto img = next_image(*ws);
+    ASSERT_TRUE(img);
+    EXPECT_GT(img->meta["frames"][1].get<int>(), 25) << "the ring kept up while unwatched";
+    const json during = json::parse(http_get(port, "/api/status").body)["sources"][0];
+    EXPECT_GE(during["images"].get<int>(), 1);
+    EXPECT_EQ(during["watchers"], 1);
+    ws.reset();
+    std::this_thread::sleep_for(500ms);
+    const int images = json::parse(http_get(port, "/api/status").body)["sources"][0]["images"];
+    std::this_thread::sleep_for(1500ms);
+    const json after = json::parse(http_get(port, "/api/status").body)["sources"][0];
+    EXPECT_EQ(after["watchers"], 0);
+    EXPECT_EQ(after["images"], images) << "rendering stops when the last watcher leaves";
+}
+
 TEST_F(Vvrd, RestEndpointsAnswer) {
     const int port = start();
     // Let a few bricks through.

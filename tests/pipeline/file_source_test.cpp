@@ -134,9 +134,9 @@ TEST_F(FileSourceTest, SeekGivesTheFrameReadingWouldReach) {
         ASSERT_TRUE(f.ok() && f->has_value()) << position;
         EXPECT_EQ((*f)->seq, position);
         EXPECT_DOUBLE_EQ((*f)->timestamp_s, position / 25.0);
-        EXPECT_EQ(cv::norm((*f)->grey, frames[static_cast<std::size_t>(position)].grey,
-                           cv::NORM_INF),
-                  0.0)
+        EXPECT_EQ(
+            cv::norm((*f)->grey, frames[static_cast<std::size_t>(position)].grey, cv::NORM_INF),
+            0.0)
             << "frame " << position;
     }
     EXPECT_FALSE((*seeker)->seek(40)) << "past the end";
