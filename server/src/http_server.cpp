@@ -28,16 +28,15 @@ constexpr char kBoundary[] = "vvrframe";
 // A buffer with the LWS_PRE bytes libwebsockets writes frame headers into.
 struct Framed {
     std::vector<unsigned char> bytes;
-    explicit Framed(std::string_view payload) : bytes(LWS_PRE + payload.size()) {
-        std::memcpy(bytes.data() + LWS_PRE, payload.data(), payload.size());
-    }
+    explicit Framed(std::string_view payload) : bytes(LWS_PRE) { append(payload); }
     Framed(std::string_view head, const std::vector<std::uint8_t>& body, std::string_view tail)
-        : bytes(LWS_PRE + head.size() + body.size() + tail.size()) {
-        unsigned char* p = bytes.data() + LWS_PRE;
-        std::memcpy(p, head.data(), head.size());
-        std::memcpy(p + head.size(), body.data(), body.size());
-        std::memcpy(p + head.size() + body.size(), tail.data(), tail.size());
+        : bytes(LWS_PRE) {
+        bytes.reserve(LWS_PRE + head.size() + body.size() + tail.size());
+        append(head);
+        bytes.insert(bytes.end(), body.begin(), body.end());
+        append(tail);
     }
+    void append(std::string_view s) { bytes.insert(bytes.end(), s.begin(), s.end()); }
     unsigned char* payload() { return bytes.data() + LWS_PRE; }
     std::size_t size() const { return bytes.size() - LWS_PRE; }
 };
