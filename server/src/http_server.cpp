@@ -749,10 +749,6 @@ Result<std::unique_ptr<HttpServer>> HttpServer::start(const config::ServerSettin
         while (!s->stop_) {
             if (lws_service(s->context_, 0) < 0) break;
         }
-        // Destroying the context closes every connection; their CLOSED
-        // callbacks run here, on the service thread.
-        lws_context_destroy(s->context_);
-        s->context_ = nullptr;
     });
     return server;
 }
@@ -764,14 +760,19 @@ void HttpServer::stop() {
     stop_ = true;
     lws_cancel_service(context_);
     thread_.join();
+    // With the service thread gone, this thread is the context's only user:
+    // destroying it closes every connection and runs their CLOSED callbacks here.
+    lws_context_destroy(context_);
+    context_ = nullptr;
 }
 
+// The daemon stops calling this before it stops the server.
 void HttpServer::notify_image(std::size_t source) {
     {
         std::lock_guard lock(impl_->mu);
         impl_->new_image.at(source) = true;
     }
-    if (!stop_) lws_cancel_service(context_);
+    lws_cancel_service(context_);
 }
 
 ServerCounters HttpServer::counters() const {

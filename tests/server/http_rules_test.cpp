@@ -52,7 +52,9 @@ TEST(RateMeter, EventsPerSecondOverTheWindow) {
     EXPECT_NEAR(meter.rate(t0 + 2s), 10.0, 1e-9);
     meter.add(t0 + 2s + 500ms, 5.0);  // a batch of 5 counts as 5
     EXPECT_NEAR(meter.rate(t0 + 2500ms), 25.0 / 2.5, 1e-9);
-    // Old events leave the window.
+    // A stream that stops decays rather than holding its last rate...
+    EXPECT_LT(meter.rate(t0 + 3500ms), 25.0 / 2.5 * 0.8);
+    // ...and old events leave the window.
     EXPECT_EQ(meter.rate(t0 + 10s), 0.0);
 }
 
