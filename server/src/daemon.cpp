@@ -18,6 +18,7 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
     if (Status s = config::check_daemon_config(config); !s) return s.error();
     // Inputs that cannot be right (a malformed spec, an unknown scene) stop
     // the start; one that is merely absent now is retried by its runner.
+    std::vector<std::optional<pipeline::SourceInfo>> infos;
     for (std::size_t i = 0; i < config.sources.size(); ++i) {
         const auto& src = config.sources[i];
         auto opened = pipeline::open_source(src.input, src.input_settings);
@@ -26,6 +27,7 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
                                "/input: " + opened.error().message);
         }
         if (!opened) spdlog::warn("source {}: {} (will retry)", src.id, opened.error().message);
+        infos.push_back(opened ? std::optional((*opened)->info()) : std::nullopt);
     }
     std::unique_ptr<Daemon> d(new Daemon(config));
     Daemon* self = d.get();
@@ -41,6 +43,7 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
         d->runners_.push_back(std::make_unique<SourceRunner>(i, config.sources[i], config.pipeline,
                                                              config.stream, config.render.bricks,
                                                              *d->render_));
+        if (infos[i]) d->runners_.back()->describe(*infos[i]);
     }
     auto http = HttpServer::start(config.server, *d);
     if (!http) return http.error();

@@ -105,6 +105,22 @@ SourceStatus SourceRunner::status() const {
     return s;
 }
 
+void SourceRunner::describe(const pipeline::SourceInfo& info) {
+    std::lock_guard lock(mu_);
+    describe_locked(info);
+}
+
+void SourceRunner::describe_locked(const pipeline::SourceInfo& info) {
+    status_.width = info.width;
+    status_.height = info.height;
+    status_.fps = info.fps;
+    status_.seekable = info.seekable;
+    status_.duration_s.reset();
+    if (info.pass_frames && info.fps > 0.0) {
+        status_.duration_s = static_cast<double>(*info.pass_frames) / info.fps;
+    }
+}
+
 void SourceRunner::set_state(SourceState state, std::string reason) {
     status_.state = state;
     status_.reason = std::move(reason);
@@ -189,14 +205,7 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
     {
         std::lock_guard lock(mu_);
         epoch = ++epoch_;
-        status_.width = info.width;
-        status_.height = info.height;
-        status_.fps = info.fps;
-        status_.seekable = info.seekable;
-        status_.duration_s.reset();
-        if (info.pass_frames && info.fps > 0.0) {
-            status_.duration_s = static_cast<double>(*info.pass_frames) / info.fps;
-        }
+        describe_locked(info);
         set_state(SourceState::streaming);
         pipeline_now_ = &pipe;
     }

@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "daemon_process.hpp"
 #include "net_client.hpp"
@@ -527,6 +529,67 @@ TEST_F(Vvrd, PlaybackPausesSeeksAndResumes) {
     const json after = json::parse(http_get(port, "/api/status").body)["sources"][0];
     EXPECT_EQ(after["playback"]["speed"], 2.0);
     EXPECT_EQ(after["state"], "streaming");
+}
+
+TEST_F(Vvrd, RecordedFilesReplayAndSeek) {
+    // A 4 s clip: a bar that moves one pixel a frame, so every frame differs.
+    const std::string clip = path("clip.mkv");
+    {
+        cv::VideoWriter writer(clip, cv::VideoWriter::fourcc('F', 'F', 'V', '1'), 25, {160, 120});
+        ASSERT_TRUE(writer.isOpened());
+        for (int i = 0; i < 100; ++i) {
+            cv::Mat frame(120, 160, CV_8UC3, cv::Scalar(30, 30, 30));
+            cv::rectangle(frame, cv::Rect(10 + i, 40, 12, 40), cv::Scalar(220, 220, 220),
+                          cv::FILLED);
+            writer.write(frame);
+        }
+    }
+    const int port = start({"--source", "clip=" + clip});
+    const json sources = json::parse(http_get(port, "/api/sources").body);
+    ASSERT_EQ(sources.size(), 1u);
+    EXPECT_EQ(sources[0]["id"], "clip");
+    EXPECT_TRUE(sources[0]["seekable"].get<bool>());
+    EXPECT_DOUBLE_EQ(sources[0]["duration_s"].get<double>(), 4.0);
+    auto ws = WsClient::connect(port, "/ws?source=clip");
+    ASSERT_TRUE(ws);
+    ASSERT_TRUE(next_image(*ws));
+    ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"pause"})"));
+    ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"seek","position_s":3.0})"));
+    auto seeked = next_image_where(*ws, [](const json& m) {
+        const double t = m["media_time_s"].get<double>();
+        return t > 2.7 && t < 3.0;
+    });
+    ASSERT_TRUE(seeked) << "the window ending at 3 s";
+    EXPECT_EQ(seeked->pixels.cols, kWidth);
+}
+
+TEST_F(Vvrd, ASourceThatCannotOpenIsRetriedAndReported) {
+    const int port =
+        start({"--source", "cam=v4l2:/dev/video-none", "--source", "synthetic:left-box"});
+    ASSERT_GT(port, 0) << "one missing camera does not stop the daemon";
+    std::this_thread::sleep_for(1500ms);
+    const json st = json::parse(http_get(port, "/api/status").body);
+    ASSERT_EQ(st["sources"].size(), 2u);
+    EXPECT_EQ(st["sources"][0]["id"], "cam");
+    EXPECT_EQ(st["sources"][0]["state"], "reconnecting");
+    EXPECT_NE(st["sources"][0]["reason"].get<std::string>().find("/dev/video-none"),
+              std::string::npos);
+    EXPECT_EQ(st["sources"][1]["id"], "left-box");
+    EXPECT_EQ(st["sources"][1]["state"], "streaming");
+    const std::string metrics = http_get(port, "/metrics").body;
+    EXPECT_NE(metrics.find("vvr_source_up{source=\"cam\"} 0\n"), std::string::npos);
+    EXPECT_NE(metrics.find("vvr_source_up{source=\"left-box\"} 1\n"), std::string::npos);
+    auto ws = WsClient::connect(port, "/ws?source=cam");
+    ASSERT_TRUE(ws);
+    auto hello = next_of_type(*ws, "hello");
+    ASSERT_TRUE(hello);
+    EXPECT_EQ((*hello)["status"]["state"], "reconnecting");
+    EXPECT_FALSE(next_image(*ws, 1500ms)) << "no images from a source without frames";
+    auto paused = ws->send_text(R"({"type":"playback","action":"pause"})");
+    ASSERT_TRUE(paused);
+    auto err = next_of_type(*ws, "error");
+    ASSERT_TRUE(err);
+    EXPECT_EQ((*err)["field"], "/action") << "a camera cannot pause";
 }
 
 std::string shell(const std::string& command) {

@@ -63,6 +63,10 @@ class SourceRunner {
 
     const std::string& id() const { return source_.id; }
 
+    // What the source says of itself, before the first stream (the daemon
+    // opens every input once at start).
+    void describe(const pipeline::SourceInfo& info);
+
     void start();
     void stop();
 
@@ -81,6 +85,7 @@ class SourceRunner {
     Status run_stream(std::int64_t start_position, std::int64_t refill);
     bool wait_or_stop(std::chrono::milliseconds delay);
     void set_state(SourceState state, std::string reason = {});
+    void describe_locked(const pipeline::SourceInfo& info);
 
     std::size_t index_;
     config::SourceSettings source_;
