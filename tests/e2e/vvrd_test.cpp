@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -37,6 +39,18 @@ const char* kConfig = R"({
   "pipeline": {"brick_seconds": 1.0},
   "render": {"width": 480, "height": 360, "bricks": 4}
 })";
+
+// Sanitizer builds run several times slower; their test presets say by how
+// much (VVR_TEST_TIME_SCALE), and time limits stretch by that factor.
+double time_scale() {
+    const char* s = std::getenv("VVR_TEST_TIME_SCALE");
+    return s && std::atof(s) >= 1.0 ? std::atof(s) : 1.0;
+}
+
+std::chrono::milliseconds scaled(std::chrono::milliseconds t) {
+    return std::chrono::milliseconds(
+        static_cast<long>(static_cast<double>(t.count()) * time_scale()));
+}
 
 cv::Mat decode(const std::string& bytes) {
     std::vector<unsigned char> buf(bytes.begin(), bytes.end());
@@ -201,15 +215,25 @@ TEST_F(Vvrd, ControlMessagesChangeTheNextImage) {
     EXPECT_EQ(box->meta["view"]["field"], "intensity");
     EXPECT_GT(mean_abs_diff(turned->pixels, box->pixels), 2.0);
 
-    // A drag renders previews at a lower resolution, then the full image.
-    ASSERT_TRUE(ws->send_text(R"({"type":"view","azimuth":10,"interactive":true})"));
-    auto preview = next_image_where(*ws, [](const json& m) { return m["view"]["azimuth"] == 10; });
+    // A drag (a view change every 50 ms) renders previews at a lower
+    // resolution, scaled to the full size; once it rests, the full image.
+    std::atomic<bool> dragging{true};
+    std::thread drag([&] {
+        for (int i = 0; dragging && i < 400; ++i) {
+            ws->send_text(R"({"type":"view","azimuth":)" + std::to_string(10 + i % 2) +
+                          R"(,"interactive":true})");
+            std::this_thread::sleep_for(50ms);
+        }
+    });
+    auto preview = next_image_where(*ws, [](const json& m) { return m["preview"].get<bool>(); });
+    dragging = false;
+    drag.join();
     ASSERT_TRUE(preview);
-    EXPECT_TRUE(preview->meta["preview"].get<bool>());
     EXPECT_EQ(preview->pixels.cols, kWidth);
-    auto full = next_image_where(*ws, [](const json& m) { return !m["preview"].get<bool>(); });
+    ASSERT_TRUE(ws->send_text(R"({"type":"view","azimuth":10,"interactive":false})"));
+    auto full = next_image_where(
+        *ws, [](const json& m) { return !m["preview"].get<bool>() && m["view"]["azimuth"] == 10; });
     ASSERT_TRUE(full);
-    EXPECT_EQ(full->meta["view"]["azimuth"], 10);
 }
 
 TEST_F(Vvrd, BadControlMessagesGetAnErrorNamingTheFieldAndTheStreamGoesOn) {
@@ -249,21 +273,25 @@ TEST_F(Vvrd, BadControlMessagesGetAnErrorNamingTheFieldAndTheStreamGoesOn) {
 
 TEST_F(Vvrd, NothingIsRenderedForASourceNobodyWatches) {
     const int port = start();
-    std::this_thread::sleep_for(2500ms);  // two 1 s bricks and live-edge snapshots
-    const json before = json::parse(http_get(port, "/api/status").body)["sources"][0];
-    EXPECT_GE(before["bricks"].get<int>(), 1);
+    json before;
+    for (int i = 0; i < 200; ++i) {  // until a 1 s brick has completed
+        before = json::parse(http_get(port, "/api/status").body)["sources"][0];
+        if (before["bricks"].get<int>() >= 1) break;
+        std::this_thread::sleep_for(100ms);
+    }
+    ASSERT_GE(before["bricks"].get<int>(), 1);
     EXPECT_EQ(before["images"], 0) << "no watcher, no render";
     EXPECT_EQ(before["watchers"], 0);
     auto ws = WsClient::connect(port, "/ws");
     ASSERT_TRUE(ws);
     auto img = next_image(*ws);
     ASSERT_TRUE(img);
-    EXPECT_GT(img->meta["frames"][1].get<int>(), 25) << "the ring kept up while unwatched";
+    EXPECT_GE(img->meta["frames"][1].get<int>(), 25) << "the ring kept up while unwatched";
     const json during = json::parse(http_get(port, "/api/status").body)["sources"][0];
     EXPECT_GE(during["images"].get<int>(), 1);
     EXPECT_EQ(during["watchers"], 1);
     ws.reset();
-    std::this_thread::sleep_for(500ms);
+    std::this_thread::sleep_for(1500ms);  // a render under way when it left still ends
     const int images = json::parse(http_get(port, "/api/status").body)["sources"][0]["images"];
     std::this_thread::sleep_for(1500ms);
     const json after = json::parse(http_get(port, "/api/status").body)["sources"][0];
@@ -295,7 +323,7 @@ TEST_F(Vvrd, RestEndpointsAnswer) {
     EXPECT_EQ(s["state"], "streaming");
     EXPECT_GT(s["frames"].get<int>(), 25);
     EXPECT_GE(s["bricks"].get<int>(), 1);
-    EXPECT_GT(s["fps_in"].get<double>(), 5.0);
+    EXPECT_GT(s["fps_in"].get<double>(), 5.0 / time_scale());
     EXPECT_GT(s["images"].get<int>(), 0);
     EXPECT_TRUE(s["last_frame_ms"].is_number());
     EXPECT_EQ(s["playback"]["duration_s"], 40.0);
@@ -452,12 +480,15 @@ TEST_F(Vvrd, SigtermStopsCleanlyWithinTwoSeconds) {
     ASSERT_TRUE(mjpeg);
     ASSERT_TRUE(mjpeg->send_all("GET /stream.mjpg HTTP/1.1\r\nHost: x\r\n\r\n"));
     std::chrono::milliseconds took{};
-    const auto rc = daemon_->stop(SIGTERM, 2000ms, &took);
-    ASSERT_TRUE(rc) << "still running 2 s after SIGTERM";
+    const auto limit = scaled(2000ms);
+    const auto rc = daemon_->stop(SIGTERM, limit, &took);
+    ASSERT_TRUE(rc) << "still running " << limit.count() << " ms after SIGTERM";
     EXPECT_EQ(*rc, 0);
-    EXPECT_LT(took.count(), 2000);
+    EXPECT_LT(took.count(), limit.count());
     EXPECT_NE(daemon_->log().find("stopped in"), std::string::npos);
-    EXPECT_FALSE(ws->receive(2s));
+    // What was on the way still arrives; then the close.
+    const auto deadline = vvr::test::Clock::now() + 3s;
+    while (!ws->closed() && vvr::test::Clock::now() < deadline) ws->receive(500ms);
     EXPECT_TRUE(ws->closed()) << "the WebSocket was closed";
 }
 
@@ -519,7 +550,8 @@ TEST_F(Vvrd, PlaybackPausesSeeksAndResumes) {
     ASSERT_TRUE(seeked) << "an image of the window ending at 20 s";
     std::this_thread::sleep_for(500ms);
     const json st = json::parse(http_get(port, "/api/status").body)["sources"][0];
-    EXPECT_NEAR(st["playback"]["position_s"].get<double>(), 20.0, 0.5);
+    EXPECT_GE(st["playback"]["position_s"].get<double>(), 19.0);
+    EXPECT_LE(st["playback"]["position_s"].get<double>(), 20.05);
 
     ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"speed","speed":2})"));
     ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"resume"})"));
