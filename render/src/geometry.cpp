@@ -58,6 +58,27 @@ std::optional<glm::vec3> p_to_c(const VolumeGeometry& g, const glm::vec3& p) {
     return c;
 }
 
+SpaceTimeBasis c_to_p_basis(const VolumeGeometry& g, const glm::vec3& c) {
+    if (g.layout == config::Layout::box) {
+        return {{-g.width, 0.0f, 0.0f}, {0.0f, g.y_s, 0.0f}, {0.0f, 0.0f, g.depth}};
+    }
+    const float dr = g.r_max - g.r_min;
+    const float r = g.r_min + dr * c.x;
+    const float cs = std::cos(kPi * c.z);
+    const float sn = std::sin(kPi * c.z);
+    return {dr * glm::vec3(-cs, 0.0f, sn), {0.0f, g.y_s, 0.0f}, kPi * r * glm::vec3(sn, 0.0f, cs)};
+}
+
+glm::vec3 vector_to_p(const VolumeGeometry& g, const glm::vec3& c, const glm::vec3& v_c) {
+    const SpaceTimeBasis b = c_to_p_basis(g, c);
+    return b.e_x * v_c.x + b.e_y * v_c.y + b.e_t * v_c.z;
+}
+
+glm::vec3 flow_to_c(const glm::vec2& flow_px, float vt, int width, int height, int frames) {
+    return {flow_px.x / static_cast<float>(width), -flow_px.y / static_cast<float>(height),
+            -vt / static_cast<float>(frames)};
+}
+
 Camera orbit_camera(const config::CameraSettings& s, const VolumeGeometry& g, float aspect) {
     Camera cam;
     const glm::vec3 lo = g.bounds_min();

@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <random>
 
 #include "vvr/render/geometry.hpp"
@@ -58,6 +60,67 @@ TEST(Geometry, InverseRoundTripsAndRejectsOutside) {
     EXPECT_FALSE(p_to_c(g, {0.0f, 0.1f, 0.5f * g.r_min}).has_value());  // inside r_min
     EXPECT_FALSE(p_to_c(g, {0.0f, 0.1f, 1.1f * g.r_max}).has_value());  // beyond r_max
     EXPECT_FALSE(p_to_c(g, {-1.5f, 0.1f, -0.1f}).has_value());          // z < 0
+}
+
+// SPEC §3: the basis is the derivative of Eq. 1; central differences in
+// double precision of the same mapping agree to float rounding.
+TEST(Geometry, SpaceTimeBasisIsTheJacobianOfEquationOne) {
+    for (const auto layout : {vvr::config::Layout::horseshoe, vvr::config::Layout::box}) {
+        vvr::config::RenderSettings s;
+        s.layout = layout;
+        s.horseshoe = {0.7f, 2.3f, 0.9f};
+        const VolumeGeometry g = make_geometry(s, 384, 288);
+        const auto p_of = [&](double x, double y, double t) {
+            if (layout == vvr::config::Layout::box) {
+                return glm::dvec3(g.width * (1.0 - x), g.y_s * y, g.depth * t);
+            }
+            const double r = g.r_min + (g.r_max - g.r_min) * x;
+            return glm::dvec3(-r * std::cos(std::numbers::pi * t), g.y_s * y,
+                              r * std::sin(std::numbers::pi * t));
+        };
+        double worst = 0.0;
+        for (int i = 0; i <= 10; ++i) {
+            for (int j = 0; j <= 4; ++j) {
+                for (int k = 0; k <= 20; ++k) {
+                    const glm::dvec3 c(i / 10.0, j / 4.0, k / 20.0);
+                    const SpaceTimeBasis b = c_to_p_basis(g, glm::vec3(c));
+                    const double h = 1e-6;
+                    const glm::dvec3 fd[3] = {
+                        (p_of(c.x + h, c.y, c.z) - p_of(c.x - h, c.y, c.z)) / (2 * h),
+                        (p_of(c.x, c.y + h, c.z) - p_of(c.x, c.y - h, c.z)) / (2 * h),
+                        (p_of(c.x, c.y, c.z + h) - p_of(c.x, c.y, c.z - h)) / (2 * h)};
+                    const glm::vec3 analytic[3] = {b.e_x, b.e_y, b.e_t};
+                    for (int a = 0; a < 3; ++a) {
+                        worst = std::max(worst, glm::length(fd[a] - glm::dvec3(analytic[a])));
+                    }
+                    // c_to_p agrees with the reference mapping too.
+                    worst = std::max(worst, glm::length(p_of(c.x, c.y, c.z) -
+                                                        glm::dvec3(c_to_p(g, glm::vec3(c)))));
+                }
+            }
+        }
+        EXPECT_LT(worst, 2e-5) << (layout == vvr::config::Layout::box ? "box" : "horseshoe");
+    }
+}
+
+TEST(Geometry, FlowGoesToCSpaceThenAlongTheBasis) {
+    // 3.84 px/frame right and 2.88 px/frame down in a 384×288 frame: 1% of
+    // the width and −1% of the height (y_C points up); v_t 2 frames/frame in
+    // a 100-frame window is −0.02 (towards the newest frame).
+    const glm::vec3 v = flow_to_c({3.84f, 2.88f}, 2.0f, 384, 288, 100);
+    EXPECT_NEAR(v.x, 0.01f, 1e-7f);
+    EXPECT_NEAR(v.y, -0.01f, 1e-7f);
+    EXPECT_NEAR(v.z, -0.02f, 1e-7f);
+    vvr::config::RenderSettings s;
+    const VolumeGeometry g = make_geometry(s, 384, 288);
+    // At the newest frame (t_C = 0) of the horseshoe: e_x = Δr (−1, 0, 0),
+    // e_t = π r (0, 0, 1) with r = 1.5 at x_C = 0.5.
+    const glm::vec3 c(0.5f, 0.5f, 0.0f);
+    const glm::vec3 p = vector_to_p(g, c, {1.0f, 0.0f, 0.0f});
+    EXPECT_NEAR(p.x, -(g.r_max - g.r_min), 1e-6f);
+    const glm::vec3 t = vector_to_p(g, c, {0.0f, 0.0f, 1.0f});
+    EXPECT_NEAR(t.z, 3.14159265f * 1.5f, 1e-5f);
+    EXPECT_NEAR(t.x, 0.0f, 1e-6f);
 }
 
 TEST(Camera, AutomaticDistanceShowsTheWholeVolume) {

@@ -43,6 +43,26 @@ glm::vec3 c_to_p(const VolumeGeometry& g, const glm::vec3& c);
 // outside the volume.
 std::optional<glm::vec3> p_to_c(const VolumeGeometry& g, const glm::vec3& p);
 
+// The Jacobian of c_to_p at c: the P-space images of the C-space axes
+// (SPEC §3 "Flow in space-time"). Horseshoe: e_x = Δr (−cos πt, 0, sin πt),
+// e_y = (0, y_s, 0), e_t = π r (sin πt, 0, cos πt); box: constant axes.
+struct SpaceTimeBasis {
+    glm::vec3 e_x;
+    glm::vec3 e_y;
+    glm::vec3 e_t;
+};
+SpaceTimeBasis c_to_p_basis(const VolumeGeometry& g, const glm::vec3& c);
+
+// A C-space vector at c, in P-space: e_x v_x + e_y v_y + e_t v_t.
+glm::vec3 vector_to_p(const VolumeGeometry& g, const glm::vec3& c, const glm::vec3& v_c);
+
+// Space-time flow v = (u, v, v_t) in C-space units per frame, for frames of
+// width × height pixels in a window of `frames` frames: flow (u, v) in pixels
+// per frame (image rows grow downwards, y_C upwards), v_t in frames per frame
+// (1: a trace moves forward in time one frame a step; t_C falls towards the
+// newest frame).
+glm::vec3 flow_to_c(const glm::vec2& flow_px, float vt, int width, int height, int frames);
+
 struct Camera {
     glm::mat4 view{1.0f};
     glm::mat4 projection{1.0f};
