@@ -1,0 +1,180 @@
+// Flow geometry on the CPU: glyph orientation and streamlines (SPEC §3).
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/core.hpp>
+
+#include "vvr/pipeline/seeds.hpp"
+#include "vvr/pipeline/synthetic.hpp"
+#include "vvr/render/flow_geometry.hpp"
+
+namespace {
+
+using namespace vvr::render;
+using vvr::pipeline::FieldFrame;
+using vvr::pipeline::FieldFramePtr;
+
+constexpr int kW = 192;
+constexpr int kH = 144;
+
+std::vector<FieldFramePtr> constant_frames(int n, cv::Vec2f v) {
+    std::vector<FieldFramePtr> frames;
+    for (int i = 0; i < n; ++i) {
+        auto f = std::make_shared<FieldFrame>();
+        f->index = i;
+        f->flow = cv::Mat(kH, kW, CV_32FC2, cv::Scalar(v[0], v[1]));
+        frames.push_back(f);
+    }
+    return frames;
+}
+
+// Frames of the rotate scene with its exact flow and the pipeline's seeds.
+std::vector<FieldFramePtr> rotate_frames(int n) {
+    auto scene = vvr::pipeline::parse_synthetic_scene("rotate?width=192&height=144");
+    EXPECT_TRUE(scene) << scene.error().message;
+    std::vector<FieldFramePtr> frames;
+    vvr::config::SeedSettings seeds;
+    seeds.grid = 8;
+    seeds.min_flow = 0.3f;
+    for (int i = 0; i < n; ++i) {
+        auto f = std::make_shared<FieldFrame>();
+        f->index = i;
+        (*scene)->true_flow(i, f->flow);
+        f->seeds = vvr::pipeline::generate_seeds(f->flow, seeds);
+        frames.push_back(f);
+    }
+    return frames;
+}
+
+VolumeGeometry geometry_for(vvr::config::Layout layout) {
+    vvr::config::RenderSettings s;
+    s.layout = layout;
+    return make_geometry(s, kW, kH);
+}
+
+double angle_deg(const glm::vec3& a, const glm::vec3& b) {
+    const double c = glm::dot(glm::normalize(a), glm::normalize(b));
+    return std::acos(std::clamp(c, -1.0, 1.0)) * 180.0 / 3.14159265358979;
+}
+
+TEST(FlowVolume, SamplesTheFrameFlowInCSpace) {
+    const FlowVolume volume(constant_frames(10, {3.0f, -1.5f}), 100, 0.0f);
+    EXPECT_EQ(volume.end(), 110);
+    const auto v = volume.sample({0.5f, 0.5f, 0.5f});
+    ASSERT_TRUE(v);
+    EXPECT_NEAR(v->x, 3.0f / kW, 1e-7f);
+    EXPECT_NEAR(v->y, 1.5f / kH, 1e-7f) << "y_C points up, image rows down";
+    EXPECT_FLOAT_EQ(v->z, 0.0f);
+    EXPECT_FALSE(volume.sample({1.1f, 0.5f, 0.5f}));
+    // The newest frame sits at the open end, t_C just above 0; the oldest near 1.
+    EXPECT_NEAR(volume.c_of(0, 0, 109).z, 0.05f, 1e-6f);
+    EXPECT_NEAR(volume.c_of(0, 0, 100).z, 0.95f, 1e-6f);
+    const FlowVolume moving(constant_frames(10, {0, 0}), 0, 2.0f);
+    EXPECT_NEAR(moving.sample({0.5f, 0.5f, 0.5f})->z, -0.2f, 1e-6f) << "v_t frames per frame";
+}
+
+TEST(FlowVolume, InterpolatesBetweenFrames) {
+    auto frames = constant_frames(2, {0, 0});
+    auto last = std::make_shared<FieldFrame>(*frames[1]);
+    last->flow = cv::Mat(kH, kW, CV_32FC2, cv::Scalar(4.0f, 0.0f));
+    frames[1] = last;
+    const FlowVolume volume(frames, 0, 0.0f);
+    // Halfway between frame 0 (t_C 0.75) and frame 1 (t_C 0.25).
+    EXPECT_NEAR(volume.sample({0.5f, 0.5f, 0.5f})->x * kW, 2.0f, 1e-5f);
+    EXPECT_NEAR(volume.sample({0.5f, 0.5f, 0.25f})->x * kW, 4.0f, 1e-5f);
+}
+
+// On the spinning disc every glyph is tangent to its circle about the disc's
+// centre; in P-space the expected direction is the image of that tangent
+// under Eq. 1, taken by finite differences (independent of the basis code).
+TEST(Glyphs, AreTangentToTheRotationInBoxAndHorseshoe) {
+    const FlowVolume volume(rotate_frames(6), 0, 0.0f);
+    const float cx = 0.5f * (kW - 1);
+    const float cy = 0.5f * (kH - 1);
+    for (const auto layout : {vvr::config::Layout::box, vvr::config::Layout::horseshoe}) {
+        const VolumeGeometry g = geometry_for(layout);
+        const std::vector<Glyph> glyphs = build_glyphs(volume, g);
+        ASSERT_GT(glyphs.size(), 100u);
+        std::vector<double> errors;
+        std::size_t i = 0;
+        for (const auto& frame : volume.frames()) {
+            for (const auto& s : frame->seeds) {
+                // Clockwise on screen (y down): (x, y) → (−(y − cy), x − cx).
+                const glm::vec2 tangent(-(s.y - cy), s.x - cx);
+                const glm::vec3 c = volume.c_of(s.x, s.y, frame->index);
+                const float eps = 1e-3f;
+                const glm::vec3 dc(eps * tangent.x / kW, -eps * tangent.y / kH, 0.0f);
+                const glm::vec3 expected = c_to_p(g, c + dc) - c_to_p(g, c - dc);
+                const Glyph& glyph = glyphs[i++];
+                EXPECT_LT(glm::length(glyph.position - c_to_p(g, c)), 1e-5f);
+                errors.push_back(angle_deg(glyph.direction, expected));
+            }
+        }
+        ASSERT_EQ(i, glyphs.size());
+        std::sort(errors.begin(), errors.end());
+        EXPECT_LT(errors[errors.size() / 2], 5.0)
+            << (layout == vvr::config::Layout::box ? "box" : "horseshoe");
+        EXPECT_LT(errors[errors.size() * 9 / 10], 10.0);
+    }
+}
+
+TEST(Streamlines, AConstantFieldGivesAStraightSegment) {
+    const FlowVolume volume(constant_frames(8, {2.0f, 1.0f}), 0, 0.0f);
+    const VolumeGeometry g = geometry_for(vvr::config::Layout::box);
+    StreamlineParams params;
+    params.steps = 12;
+    params.dt = 1.5f;
+    const glm::vec3 seed = volume.c_of(60, 50, 4);
+    const Streamline line = trace_streamline(volume, g, seed, params);
+    ASSERT_EQ(line.points.size(), 13u);
+    const glm::vec3 step_c = params.dt * flow_to_c({2.0f, 1.0f}, 0.0f, kW, kH, 8);
+    const float expected = params.steps * glm::length(vector_to_p(g, seed, step_c));
+    const glm::vec3 chord = line.points.back() - line.points.front();
+    EXPECT_NEAR(glm::length(chord), expected, 1e-4f * expected);
+    float path = 0.0f;
+    for (std::size_t i = 1; i < line.points.size(); ++i) {
+        path += glm::length(line.points[i] - line.points[i - 1]);
+    }
+    EXPECT_NEAR(path, glm::length(chord), 1e-4f * expected) << "straight: path equals chord";
+    EXPECT_FLOAT_EQ(line.texcoord.front(), 0.0f);
+    EXPECT_FLOAT_EQ(line.texcoord.back(), 1.0f);
+    EXPECT_TRUE(std::is_sorted(line.texcoord.begin(), line.texcoord.end()));
+}
+
+TEST(Streamlines, StopOutsideTheVolumeAndWhereFlowVanishes) {
+    const FlowVolume volume(constant_frames(4, {8.0f, 0.0f}), 0, 0.0f);
+    const VolumeGeometry g = geometry_for(vvr::config::Layout::box);
+    StreamlineParams params;
+    params.steps = 100;
+    // From x = 150 at 8 px a step the trace leaves the 192-px frame after 5 steps.
+    EXPECT_EQ(trace_streamline(volume, g, volume.c_of(150, 70, 1), params).points.size(), 6u);
+    const FlowVolume still(constant_frames(4, {0.0f, 0.0f}), 0, 0.0f);
+    EXPECT_EQ(trace_streamline(still, g, still.c_of(50, 50, 1), params).points.size(), 1u);
+}
+
+TEST(Streamlines, StayNearTheirCircleOnTheSpinningDisc) {
+    const FlowVolume volume(rotate_frames(4), 0, 0.0f);
+    const VolumeGeometry g = geometry_for(vvr::config::Layout::box);
+    StreamlineParams params;
+    params.steps = 15;
+    const float cx = 0.5f * (kW - 1);
+    const float cy = 0.5f * (kH - 1);
+    const float r0 = 30.0f;
+    const Streamline line = trace_streamline(volume, g, volume.c_of(cx + r0, cy, 2), params);
+    ASSERT_EQ(line.points.size(), 16u);
+    std::vector<glm::vec2> pixels;
+    for (const glm::vec3& p : line.points) {
+        const auto c = p_to_c(g, p);
+        ASSERT_TRUE(c);
+        pixels.emplace_back(c->x * kW - 0.5f, (1.0f - c->y) * kH - 0.5f);
+        EXPECT_NEAR(std::hypot(pixels.back().x - cx, pixels.back().y - cy), r0, 0.5f);
+    }
+    // And it went round: 15 frames at r0 ω ≈ 0.52 px/frame is about 7.8 px of arc.
+    EXPECT_GT(glm::length(pixels.back() - pixels.front()), 6.0f);
+    EXPECT_GT(pixels.back().y, pixels.front().y) << "clockwise on screen: down from the right";
+}
+
+}  // namespace
