@@ -59,6 +59,8 @@ struct RenderArgs {
     std::optional<float> elevation;
     std::optional<float> distance;
     std::optional<int> bricks;
+    bool glyphs = false;
+    std::optional<float> glyph_scale;
     std::optional<std::string> flow;
     std::string egl = "auto";
 };

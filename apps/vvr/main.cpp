@@ -107,6 +107,9 @@ int main(int argc, char** argv) {
     render_cmd->add_option("--distance", render.distance, "Camera distance (0: fit)")
         ->check(CLI::Range(0.0f, 10000.0f));
     render_cmd->add_option("--bricks", render.bricks, "Visible bricks k")->check(CLI::Range(1, 64));
+    render_cmd->add_flag("--glyphs", render.glyphs, "Arrow glyphs at the seeds, along the flow");
+    render_cmd->add_option("--glyph-scale", render.glyph_scale, "Glyph length scale")
+        ->check(CLI::Range(0.01f, 100.0f));
     render_cmd->add_option("--flow", render.flow, "Optical flow method (for --field flow)")
         ->check(CLI::IsMember({"hs", "hs-pyramid", "dis", "farneback"}));
     render_cmd->add_option("--egl", render.egl, "EGL platform")

@@ -57,6 +57,8 @@ Result<config::VvrConfig> effective_config(const RenderArgs& a) {
     if (a.elevation) r.camera.elevation_deg = *a.elevation;
     if (a.distance) r.camera.distance = *a.distance;
     if (a.bricks) r.bricks = *a.bricks;
+    if (a.glyphs) r.glyphs.enabled = true;
+    if (a.glyph_scale) r.glyphs.scale = *a.glyph_scale;
     if (a.flow) {
         auto method = pipeline::parse_flow_method(*a.flow);
         if (!method) return method.error();
@@ -109,7 +111,7 @@ int run_render(const RenderArgs& args) {
     pipeline::PipelineOptions options;
     options.pipeline = config->pipeline;
     options.pace = config::Pacing::fast;  // a still image: every frame, as fast as possible
-    options.compute_flow = rs.field == config::RenderField::flow;
+    options.compute_flow = rs.field == config::RenderField::flow || rs.glyphs.enabled;
     if (args.to) options.max_frames = *args.to;
     auto created = pipeline::Pipeline::create(std::move(source).value(), options);
     if (!created) {

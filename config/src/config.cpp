@@ -153,6 +153,13 @@ void read_render_settings(ObjectReader& r, RenderSettings& out) {
     r.number("samples_per_voxel", out.samples_per_voxel, {0.0, 16.0, true, false});
     r.number("early_termination", out.early_termination, {0.0, 1.0, true, false});
     r.boolean("empty_space_skipping", out.empty_space_skipping);
+    auto glyphs = r.object("glyphs");
+    glyphs.boolean("enabled", out.glyphs.enabled);
+    glyphs.number("scale", out.glyphs.scale, {0.0, 100.0, true, false});
+    glyphs.integer("every", out.glyphs.every, {1, 10000});
+    glyphs.choice("colour", out.glyphs.colour,
+                  {{"direction", GlyphColour::direction}, {"magnitude", GlyphColour::magnitude}});
+    glyphs.finish();
     r.finish();
 }
 

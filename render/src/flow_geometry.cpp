@@ -68,9 +68,11 @@ std::optional<glm::vec3> FlowVolume::sample(const glm::vec3& c) const {
     return flow_to_c(flow, vt_, width_, height_, frame_count());
 }
 
-std::vector<Glyph> build_glyphs(const FlowVolume& volume, const VolumeGeometry& geometry) {
+std::vector<Glyph> build_glyphs(const FlowVolume& volume, const VolumeGeometry& geometry,
+                                int every) {
     std::vector<Glyph> out;
     for (const auto& frame : volume.frames()) {
+        if (frame->index % std::max(every, 1) != 0) continue;
         for (const pipeline::Seed& s : frame->seeds) {
             Glyph g;
             const glm::vec3 c = volume.c_of(s.x, s.y, frame->index);
@@ -87,6 +89,72 @@ std::vector<Glyph> build_glyphs(const FlowVolume& volume, const VolumeGeometry& 
         }
     }
     return out;
+}
+
+ArrowMesh make_arrow_mesh(int sides) {
+    ArrowMesh mesh;
+    constexpr float kShaftRadius = 0.05f;
+    constexpr float kHeadRadius = 0.14f;
+    constexpr float kHeadStart = 0.65f;
+    constexpr float kTwoPi = 6.28318530718f;
+    const auto add = [&](glm::vec3 p, glm::vec3 n) {
+        mesh.vertices.emplace_back(p, 1.0f);
+        mesh.vertices.emplace_back(glm::normalize(n), 0.0f);
+        return static_cast<std::uint32_t>(mesh.vertices.size() / 2 - 1);
+    };
+    const float slope = kHeadRadius / (1.0f - kHeadStart);  // the cone's normal tilts by this
+    for (int i = 0; i < sides; ++i) {
+        const float a0 = kTwoPi * static_cast<float>(i) / static_cast<float>(sides);
+        const float a1 = kTwoPi * static_cast<float>(i + 1) / static_cast<float>(sides);
+        const glm::vec3 r0(std::cos(a0), std::sin(a0), 0.0f);
+        const glm::vec3 r1(std::cos(a1), std::sin(a1), 0.0f);
+        // Shaft side.
+        const auto s0 = add(kShaftRadius * r0, r0);
+        const auto s1 = add(kShaftRadius * r1, r1);
+        const auto s2 = add(kShaftRadius * r1 + glm::vec3(0, 0, kHeadStart), r1);
+        const auto s3 = add(kShaftRadius * r0 + glm::vec3(0, 0, kHeadStart), r0);
+        mesh.indices.insert(mesh.indices.end(), {s0, s1, s2, s0, s2, s3});
+        // Tail cap and the underside of the head.
+        const auto t0 = add({0, 0, 0}, {0, 0, -1});
+        const auto t1 = add(kShaftRadius * r1, {0, 0, -1});
+        const auto t2 = add(kShaftRadius * r0, {0, 0, -1});
+        mesh.indices.insert(mesh.indices.end(), {t0, t1, t2});
+        const auto h0 = add(glm::vec3(0, 0, kHeadStart), {0, 0, -1});
+        const auto h1 = add(kHeadRadius * r1 + glm::vec3(0, 0, kHeadStart), {0, 0, -1});
+        const auto h2 = add(kHeadRadius * r0 + glm::vec3(0, 0, kHeadStart), {0, 0, -1});
+        mesh.indices.insert(mesh.indices.end(), {h0, h1, h2});
+        // Cone.
+        const auto c0 =
+            add(kHeadRadius * r0 + glm::vec3(0, 0, kHeadStart), r0 + glm::vec3(0, 0, slope));
+        const auto c1 =
+            add(kHeadRadius * r1 + glm::vec3(0, 0, kHeadStart), r1 + glm::vec3(0, 0, slope));
+        const auto c2 = add({0, 0, 1}, 0.5f * (r0 + r1) + glm::vec3(0, 0, slope));
+        mesh.indices.insert(mesh.indices.end(), {c0, c1, c2});
+    }
+    return mesh;
+}
+
+glm::vec3 glyph_colour(const Glyph& glyph, config::GlyphColour mode, float flow_max) {
+    if (mode == config::GlyphColour::magnitude) {
+        const float m = std::clamp(glyph.magnitude / std::max(flow_max, 1e-6f), 0.0f, 1.0f);
+        return glm::mix(glm::vec3(0.2f, 0.45f, 1.0f), glm::vec3(1.0f, 0.25f, 0.1f), m);
+    }
+    // Hue from the direction: a colour wheel, as flow images are usually shown.
+    const float h = (glyph.angle + 3.14159265f) / 6.28318531f * 6.0f;
+    const float x = 1.0f - std::abs(std::fmod(h, 2.0f) - 1.0f);
+    const int sector = std::clamp(static_cast<int>(h), 0, 5);
+    // Per sector: the channel at 1 and the one at x (HSV at full saturation).
+    static constexpr int kOrder[6][2] = {{0, 1}, {1, 0}, {1, 2}, {2, 1}, {2, 0}, {0, 2}};
+    float rgb[3] = {0.0f, 0.0f, 0.0f};
+    rgb[kOrder[sector][0]] = 1.0f;
+    rgb[kOrder[sector][1]] = x;
+    return glm::vec3(rgb[0], rgb[1], rgb[2]) * 0.85f + 0.15f;
+}
+
+float glyph_length(const VolumeGeometry& geometry, int frame_width, int grid, float magnitude,
+                   float scale) {
+    return scale * magnitude * static_cast<float>(grid) * geometry.width /
+           static_cast<float>(std::max(frame_width, 1));
 }
 
 Streamline trace_streamline(const FlowVolume& volume, const VolumeGeometry& geometry,

@@ -23,6 +23,8 @@ const std::vector<ProgramSpec>& registered_programs() {
          {{"LAYOUT_BOX", ""}, {"SKIP_EMPTY", ""}}},
         {"span", "span.vert.glsl", "span.frag.glsl", "", {}},
         {"span_box", "span.vert.glsl", "span.frag.glsl", "", {{"LAYOUT_BOX", ""}}},
+        // Flow geometry: instanced arrow glyphs (P-space positions come from the CPU).
+        {"glyph", "glyph.vert.glsl", "glyph.frag.glsl", "", {}},
     };
     return programs;
 }

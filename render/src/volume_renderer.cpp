@@ -108,13 +108,60 @@ Result<VolumeRenderer> VolumeRenderer::create() {
     r.tf_texture_ = std::move(tf).value();
     r.tf_texture_.set_filter(GL_NEAREST, GL_NEAREST);  // 14% faster than filtered on llvmpipe
     // Build every variant now, so a shader problem shows at start-up, not mid-stream.
-    for (const char* name :
-         {"raycast", "raycast_skip", "raycast_box", "raycast_box_skip", "span", "span_box"}) {
+    for (const char* name : {"raycast", "raycast_skip", "raycast_box", "raycast_box_skip", "span",
+                             "span_box", "glyph"}) {
         auto p = build_registered_program(name);
         if (!p) return p.error();
         r.programs_.emplace(name, std::move(p).value());
     }
+    const ArrowMesh arrow = make_arrow_mesh();
+    auto vertices =
+        Buffer::create(arrow.vertices.size() * sizeof(glm::vec4), arrow.vertices.data(), 0);
+    if (!vertices) return vertices.error();
+    auto indices =
+        Buffer::create(arrow.indices.size() * sizeof(std::uint32_t), arrow.indices.data(), 0);
+    if (!indices) return indices.error();
+    r.arrow_vertices_ = std::move(vertices).value();
+    r.arrow_indices_ = std::move(indices).value();
+    r.arrow_index_count_ = static_cast<GLsizei>(arrow.indices.size());
+    r.glyph_vao_ = VertexArray::create();
+    glVertexArrayElementBuffer(r.glyph_vao_.id(), r.arrow_indices_.id());
     return r;
+}
+
+Status VolumeRenderer::draw_glyphs(const std::vector<Glyph>& glyphs,
+                                   const config::RenderSettings& s, int frame_width,
+                                   const glm::mat4& view_proj) {
+    // Seeds sit on an 8-px grid by default: scale 1 makes 1 px/frame that long.
+    constexpr int kGlyphGrid = 8;
+    glyph_staging_.clear();
+    for (const Glyph& g : glyphs) {
+        const float length =
+            glyph_length(geometry_, frame_width, kGlyphGrid, g.magnitude, s.glyphs.scale);
+        glyph_staging_.emplace_back(g.position, length);
+        glyph_staging_.emplace_back(g.direction, 0.0f);
+        glyph_staging_.emplace_back(glyph_colour(g, s.glyphs.colour, s.flow_max), 0.0f);
+    }
+    const std::size_t bytes = glyph_staging_.size() * sizeof(glm::vec4);
+    if (glyph_instances_.size() < bytes) {
+        auto b = Buffer::create(std::max(bytes, glyph_instances_.size() * 2));
+        if (!b) return b.error();
+        glyph_instances_ = std::move(b).value();
+    }
+    glyph_instances_.upload(0, bytes, glyph_staging_.data());
+    const Program& p = program("glyph");
+    p.use();
+    p.set("u_view_proj", view_proj);
+    p.set("u_eye", camera_.eye);
+    arrow_vertices_.bind_base(GL_SHADER_STORAGE_BUFFER, 0);
+    glyph_instances_.bind_base(GL_SHADER_STORAGE_BUFFER, 1);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glyph_vao_.bind();
+    glDrawElementsInstanced(GL_TRIANGLES, arrow_index_count_, GL_UNSIGNED_INT, nullptr,
+                            static_cast<GLsizei>(glyphs.size()));
+    glDisable(GL_DEPTH_TEST);
+    return check_gl_errors("glyphs");
 }
 
 const Program& VolumeRenderer::program(const std::string& name) const {
@@ -174,7 +221,8 @@ Status VolumeRenderer::update_skip(const BrickRing& ring, const TransferFunction
 }
 
 Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::RenderSettings& s,
-                                       std::optional<FrameWindow> requested, float scale) {
+                                       std::optional<FrameWindow> requested, float scale,
+                                       const std::vector<Glyph>* given_glyphs) {
     const auto t0 = Clock::now();
     const FrameWindow window =
         requested.value_or(FrameWindow{ring.first_frame(), ring.end_frame()});
@@ -228,6 +276,20 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::Rend
         vao_.bind();
         glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, n);
         glDisable(GL_DEPTH_TEST);
+    }
+
+    // ... and the flow glyphs, opaque, with depth.
+    std::vector<Glyph> built;
+    if (!given_glyphs && s.glyphs.enabled) {
+        built =
+            build_glyphs(FlowVolume::from_bricks(ring.resident(), window.first, window.end, 0.0f),
+                         geometry_, s.glyphs.every);
+        given_glyphs = &built;
+    }
+    stats_.glyphs = given_glyphs ? static_cast<int>(given_glyphs->size()) : 0;
+    if (stats_.glyphs > 0) {
+        if (Status st = draw_glyphs(*given_glyphs, s, frame.width, view_proj); !st)
+            return st.error();
     }
 
     // Pass 2: rays through the shell, over the span's colour and depth.

@@ -131,8 +131,8 @@ void RenderChange::apply(config::RenderSettings& render, GeometryView& geometry)
                                                                                    : "objects";
     }
     if (span) render.span = *span;
-    if (glyphs) geometry.glyphs = *glyphs;
-    if (glyph_scale) geometry.glyph_scale = *glyph_scale;
+    if (glyphs) geometry.glyphs = render.glyphs.enabled = *glyphs;
+    if (glyph_scale) geometry.glyph_scale = render.glyphs.scale = *glyph_scale;
     if (streamline_steps) geometry.streamline_steps = *streamline_steps;
     if (streamline_dt) geometry.streamline_dt = *streamline_dt;
     if (seeds) geometry.seeds = *seeds;

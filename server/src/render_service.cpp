@@ -93,6 +93,8 @@ RenderService::RenderService(std::vector<std::string> ids, const config::RenderS
         auto slot = std::make_unique<Slot>();
         slot->id = std::move(id);
         slot->view.render = render;
+        slot->view.geometry.glyphs = render.glyphs.enabled;
+        slot->view.geometry.glyph_scale = render.glyphs.scale;
         slots_.push_back(std::move(slot));
     }
 }

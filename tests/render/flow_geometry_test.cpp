@@ -114,6 +114,10 @@ TEST(Glyphs, AreTangentToTheRotationInBoxAndHorseshoe) {
             }
         }
         ASSERT_EQ(i, glyphs.size());
+        // Every third frame only: frames 0 and 3 of 0..5.
+        const auto every3 = build_glyphs(volume, g, 3);
+        EXPECT_EQ(every3.size(),
+                  volume.frames()[0]->seeds.size() + volume.frames()[3]->seeds.size());
         std::sort(errors.begin(), errors.end());
         EXPECT_LT(errors[errors.size() / 2], 5.0)
             << (layout == vvr::config::Layout::box ? "box" : "horseshoe");

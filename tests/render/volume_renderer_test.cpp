@@ -269,6 +269,81 @@ TEST_F(VolumeRendererTest, VideoSpanIsOpaqueAndHidesTheVolumeBehindIt) {
     save_on_failure(image, "span");
 }
 
+// SPEC §3 "Compositing": glyphs are opaque and drawn with depth first; the
+// rays stop at them.
+class GlyphCompositingTest : public VolumeRendererTest {
+  protected:
+    // An opaque white volume (every voxel above the threshold), seen from the front.
+    void SetUp() override {
+        VolumeRendererTest::SetUp();
+        if (HasFatalFailure()) return;
+        settings_ = base_settings();
+        settings_.camera.elevation_deg = 10.0f;
+        settings_.glyphs.colour = config::GlyphColour::magnitude;
+        settings_.glyphs.scale = 2.0f;
+        settings_.flow_max = 1000.0f;  // the ramp's blue end
+    }
+
+    // A glyph of P-space length 1 (frames 32 px wide, scale 2, 2 px/frame)
+    // across the view at `c`, moved `lift` towards the eye.
+    Glyph glyph_at(const glm::vec3& c, float lift) {
+        const VolumeGeometry& g = renderer_->geometry();
+        const glm::vec3 p = c_to_p(g, c);
+        const glm::vec3 to_eye = glm::normalize(renderer_->camera().eye - p);
+        const glm::vec3 across = glm::normalize(glm::cross(to_eye, glm::vec3(0, 1, 0)));
+        Glyph glyph;
+        glyph.position = p + lift * to_eye - 0.5f * across;
+        glyph.direction = across;
+        glyph.magnitude = 2.0f;
+        return glyph;
+    }
+
+    cv::Vec3b at(const cv::Mat& image, const glm::vec3& p) const {
+        const cv::Point2f px = pixel(p, settings_);
+        return image.at<cv::Vec3b>(static_cast<int>(px.y), static_cast<int>(px.x));
+    }
+
+    config::RenderSettings settings_;
+};
+
+TEST_F(GlyphCompositingTest, AGlyphInFrontOfOpaqueVolumeIsSeenAndCoversIt) {
+    const BrickRing r = ring(2, 10, {32, 24}, [](std::int64_t, int, int) { return 220; });
+    const cv::Mat plain = render(r, settings_);  // sets the camera for glyph_at
+    ASSERT_FALSE(plain.empty());
+    const std::vector<Glyph> glyphs = {glyph_at({0.5f, 0.5f, 0.0f}, 0.3f)};
+    auto image = renderer_->render(r, settings_, std::nullopt, 1.0f, &glyphs);
+    ASSERT_TRUE(image.ok()) << image.error().message;
+    EXPECT_EQ(renderer_->last().glyphs, 1);
+    // Along the shaft (40% of the way): the glyph's blue, not the white volume.
+    const glm::vec3 mid = glyphs[0].position + 0.4f * glyphs[0].direction;
+    const cv::Vec3b before = at(plain, mid);
+    const cv::Vec3b after = at(*image, mid);
+    EXPECT_GT(int{before[1]}, 200) << "the volume is white there without the glyph";
+    EXPECT_GT(int{after[0]}, int{after[2]} + 40) << "BGR " << after << ": blue glyph in front";
+    EXPECT_LT(int{after[1]}, 200);
+    save_on_failure(plain, *image, "glyph_in_front");
+}
+
+TEST_F(GlyphCompositingTest, AGlyphInsideOpaqueVolumeIsHidden) {
+    const BrickRing r = ring(2, 10, {32, 24}, [](std::int64_t, int, int) { return 220; });
+    const cv::Mat plain = render(r, settings_);
+    ASSERT_FALSE(plain.empty());
+    // Deep inside, well behind the front surface.
+    const std::vector<Glyph> glyphs = {glyph_at({0.5f, 0.5f, 0.5f}, 0.0f)};
+    auto image = renderer_->render(r, settings_, std::nullopt, 1.0f, &glyphs);
+    ASSERT_TRUE(image.ok()) << image.error().message;
+    EXPECT_EQ(cv::norm(plain, *image, cv::NORM_INF), 0.0) << "nothing of it shows";
+
+    // With a transparent function the same glyph is seen.
+    config::RenderSettings clear = settings_;
+    clear.transfer_function.points = {{0.0f, 0, 0, 0, 0.0f}, {1.0f, 0, 0, 0, 0.0f}};
+    auto seen = renderer_->render(r, clear, std::nullopt, 1.0f, &glyphs);
+    ASSERT_TRUE(seen.ok());
+    const cv::Vec3b px = at(*seen, glyphs[0].position + 0.4f * glyphs[0].direction);
+    EXPECT_GT(int{px[0]}, 60) << "BGR " << px;
+    save_on_failure(plain, *image, "glyph_inside");
+}
+
 TEST_F(VolumeRendererTest, PreviewScaleKeepsTheOutputSize) {
     const BrickRing r = ring(
         2, 8, {32, 24}, [](std::int64_t f, int, int) { return static_cast<std::uint8_t>(f * 16); });

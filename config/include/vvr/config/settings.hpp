@@ -175,6 +175,18 @@ struct CameraSettings {
     bool operator==(const CameraSettings&) const = default;
 };
 
+enum class GlyphColour { direction, magnitude };
+
+// Arrow glyphs at the seeds (SPEC §3 "Glyphs").
+struct GlyphSettings {
+    bool enabled = false;
+    float scale = 1.0f;  // 1: an arrow of 1 px/frame is one seed grid interval (8 px) long
+    GlyphColour colour = GlyphColour::direction;  // hue by direction, or a ramp by magnitude
+    int every = 5;  // glyphs at the seeds of every n-th frame (they travel with their frames)
+
+    bool operator==(const GlyphSettings&) const = default;
+};
+
 struct RenderSettings {
     int width = 800;  // image size, pixels
     int height = 600;
@@ -191,6 +203,7 @@ struct RenderSettings {
     float samples_per_voxel = 1.0f;                          // ray sampling density
     float early_termination = 0.98f;                         // stop a ray at this opacity
     bool empty_space_skipping = true;  // used where the transfer function leaves space empty
+    GlyphSettings glyphs;
 
     bool operator==(const RenderSettings&) const = default;
 };

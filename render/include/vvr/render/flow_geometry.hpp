@@ -60,8 +60,26 @@ struct Glyph {
     float angle = 0;      // image-plane direction of (u, v), radians (for colour by direction)
 };
 
-// One glyph per seed of every frame in the volume.
-std::vector<Glyph> build_glyphs(const FlowVolume& volume, const VolumeGeometry& geometry);
+// One glyph per seed of every `every`-th frame (by frame number) in the volume.
+std::vector<Glyph> build_glyphs(const FlowVolume& volume, const VolumeGeometry& geometry,
+                                int every = 1);
+
+// The reference arrow along +z from 0 to 1 (a shaft and a cone), indexed
+// triangles; vertices interleave position and normal.
+struct ArrowMesh {
+    std::vector<glm::vec4> vertices;  // position (w 1), normal (w 0), position, ...
+    std::vector<std::uint32_t> indices;
+};
+ArrowMesh make_arrow_mesh(int sides = 8);
+
+// The glyph's colour: hue by its image-plane direction, or a blue→red ramp
+// by magnitude up to flow_max px/frame.
+glm::vec3 glyph_colour(const Glyph& glyph, config::GlyphColour mode, float flow_max);
+
+// P-space length of a glyph of `magnitude` px/frame: `scale` 1 makes 1 px/frame
+// one seed grid interval of the frame's width.
+float glyph_length(const VolumeGeometry& geometry, int frame_width, int grid, float magnitude,
+                   float scale);
 
 struct Streamline {
     std::vector<glm::vec3> points;  // P-space, the seed first

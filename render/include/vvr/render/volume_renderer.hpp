@@ -19,6 +19,7 @@
 #include "vvr/config/result.hpp"
 #include "vvr/config/settings.hpp"
 #include "vvr/render/brick_ring.hpp"
+#include "vvr/render/flow_geometry.hpp"
 #include "vvr/render/geometry.hpp"
 #include "vvr/render/gl.hpp"
 #include "vvr/render/transfer_function.hpp"
@@ -53,13 +54,18 @@ class VolumeRenderer {
     // settings.height; `scale` < 1 casts rays at that fraction of the size
     // and scales the image up (the preview while the view changes). Returns
     // BGR CV_8UC3, top row first.
+    // Flow glyphs (settings.glyphs) are built from the window's seeds, or
+    // are `glyphs` when given; they are opaque, drawn with depth before the
+    // rays, which stop at them (SPEC §3 "Compositing").
     Result<cv::Mat> render(const BrickRing& ring, const config::RenderSettings& settings,
-                           std::optional<FrameWindow> window = std::nullopt, float scale = 1.0f);
+                           std::optional<FrameWindow> window = std::nullopt, float scale = 1.0f,
+                           const std::vector<Glyph>* glyphs = nullptr);
 
     struct Stats {
         bool skipped_empty_space = false;
         double empty_fraction = 0.0;  // of the macro-cells, under the transfer function
         int spans = 0;
+        int glyphs = 0;
         double render_ms = 0.0;    // from the first GL call to the image in memory
         double readback_ms = 0.0;  // of which reading back
     };
@@ -74,9 +80,18 @@ class VolumeRenderer {
     const Program& program(const std::string& name) const;
     Status ensure_targets(cv::Size render_size, cv::Size output_size);
     Status update_skip(const BrickRing& ring, const TransferFunction& tf);
+    Status draw_glyphs(const std::vector<Glyph>& glyphs, const config::RenderSettings& s,
+                       int frame_width, const glm::mat4& view_proj);
 
     std::map<std::string, Program> programs_;
     VertexArray vao_;
+    // The arrow glyph: mesh and indices once, instances per render.
+    Buffer arrow_vertices_;
+    Buffer arrow_indices_;
+    GLsizei arrow_index_count_ = 0;
+    VertexArray glyph_vao_;  // holds the index buffer
+    Buffer glyph_instances_;
+    std::vector<glm::vec4> glyph_staging_;
     Texture tf_texture_;
     Texture skip_texture_;
     std::uint64_t skip_version_ = ~0ull;

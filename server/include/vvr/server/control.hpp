@@ -31,8 +31,9 @@ struct ViewChange {
     bool interactive = false;  // more changes follow (a drag): a preview is enough
 };
 
-// The flow-geometry parameters a client can set (drawn once flow geometry
-// lands in the renderer; until then they are kept and reported).
+// The flow-geometry parameters a client can set. Glyphs are drawn (they set
+// /render/glyphs); streamlines, seeds, v_t and animation are kept and
+// reported until the renderer draws trace lines.
 struct GeometryView {
     bool glyphs = false;
     float glyph_scale = 1.0f;
