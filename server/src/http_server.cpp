@@ -484,17 +484,7 @@ struct HttpServer::Impl {
     }
 
     int ws_writable(WsSession& ws) {
-        if (!ws.outbox.empty()) {
-            const std::string text = std::move(ws.outbox.front());
-            ws.outbox.pop_front();
-            if (ws_write_text(ws, text)) return -1;
-            lws_callback_on_writable(ws.wsi);  // more text, an image, or the close
-            return 0;
-        }
-        if (!ws.valid_source) {
-            lws_close_reason(ws.wsi, LWS_CLOSE_STATUS_POLICY_VIOLATION, nullptr, 0);
-            return -1;
-        }
+        // An image's JPEG follows its metadata at once: nothing goes between them.
         if (ws.binary_next) {
             Framed& jpeg = ws.binary_next->jpeg;
             if (lws_write(ws.wsi, jpeg.payload(), jpeg.size(), LWS_WRITE_BINARY) !=
@@ -505,8 +495,19 @@ struct HttpServer::Impl {
                 ++c.images_sent;
                 c.bytes_sent += jpeg.size();
             });
-            lws_callback_on_writable(ws.wsi);  // a newer image may be waiting
+            lws_callback_on_writable(ws.wsi);  // replies or a newer image may be waiting
             return 0;
+        }
+        if (!ws.outbox.empty()) {
+            const std::string text = std::move(ws.outbox.front());
+            ws.outbox.pop_front();
+            if (ws_write_text(ws, text)) return -1;
+            lws_callback_on_writable(ws.wsi);  // more text, an image, or the close
+            return 0;
+        }
+        if (!ws.valid_source) {
+            lws_close_reason(ws.wsi, LWS_CLOSE_STATUS_POLICY_VIOLATION, nullptr, 0);
+            return -1;
         }
         auto f = framed_latest(ws.source);
         if (!f || f->image->seq == ws.sent_seq) return 0;

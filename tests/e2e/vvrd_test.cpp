@@ -236,6 +236,38 @@ TEST_F(Vvrd, ControlMessagesChangeTheNextImage) {
     ASSERT_TRUE(full);
 }
 
+TEST_F(Vvrd, EveryImageMessageIsFollowedByItsJpegWhateverElseIsSent) {
+    const int port = start();
+    auto ws = WsClient::connect(port, "/ws");
+    ASSERT_TRUE(ws);
+    ASSERT_TRUE(next_image(*ws));
+    // Replies (acks, errors) queue up while images stream.
+    for (int i = 0; i < 40; ++i) {
+        ASSERT_TRUE(ws->send_text(i % 2 ? R"({"type":"view","azimuth":)" + std::to_string(i) + "}"
+                                        : std::string(R"({"type":"bogus"})")));
+    }
+    int images = 0;
+    int replies = 0;
+    bool expect_binary = false;
+    const auto end = vvr::test::Clock::now() + 4s;
+    while (vvr::test::Clock::now() < end) {
+        auto m = ws->receive(500ms);
+        if (!m) continue;
+        if (expect_binary) {
+            ASSERT_TRUE(m->binary) << "after an image message came " << m->data.substr(0, 80);
+            expect_binary = false;
+            ++images;
+            continue;
+        }
+        ASSERT_FALSE(m->binary) << "a JPEG without its image message";
+        const json j = json::parse(m->data);
+        if (j["type"] == "image") expect_binary = true;
+        if (j["type"] == "ack" || j["type"] == "error") ++replies;
+    }
+    EXPECT_EQ(replies, 40) << "every message got its reply";
+    EXPECT_GE(images, 3);
+}
+
 TEST_F(Vvrd, BadControlMessagesGetAnErrorNamingTheFieldAndTheStreamGoesOn) {
     const int port = start();
     auto ws = WsClient::connect(port, "/ws?source=test");
