@@ -192,6 +192,15 @@ int run_render(const RenderArgs& args) {
         spdlog::error("{}", image.error().message);
         return exit_code(image.error());
     }
+    // Like `process --out`, the folder is made if it is not there.
+    if (const auto dir = std::filesystem::path(args.out).parent_path(); !dir.empty()) {
+        std::error_code ec;
+        std::filesystem::create_directories(dir, ec);
+        if (ec) {
+            spdlog::error("{}: cannot create the folder: {}", dir.string(), ec.message());
+            return 1;
+        }
+    }
     try {
         if (!cv::imwrite(args.out, *image)) {
             spdlog::error("{}: cannot write image", args.out);

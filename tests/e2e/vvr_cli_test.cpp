@@ -252,12 +252,13 @@ TEST_F(VvrCli, RenderWritesTheHorseshoeAndTheBox) {
     const CommandResult horseshoe = run(common + " --out " + path("h.png"));
     ASSERT_EQ(horseshoe.rc, 0) << horseshoe.output;
     EXPECT_NE(horseshoe.output.find("frames [0, 250)"), std::string::npos) << horseshoe.output;
+    // Into a folder that is not there yet: it is made.
     const CommandResult box =
-        run(common + " --layout box --field intensity --span none --out " + path("b.jpg"));
+        run(common + " --layout box --field intensity --span none --out " + path("new/b.jpg"));
     ASSERT_EQ(box.rc, 0) << box.output;
 
     const cv::Mat h = cv::imread(path("h.png"));
-    const cv::Mat b = cv::imread(path("b.jpg"));
+    const cv::Mat b = cv::imread(path("new/b.jpg"));
     ASSERT_EQ(h.size(), cv::Size(320, 240));
     ASSERT_EQ(b.size(), cv::Size(320, 240));
     auto red = [](const cv::Mat& image, int x, int y) {
