@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "commands.hpp"
+#include "vvr/config/names.hpp"
 #include "vvr/pipeline/flow.hpp"
 #include "vvr/pipeline/pipeline.hpp"
 #include "vvr/render/brick_ring.hpp"
@@ -33,26 +34,17 @@ Result<config::VvrConfig> effective_config(const RenderArgs& a) {
         r.width = w;
         r.height = h;
     }
-    if (a.layout) r.layout = *a.layout == "box" ? config::Layout::box : config::Layout::horseshoe;
-    if (a.field) {
-        r.field = *a.field == "intensity" ? config::RenderField::intensity
-                  : *a.field == "flow"    ? config::RenderField::flow
-                                          : config::RenderField::object;
-    }
+    // main.cpp has checked the names; unknown ones keep the setting.
+    if (a.layout) r.layout = config::value_of(config::kLayoutNames, *a.layout, r.layout);
+    if (a.field) r.field = config::value_of(config::kFieldNames, *a.field, r.field);
     if (a.tf) {
         r.transfer_function.preset = *a.tf;
         r.transfer_function.points.clear();
     } else if (a.field && r.transfer_function.points.empty()) {
         // A field without a function: the one made for it.
-        r.transfer_function.preset = r.field == config::RenderField::intensity ? "grey"
-                                     : r.field == config::RenderField::flow    ? "heat"
-                                                                               : "objects";
+        r.transfer_function.preset = config::default_preset(r.field);
     }
-    if (a.span) {
-        r.span = *a.span == "none"     ? config::SpanMode::none
-                 : *a.span == "static" ? config::SpanMode::fixed
-                                       : config::SpanMode::dynamic;
-    }
+    if (a.span) r.span = config::value_of(config::kSpanNames, *a.span, r.span);
     if (a.azimuth) r.camera.azimuth_deg = *a.azimuth;
     if (a.elevation) r.camera.elevation_deg = *a.elevation;
     if (a.distance) r.camera.distance = *a.distance;

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vvr/config/json_reader.hpp"
+#include "vvr/config/names.hpp"
 
 namespace vvr::config {
 namespace {
@@ -135,17 +136,12 @@ void read_render_settings(ObjectReader& r, RenderSettings& out) {
     r.integer("width", out.width, {16, 8192});
     r.integer("height", out.height, {16, 8192});
     r.integer("bricks", out.bricks, {1, 64});
-    r.choice("layout", out.layout, {{"horseshoe", Layout::horseshoe}, {"box", Layout::box}});
-    r.choice("field", out.field,
-             {{"intensity", RenderField::intensity},
-              {"object", RenderField::object},
-              {"flow", RenderField::flow}});
+    r.choice("layout", out.layout, kLayoutNames);
+    r.choice("field", out.field, kFieldNames);
     r.number("flow_max", out.flow_max, {0.0, 1000.0, true, false});
     auto tf = r.object("transfer_function");
     read_transfer_function_settings(tf, out.transfer_function);
-    r.choice(
-        "span", out.span,
-        {{"none", SpanMode::none}, {"static", SpanMode::fixed}, {"dynamic", SpanMode::dynamic}});
+    r.choice("span", out.span, kSpanNames);
     r.number("span_interval_s", out.span_interval_s, {0.0, 3600.0, true, false});
     read_horseshoe(r.object("horseshoe"), out.horseshoe);
     read_camera(r.object("camera"), out.camera);

@@ -4,6 +4,7 @@
 
 #include "vvr/config/config.hpp"
 #include "vvr/config/json_reader.hpp"
+#include "vvr/config/names.hpp"
 
 namespace vvr::server {
 namespace {
@@ -53,26 +54,17 @@ RenderChange read_render(const nlohmann::json& msg, ObjectReader& r) {
     using config::RenderField;
     using config::SpanMode;
     RenderChange c;
-    optional_field(msg, "layout", c.layout, [&](Layout& x) {
-        r.choice("layout", x, {{"horseshoe", Layout::horseshoe}, {"box", Layout::box}});
-    });
-    optional_field(msg, "field", c.field, [&](RenderField& x) {
-        r.choice("field", x,
-                 {{"intensity", RenderField::intensity},
-                  {"object", RenderField::object},
-                  {"flow", RenderField::flow}});
-    });
+    optional_field(msg, "layout", c.layout,
+                   [&](Layout& x) { r.choice("layout", x, config::kLayoutNames); });
+    optional_field(msg, "field", c.field,
+                   [&](RenderField& x) { r.choice("field", x, config::kFieldNames); });
     optional_field(msg, "transfer_function", c.transfer_function,
                    [&](config::TransferFunctionSettings& x) {
                        auto tf = r.object("transfer_function");
                        read_transfer_function_settings(tf, x);
                    });
-    optional_field(msg, "span", c.span, [&](SpanMode& x) {
-        r.choice("span", x,
-                 {{"none", SpanMode::none},
-                  {"static", SpanMode::fixed},
-                  {"dynamic", SpanMode::dynamic}});
-    });
+    optional_field(msg, "span", c.span,
+                   [&](SpanMode& x) { r.choice("span", x, config::kSpanNames); });
     optional_field(msg, "glyphs", c.glyphs, [&](bool& x) { r.boolean("glyphs", x); });
     optional_field(msg, "glyph_scale", c.glyph_scale, [&](float& x) {
         r.number("glyph_scale", x, {0.0, 100.0, true, false});
@@ -126,9 +118,7 @@ void RenderChange::apply(config::RenderSettings& render, GeometryView& geometry)
     if (transfer_function) {
         render.transfer_function = *transfer_function;
     } else if (field && render.transfer_function.points.empty()) {
-        render.transfer_function.preset = *field == config::RenderField::intensity ? "grey"
-                                          : *field == config::RenderField::flow    ? "heat"
-                                                                                   : "objects";
+        render.transfer_function.preset = config::default_preset(*field);
     }
     if (span) render.span = *span;
     if (glyphs) geometry.glyphs = render.glyphs.enabled = *glyphs;
@@ -202,31 +192,15 @@ std::string ack_reply(const nlohmann::json& id, std::string_view type) {
 }
 
 std::string_view layout_name(config::Layout layout) {
-    return layout == config::Layout::box ? "box" : "horseshoe";
+    return config::name_of(config::kLayoutNames, layout);
 }
 
 std::string_view field_name(config::RenderField field) {
-    switch (field) {
-        case config::RenderField::intensity:
-            return "intensity";
-        case config::RenderField::flow:
-            return "flow";
-        case config::RenderField::object:
-            break;
-    }
-    return "object";
+    return config::name_of(config::kFieldNames, field);
 }
 
 std::string_view span_name(config::SpanMode span) {
-    switch (span) {
-        case config::SpanMode::none:
-            return "none";
-        case config::SpanMode::dynamic:
-            return "dynamic";
-        case config::SpanMode::fixed:
-            break;
-    }
-    return "static";
+    return config::name_of(config::kSpanNames, span);
 }
 
 }  // namespace vvr::server

@@ -66,6 +66,15 @@ class ObjectReader {
         if (i >= 0) out = (choices.begin() + i)->second;
     }
 
+    // The same with a table of names (names.hpp).
+    template <typename E, std::size_t N>
+    void choice(std::string_view key, E& out, const std::pair<std::string_view, E> (&choices)[N]) {
+        std::vector<std::string_view> names;
+        for (const auto& c : choices) names.push_back(c.first);
+        const int i = read_choice(key, names);
+        if (i >= 0) out = choices[i].second;
+    }
+
     // An array of exactly out.size() numbers, each in range.
     template <std::size_t N>
     void numbers(std::string_view key, std::array<float, N>& out, Range range) {
