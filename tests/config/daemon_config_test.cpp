@@ -90,5 +90,30 @@ TEST(DaemonConfig, ErrorsNameTheKeyAndAllComeAtOnce) {
     EXPECT_NE(missing.error().message.find("/nonexistent/vvrd.json"), std::string::npos);
 }
 
+TEST(DaemonConfig, TlsNeedsCertificateAndKeyTogether) {
+    const std::string e = errors_of(R"({"server": {"tls_cert": "/etc/vvr/cert.pem"}})");
+    EXPECT_NE(e.find("/server/tls_key: TLS needs both tls_cert and tls_key"), std::string::npos)
+        << e;
+    auto both = parse_daemon_config(R"({"server": {"tls_cert": "c.pem", "tls_key": "k.pem"}})",
+                                    "vvrd.json");
+    ASSERT_TRUE(both) << both.error().message;
+    EXPECT_EQ(both->server.tls_key, "k.pem");
+}
+
+TEST(DaemonConfig, OnlyLoopbackMayGoWithoutAToken) {
+    DaemonConfig c;
+    EXPECT_TRUE(check_daemon_config(c));
+    for (const char* loopback : {"127.0.0.1", "127.0.1.1", "::1", "localhost"}) {
+        c.server.listen = loopback;
+        EXPECT_TRUE(check_daemon_config(c)) << loopback;
+    }
+    c.server.listen = "0.0.0.0";
+    const auto open = check_daemon_config(c);
+    ASSERT_FALSE(open);
+    EXPECT_EQ(open.error().message.rfind("/server/listen:", 0), 0u) << open.error().message;
+    c.server.token = "t";
+    EXPECT_TRUE(check_daemon_config(c));
+}
+
 }  // namespace
 }  // namespace vvr::config

@@ -435,6 +435,23 @@ TEST_F(Vvrd, PathsOutsideTheWebRootAreRefused) {
     EXPECT_EQ(http_get(port, "/healthz").status, 200) << "and it still serves";
 }
 
+TEST_F(Vvrd, AWebDirServesItsFilesAndNothingOutsideIt) {
+    fs::create_directories(path("web"));
+    std::ofstream(path("web/index.html")) << "<!doctype html><title>custom</title>";
+    std::ofstream(path("secret.txt")) << "outside the web root";
+    fs::create_symlink(path("secret.txt"), path("web/link.txt"));
+    const int port = start({"--web-dir", path("web")});
+    const auto page = http_get(port, "/");
+    EXPECT_EQ(page.status, 200);
+    EXPECT_EQ(page.body, "<!doctype html><title>custom</title>");
+    EXPECT_EQ(page.header("content-type"), "text/html; charset=utf-8");
+    const auto link = http_get(port, "/link.txt");
+    EXPECT_EQ(link.status, 404) << "a link out of the folder is not followed";
+    EXPECT_EQ(link.body.find("outside"), std::string::npos);
+    EXPECT_EQ(http_get(port, "/app.js").status, 404) << "the built-in copy is not mixed in";
+    EXPECT_EQ(http_get(port, "/api/status").status, 200);
+}
+
 TEST_F(Vvrd, WithATokenEveryRequestNeedsIt) {
     const int port = start({}, {"VVR_TOKEN=s3cret-token"});
     ASSERT_GT(port, 0);
