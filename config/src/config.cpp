@@ -71,10 +71,7 @@ void read_flow(ObjectReader r, FlowSettings& out) {
 void read_seeds(ObjectReader r, SeedSettings& out) {
     r.integer("grid", out.grid, {1, 1024});
     r.number("min_flow", out.min_flow, {0.0, 1000.0});
-    r.choice("select", out.select,
-             {{"all", SeedSelection::all},
-              {"first", SeedSelection::first},
-              {"random", SeedSelection::random}});
+    r.choice("select", out.select, kSeedSelectionNames);
     r.integer("count", out.count, {1, 1000000});
     r.unsigned64("random_seed", out.random_seed);
     r.finish();
@@ -153,10 +150,40 @@ void read_render_settings(ObjectReader& r, RenderSettings& out) {
     glyphs.boolean("enabled", out.glyphs.enabled);
     glyphs.number("scale", out.glyphs.scale, {0.0, 100.0, true, false});
     glyphs.integer("every", out.glyphs.every, {1, 10000});
-    glyphs.choice("colour", out.glyphs.colour,
-                  {{"direction", GlyphColour::direction}, {"magnitude", GlyphColour::magnitude}});
+    glyphs.choice("colour", out.glyphs.colour, kColourNames);
     glyphs.finish();
+    auto lines = r.object("streamlines");
+    lines.integer("steps", out.streamlines.steps, {0, 10000});
+    lines.number("dt", out.streamlines.dt, {0.0, 100.0, true, false});
+    lines.number("min_flow", out.streamlines.min_flow, {0.0, 1000.0});
+    lines.integer("every", out.streamlines.every, {1, 10000});
+    lines.number("width", out.streamlines.width, {0.0, 64.0, true, false});
+    lines.choice("colour", out.streamlines.colour, kColourNames);
+    lines.boolean("texture", out.streamlines.texture);
+    lines.number("stripes", out.streamlines.stripes, {0.0, 1000.0, true, false});
+    lines.number("phase", out.streamlines.phase, {-1e6, 1e6});
+    lines.finish();
+    auto seeds = r.object("seeds");
+    seeds.choice("select", out.seeds.select, kSeedSelectionNames);
+    seeds.integer("count", out.seeds.count, {1, 1000000});
+    seeds.unsigned64("random_seed", out.seeds.random_seed);
+    seeds.finish();
+    r.number("vt", out.vt, {-100.0, 100.0});
     r.finish();
+}
+
+void apply_render_mode(RenderSettings& s, RenderMode mode) {
+    const bool geometry = mode == RenderMode::volume_span_geometry || mode == RenderMode::all;
+    s.span = mode == RenderMode::volume ? SpanMode::none
+             : mode == RenderMode::all  ? SpanMode::dynamic
+                                        : SpanMode::fixed;
+    s.glyphs.enabled = geometry;
+    if (!geometry) {
+        s.streamlines.steps = 0;
+    } else if (s.streamlines.steps == 0) {
+        s.streamlines.steps = kModeStreamlineSteps;
+    }
+    s.streamlines.texture = mode == RenderMode::all;
 }
 
 void read_input_fields(ObjectReader& r, InputSettings& out) {

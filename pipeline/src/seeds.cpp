@@ -60,35 +60,33 @@ std::vector<Seed> generate_seeds(const cv::Mat& flow, const config::SeedSettings
                      [](const Seed& a, const Seed& b) { return a.magnitude > b.magnitude; });
 
     // Phase 3: selection.
-    const auto n = static_cast<std::size_t>(std::max(settings.count, 0));
-    switch (settings.select) {
-        case config::SeedSelection::all:
-            break;
-        case config::SeedSelection::first:
-            if (seeds.size() > n) seeds.resize(n);
-            break;
-        case config::SeedSelection::random:
-            if (seeds.size() > n) {
-                // Partial Fisher–Yates over indices, then restore importance order.
-                std::uint64_t state =
-                    settings.random_seed ^
-                    (static_cast<std::uint64_t>(frame_seq) * 0xd1b54a32d192ed03ULL);
-                std::vector<std::size_t> index(seeds.size());
-                for (std::size_t i = 0; i < index.size(); ++i) index[i] = i;
-                for (std::size_t i = 0; i < n; ++i) {
-                    const std::size_t j = i + uniform_below(state, index.size() - i);
-                    std::swap(index[i], index[j]);
-                }
-                index.resize(n);
-                std::sort(index.begin(), index.end());
-                std::vector<Seed> chosen;
-                chosen.reserve(n);
-                for (std::size_t i : index) chosen.push_back(seeds[i]);
-                seeds = std::move(chosen);
-            }
-            break;
-    }
+    select_seeds(seeds, settings.select, settings.count, settings.random_seed, frame_seq);
     return seeds;
+}
+
+void select_seeds(std::vector<Seed>& seeds, config::SeedSelection select, int count,
+                  std::uint64_t random_seed, std::int64_t frame_seq) {
+    const auto n = static_cast<std::size_t>(std::max(count, 0));
+    if (select == config::SeedSelection::all || seeds.size() <= n) return;
+    if (select == config::SeedSelection::first) {
+        seeds.resize(n);
+        return;
+    }
+    // Partial Fisher–Yates over indices, then restore importance order.
+    std::uint64_t state =
+        random_seed ^ (static_cast<std::uint64_t>(frame_seq) * 0xd1b54a32d192ed03ULL);
+    std::vector<std::size_t> index(seeds.size());
+    for (std::size_t i = 0; i < index.size(); ++i) index[i] = i;
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::size_t j = i + uniform_below(state, index.size() - i);
+        std::swap(index[i], index[j]);
+    }
+    index.resize(n);
+    std::sort(index.begin(), index.end());
+    std::vector<Seed> chosen;
+    chosen.reserve(n);
+    for (std::size_t i : index) chosen.push_back(seeds[i]);
+    seeds = std::move(chosen);
 }
 
 }  // namespace vvr::pipeline

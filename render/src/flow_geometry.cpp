@@ -1,7 +1,10 @@
 #include "vvr/render/flow_geometry.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+
+#include "vvr/pipeline/seeds.hpp"
 
 namespace vvr::render {
 
@@ -51,21 +54,31 @@ glm::vec2 FlowVolume::flow_at(int i, float x, float y) const {
     return glm::mix(glm::mix(at(y0, x0), at(y0, x1), fx), glm::mix(at(y1, x0), at(y1, x1), fx), fy);
 }
 
-std::optional<glm::vec3> FlowVolume::sample(const glm::vec3& c) const {
+std::optional<glm::vec3> FlowVolume::sample_frames(const glm::vec3& f) const {
     if (frames_.empty()) return std::nullopt;
-    for (int a = 0; a < 3; ++a) {
-        if (!(c[a] >= 0.0f && c[a] <= 1.0f)) return std::nullopt;
-    }
-    const float x = c.x * static_cast<float>(width_) - 0.5f;
-    const float y = (1.0f - c.y) * static_cast<float>(height_) - 0.5f;
-    // Frame position φ (in frames from `first`): t_C = (n − (φ + 0.5)) / n.
+    const auto w = static_cast<float>(width_);
+    const auto h = static_cast<float>(height_);
     const auto n = static_cast<float>(frame_count());
-    const float phi = std::clamp(n * (1.0f - c.z) - 0.5f, 0.0f, n - 1.0f);
+    // The volume's faces lie half a pixel (frame) outside the outermost centres.
+    if (!(f.x >= -0.5f && f.x <= w - 0.5f && f.y >= -0.5f && f.y <= h - 0.5f && f.z >= -0.5f &&
+          f.z <= n - 0.5f)) {
+        return std::nullopt;
+    }
+    const float phi = std::clamp(f.z, 0.0f, n - 1.0f);
     const int f0 = std::min(static_cast<int>(phi), frame_count() - 1);
     const int f1 = std::min(f0 + 1, frame_count() - 1);
     const glm::vec2 flow =
-        glm::mix(flow_at(f0, x, y), flow_at(f1, x, y), phi - static_cast<float>(f0));
-    return flow_to_c(flow, vt_, width_, height_, frame_count());
+        glm::mix(flow_at(f0, f.x, f.y), flow_at(f1, f.x, f.y), phi - static_cast<float>(f0));
+    return glm::vec3(flow, vt_);
+}
+
+std::optional<glm::vec3> FlowVolume::sample(const glm::vec3& c) const {
+    const auto n = static_cast<float>(frame_count());
+    const auto v =
+        sample_frames({c.x * static_cast<float>(width_) - 0.5f,
+                       (1.0f - c.y) * static_cast<float>(height_) - 0.5f, n * (1.0f - c.z) - 0.5f});
+    if (!v) return std::nullopt;
+    return flow_to_c({v->x, v->y}, v->z, width_, height_, frame_count());
 }
 
 std::vector<Glyph> build_glyphs(const FlowVolume& volume, const VolumeGeometry& geometry,
@@ -84,7 +97,6 @@ std::vector<Glyph> build_glyphs(const FlowVolume& volume, const VolumeGeometry& 
             g.position = c_to_p(geometry, c);
             g.direction = v_p / len;
             g.magnitude = s.magnitude;
-            g.angle = std::atan2(s.v, s.u);
             out.push_back(g);
         }
     }
@@ -134,62 +146,232 @@ ArrowMesh make_arrow_mesh(int sides) {
     return mesh;
 }
 
-glm::vec3 glyph_colour(const Glyph& glyph, config::GlyphColour mode, float flow_max) {
-    if (mode == config::GlyphColour::magnitude) {
-        const float m = std::clamp(glyph.magnitude / std::max(flow_max, 1e-6f), 0.0f, 1.0f);
-        return glm::mix(glm::vec3(0.2f, 0.45f, 1.0f), glm::vec3(1.0f, 0.25f, 0.1f), m);
+std::vector<glm::vec3> trace_frames(const FlowVolume& volume, const glm::vec3& seed,
+                                    const StreamlineParams& params) {
+    std::vector<glm::vec3> points{seed};
+    glm::vec3 p = seed;
+    for (int i = 0; i < params.steps; ++i) {
+        const auto v = volume.sample_frames(p);
+        if (!v || glm::length(glm::vec2(*v)) < params.min_flow) break;
+        const glm::vec3 next = p + params.dt * *v;
+        if (!volume.sample_frames(next)) break;
+        points.push_back(p = next);
     }
-    // Hue from the direction: a colour wheel, as flow images are usually shown.
-    const float h = (glyph.angle + 3.14159265f) / 6.28318531f * 6.0f;
-    const float x = 1.0f - std::abs(std::fmod(h, 2.0f) - 1.0f);
-    const int sector = std::clamp(static_cast<int>(h), 0, 5);
-    // Per sector: the channel at 1 and the one at x (HSV at full saturation).
-    static constexpr int kOrder[6][2] = {{0, 1}, {1, 0}, {1, 2}, {2, 1}, {2, 0}, {0, 2}};
-    float rgb[3] = {0.0f, 0.0f, 0.0f};
-    rgb[kOrder[sector][0]] = 1.0f;
-    rgb[kOrder[sector][1]] = x;
-    return glm::vec3(rgb[0], rgb[1], rgb[2]) * 0.85f + 0.15f;
-}
-
-float glyph_length(const VolumeGeometry& geometry, int frame_width, int grid, float magnitude,
-                   float scale) {
-    return scale * magnitude * static_cast<float>(grid) * geometry.width /
-           static_cast<float>(std::max(frame_width, 1));
+    return points;
 }
 
 Streamline trace_streamline(const FlowVolume& volume, const VolumeGeometry& geometry,
                             const glm::vec3& seed_c, const StreamlineParams& params) {
-    Streamline line;
-    glm::vec3 c = seed_c;
-    line.points.push_back(c_to_p(geometry, c));
     const auto w = static_cast<float>(volume.width());
     const auto h = static_cast<float>(volume.height());
-    for (int i = 0; i < params.steps; ++i) {
-        const auto v = volume.sample(c);
-        // The image-plane flow back in px/frame decides whether it has vanished.
-        if (!v || glm::length(glm::vec2(v->x * w, v->y * h)) < params.min_flow) break;
-        const glm::vec3 next = c + params.dt * *v;
-        if (!volume.sample(next)) break;
-        c = next;
+    const auto n = static_cast<float>(volume.frame_count());
+    const glm::vec3 seed(seed_c.x * w - 0.5f, (1.0f - seed_c.y) * h - 0.5f,
+                         n * (1.0f - seed_c.z) - 0.5f);
+    Streamline line;
+    const std::vector<glm::vec3> points = trace_frames(volume, seed, params);
+    const std::size_t count = points.size();
+    for (std::size_t i = 0; i < count; ++i) {
+        const glm::vec3& f = points[i];
+        const glm::vec3 c((f.x + 0.5f) / w, 1.0f - (f.y + 0.5f) / h, (n - f.z - 0.5f) / n);
         line.points.push_back(c_to_p(geometry, c));
-    }
-    const std::size_t n = line.points.size();
-    for (std::size_t i = 0; i < n; ++i) {
-        line.texcoord.push_back(n > 1 ? static_cast<float>(i) / static_cast<float>(n - 1) : 0.0f);
+        line.texcoord.push_back(count > 1 ? static_cast<float>(i) / static_cast<float>(count - 1)
+                                          : 0.0f);
     }
     return line;
 }
 
-std::vector<Streamline> build_streamlines(const FlowVolume& volume, const VolumeGeometry& geometry,
-                                          const StreamlineParams& params) {
-    std::vector<Streamline> out;
-    for (const auto& frame : volume.frames()) {
-        for (const pipeline::Seed& s : frame->seeds) {
-            out.push_back(
-                trace_streamline(volume, geometry, volume.c_of(s.x, s.y, frame->index), params));
+std::uint32_t SeedTable::use(std::uint16_t x, std::uint16_t y, int slot) {
+    const std::uint32_t key = (std::uint32_t{x} << 16) | y;
+    auto [it, added] = index_.try_emplace(key, 0);
+    if (added) {
+        if (free_.empty()) {
+            it->second = static_cast<std::uint32_t>(points_.size());
+            points_.emplace_back(x, y);
+            flags_.push_back(0);
+        } else {
+            it->second = free_.back();
+            free_.pop_back();
+            points_[it->second] = glm::u16vec2(x, y);
         }
     }
-    return out;
+    flags_[it->second] |= std::uint64_t{1} << slot;
+    return it->second;
+}
+
+void SeedTable::release(int slot) {
+    const std::uint64_t bit = std::uint64_t{1} << slot;
+    for (std::uint32_t i = 0; i < flags_.size(); ++i) {
+        if (!(flags_[i] & bit)) continue;
+        flags_[i] &= ~bit;
+        if (flags_[i] == 0) {
+            const glm::u16vec2 p = points_[i];
+            index_.erase((std::uint32_t{p.x} << 16) | p.y);
+            free_.push_back(i);
+        }
+    }
+}
+
+bool SeedTable::used_by(std::uint32_t index, int slot) const {
+    return index < flags_.size() && (flags_[index] >> slot & 1u) != 0;
+}
+
+FlowGeometryParams FlowGeometryParams::from(const config::RenderSettings& s) {
+    FlowGeometryParams p;
+    p.glyphs = s.glyphs.enabled;
+    p.glyph_every = std::max(s.glyphs.every, 1);
+    p.lines = {s.streamlines.steps, s.streamlines.dt, s.streamlines.min_flow};
+    p.line_every = std::max(s.streamlines.every, 1);
+    p.vt = s.vt;
+    p.seeds = s.seeds;
+    return p;
+}
+
+FlowGeometryCache::Entry FlowGeometryCache::build(const std::vector<pipeline::BrickPtr>& resident,
+                                                  std::size_t which) {
+    const pipeline::Brick& brick = *resident[which];
+    Entry e;
+    e.brick = brick.index;
+    e.first_frame = brick.first_frame;
+    e.frame_count = brick.frame_count;
+    e.slot = static_cast<int>(brick.index % SeedTable::kSlots);
+    // The brick's frames and its neighbours', so that traces with v_t ≠ 0 can
+    // cross into them.
+    std::vector<pipeline::FieldFramePtr> frames;
+    const std::size_t from = which > 0 ? which - 1 : 0;
+    const std::size_t to = std::min(which + 2, resident.size());
+    for (std::size_t b = from; b < to; ++b) {
+        frames.insert(frames.end(), resident[b]->frames.begin(), resident[b]->frames.end());
+    }
+    if (frames.empty()) return e;
+    const std::int64_t first = frames.front()->index;
+    const FlowVolume volume(std::move(frames), first, params_.vt);
+    const float w = static_cast<float>(volume.width());
+    const float h = static_cast<float>(volume.height());
+    const float shift = static_cast<float>(first - brick.first_frame);  // volume φ → brick φ
+
+    std::vector<pipeline::Seed> seeds;
+    for (const pipeline::FieldFramePtr& frame : brick.frames) {
+        const bool glyphs = params_.glyphs && frame->index % params_.glyph_every == 0;
+        const bool lines = params_.lines.steps > 0 && frame->index % params_.line_every == 0;
+        if (!glyphs && !lines) continue;
+        seeds = frame->seeds;
+        pipeline::select_seeds(seeds, params_.seeds.select, params_.seeds.count,
+                               params_.seeds.random_seed, frame->index);
+        const auto phi = static_cast<float>(frame->index - brick.first_frame);
+        for (const pipeline::Seed& s : seeds) {
+            const std::uint32_t index = seeds_.use(s.x, s.y, e.slot);
+            ++e.seed_uses;
+            if (glyphs) e.glyphs.push_back({index, phi, s.u, s.v});
+            if (!lines) continue;
+            const glm::vec3 seed(s.x, s.y, static_cast<float>(frame->index - first));
+            const std::vector<glm::vec3> points = trace_frames(volume, seed, params_.lines);
+            if (points.size() < 2) continue;
+            const std::size_t n = points.size();
+            for (std::size_t i = 0; i < n; ++i) {
+                const glm::vec3& p = points[i];
+                const glm::vec3 v = volume.sample_frames(p).value_or(glm::vec3(0.0f));
+                e.vertices.push_back({{(p.x + 0.5f) / w, 1.0f - (p.y + 0.5f) / h, p.z + shift,
+                                       static_cast<float>(i) / static_cast<float>(n - 1)},
+                                      {v.x, v.y, 0.0f, 0.0f}});
+            }
+            e.line_count.push_back(static_cast<std::int32_t>(n));
+        }
+    }
+    return e;
+}
+
+void FlowGeometryCache::merge() {
+    merged_.base = entries_.empty() ? 0 : entries_.front().first_frame;
+    merged_.seed_points.resize(seeds_.size());
+    for (std::uint32_t i = 0; i < seeds_.size(); ++i) {
+        const glm::u16vec2 p = seeds_.point(i);
+        merged_.seed_points[i] = {
+            (static_cast<float>(p.x) + 0.5f) / static_cast<float>(width_),
+            1.0f - (static_cast<float>(p.y) + 0.5f) / static_cast<float>(height_)};
+    }
+    merged_.glyphs.clear();
+    merged_.vertices.clear();
+    merged_.line_first.clear();
+    merged_.line_count.clear();
+    stats_.seed_uses = 0;
+    for (const Entry& e : entries_) {
+        const auto shift = static_cast<float>(e.first_frame - merged_.base);
+        for (GlyphRecord g : e.glyphs) {
+            g.phi += shift;
+            merged_.glyphs.push_back(g);
+        }
+        auto first = static_cast<std::int32_t>(merged_.vertices.size());
+        for (TraceVertex v : e.vertices) {
+            v.point.z += shift;
+            merged_.vertices.push_back(v);
+        }
+        for (const std::int32_t count : e.line_count) {
+            merged_.line_first.push_back(first);
+            merged_.line_count.push_back(count);
+            first += count;
+        }
+        stats_.seed_uses += e.seed_uses;
+    }
+    ++merged_.version;
+}
+
+const FlowGeometry& FlowGeometryCache::update(const std::vector<pipeline::BrickPtr>& resident,
+                                              const FlowGeometryParams& params) {
+    int width = 0;
+    int height = 0;
+    if (!resident.empty() && !resident.front()->frames.empty()) {
+        width = resident.front()->frames.front()->flow.cols;
+        height = resident.front()->frames.front()->flow.rows;
+    }
+    bool changed = false;
+    if (!(params == params_) || width != width_ || height != height_) {
+        stats_.bricks_dropped += entries_.size();
+        entries_.clear();
+        seeds_ = SeedTable();
+        params_ = params;
+        width_ = width;
+        height_ = height;
+        changed = true;
+    }
+    // Drop what left the ring, and the bricks that changed (the growing one).
+    const auto current = [&](const Entry& e) {
+        return std::any_of(resident.begin(), resident.end(), [&](const pipeline::BrickPtr& b) {
+            return b->index == e.brick && b->first_frame == e.first_frame &&
+                   b->frame_count == e.frame_count;
+        });
+    };
+    for (auto it = entries_.begin(); it != entries_.end();) {
+        if (current(*it)) {
+            ++it;
+            continue;
+        }
+        seeds_.release(it->slot);
+        it = entries_.erase(it);
+        ++stats_.bricks_dropped;
+        changed = true;
+    }
+    if (params_.any()) {
+        std::vector<Entry> next;
+        for (std::size_t i = 0; i < resident.size(); ++i) {
+            const auto held = std::find_if(entries_.begin(), entries_.end(), [&](const Entry& e) {
+                return e.brick == resident[i]->index;
+            });
+            if (held != entries_.end()) {
+                next.push_back(std::move(*held));
+                continue;
+            }
+            const auto t0 = std::chrono::steady_clock::now();
+            next.push_back(build(resident, i));
+            stats_.last_build_ms =
+                std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0)
+                    .count();
+            ++stats_.bricks_built;
+            changed = true;
+        }
+        entries_ = std::move(next);
+    }
+    if (changed) merge();
+    return merged_;
 }
 
 }  // namespace vvr::render

@@ -23,8 +23,11 @@ const std::vector<ProgramSpec>& registered_programs() {
          {{"LAYOUT_BOX", ""}, {"SKIP_EMPTY", ""}}},
         {"span", "span.vert.glsl", "span.frag.glsl", "", {}},
         {"span_box", "span.vert.glsl", "span.frag.glsl", "", {{"LAYOUT_BOX", ""}}},
-        // Flow geometry: instanced arrow glyphs (P-space positions come from the CPU).
+        // Flow geometry, per layout: instanced arrow glyphs and streamlines, from frame space.
         {"glyph", "glyph.vert.glsl", "glyph.frag.glsl", "", {}},
+        {"glyph_box", "glyph.vert.glsl", "glyph.frag.glsl", "", {{"LAYOUT_BOX", ""}}},
+        {"trace", "trace.vert.glsl", "trace.frag.glsl", "", {}},
+        {"trace_box", "trace.vert.glsl", "trace.frag.glsl", "", {{"LAYOUT_BOX", ""}}},
     };
     return programs;
 }

@@ -109,7 +109,7 @@ Result<VolumeRenderer> VolumeRenderer::create() {
     r.tf_texture_.set_filter(GL_NEAREST, GL_NEAREST);  // 14% faster than filtered on llvmpipe
     // Build every variant now, so a shader problem shows at start-up, not mid-stream.
     for (const char* name : {"raycast", "raycast_skip", "raycast_box", "raycast_box_skip", "span",
-                             "span_box", "glyph"}) {
+                             "span_box", "glyph", "glyph_box", "trace", "trace_box"}) {
         auto p = build_registered_program(name);
         if (!p) return p.error();
         r.programs_.emplace(name, std::move(p).value());
@@ -126,42 +126,104 @@ Result<VolumeRenderer> VolumeRenderer::create() {
     r.arrow_index_count_ = static_cast<GLsizei>(arrow.indices.size());
     r.glyph_vao_ = VertexArray::create();
     glVertexArrayElementBuffer(r.glyph_vao_.id(), r.arrow_indices_.id());
+    // The trace texture: one zebra period, light then dark, smooth at the edges.
+    constexpr int kZebra = 32;
+    auto zebra = Texture::create(TextureTarget::tex_1d, GL_R8, {kZebra, 1, 1});
+    if (!zebra) return zebra.error();
+    r.zebra_ = std::move(zebra).value();
+    std::vector<std::uint8_t> stripes(kZebra);
+    for (int i = 0; i < kZebra; ++i)
+        stripes[static_cast<std::size_t>(i)] = i < kZebra / 2 ? 255 : 64;
+    r.zebra_.upload({0, 0, 0}, {kZebra, 1, 1}, GL_RED, GL_UNSIGNED_BYTE, stripes.data());
+    r.zebra_.set_filter(GL_LINEAR, GL_LINEAR);
+    glTextureParameteri(r.zebra_.id(), GL_TEXTURE_WRAP_S, GL_REPEAT);
+    GLfloat widths[2] = {1.0f, 1.0f};
+    glGetFloatv(GL_ALIASED_LINE_WIDTH_RANGE, widths);
+    r.max_line_width_ = std::max(1.0f, widths[1]);
+    if (Status st = check_gl_errors("flow geometry set-up"); !st) return st.error();
     return r;
 }
 
-Status VolumeRenderer::draw_glyphs(const std::vector<Glyph>& glyphs,
-                                   const config::RenderSettings& s, int frame_width,
-                                   const glm::mat4& view_proj) {
-    // Seeds sit on an 8-px grid by default: scale 1 makes 1 px/frame that long.
-    constexpr int kGlyphGrid = 8;
-    glyph_staging_.clear();
-    for (const Glyph& g : glyphs) {
-        const float length =
-            glyph_length(geometry_, frame_width, kGlyphGrid, g.magnitude, s.glyphs.scale);
-        glyph_staging_.emplace_back(g.position, length);
-        glyph_staging_.emplace_back(g.direction, 0.0f);
-        glyph_staging_.emplace_back(glyph_colour(g, s.glyphs.colour, s.flow_max), 0.0f);
-    }
-    const std::size_t bytes = glyph_staging_.size() * sizeof(glm::vec4);
-    if (glyph_instances_.size() < bytes) {
-        auto b = Buffer::create(std::max(bytes, glyph_instances_.size() * 2));
+namespace {
+
+// Uploads `bytes` into `buffer`, growing it (to twice what it held, at least)
+// when it is too small; nothing to upload leaves it as it is.
+Status upload_grown(Buffer& buffer, const void* data, std::size_t bytes) {
+    if (bytes == 0) return {};
+    if (buffer.size() < bytes) {
+        auto b = Buffer::create(std::max(bytes, buffer.size() * 2));
         if (!b) return b.error();
-        glyph_instances_ = std::move(b).value();
+        buffer = std::move(b).value();
     }
-    glyph_instances_.upload(0, bytes, glyph_staging_.data());
-    const Program& p = program("glyph");
-    p.use();
-    p.set("u_view_proj", view_proj);
-    p.set("u_eye", camera_.eye);
-    arrow_vertices_.bind_base(GL_SHADER_STORAGE_BUFFER, 0);
-    glyph_instances_.bind_base(GL_SHADER_STORAGE_BUFFER, 1);
+    buffer.upload(0, bytes, data);
+    return {};
+}
+
+template <typename T>
+Status upload_grown(Buffer& buffer, const std::vector<T>& items) {
+    return upload_grown(buffer, items.data(), items.size() * sizeof(T));
+}
+
+}  // namespace
+
+Status VolumeRenderer::upload_geometry(const FlowGeometry& g) {
+    for (Status st :
+         {upload_grown(glyph_records_, g.glyphs), upload_grown(seed_points_, g.seed_points),
+          upload_grown(trace_vertices_, g.vertices)}) {
+        if (!st) return st;
+    }
+    return check_gl_errors("flow geometry upload");
+}
+
+Status VolumeRenderer::draw_geometry(const FlowGeometry& g, const config::RenderSettings& s,
+                                     const FrameWindow& window, cv::Size frame,
+                                     const glm::mat4& view_proj) {
+    const std::string layout_key = s.layout == config::Layout::box ? "_box" : "";
+    const auto set_flow_space = [&](const Program& p, config::GlyphColour colour) {
+        p.use();
+        set_volume_space(p, geometry_);
+        p.set("u_view_proj", view_proj);
+        p.set("u_end", static_cast<float>(window.end - g.base));
+        p.set("u_frames", static_cast<float>(window.end - window.first));
+        p.set("u_frame_size", glm::vec2(frame.width, frame.height));
+        p.set("u_vt", s.vt);
+        p.set("u_colour_mode", colour == config::GlyphColour::magnitude ? 1 : 0);
+        p.set("u_flow_max", s.flow_max);
+    };
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
-    glyph_vao_.bind();
-    glDrawElementsInstanced(GL_TRIANGLES, arrow_index_count_, GL_UNSIGNED_INT, nullptr,
-                            static_cast<GLsizei>(glyphs.size()));
+    if (!g.glyphs.empty()) {
+        const Program& p = program("glyph" + layout_key);
+        set_flow_space(p, s.glyphs.colour);
+        p.set("u_eye", camera_.eye);
+        p.set("u_length_per_flow",
+              s.glyphs.scale * kGlyphGridPx * geometry_.width / static_cast<float>(frame.width));
+        arrow_vertices_.bind_base(GL_SHADER_STORAGE_BUFFER, 0);
+        glyph_records_.bind_base(GL_SHADER_STORAGE_BUFFER, 1);
+        seed_points_.bind_base(GL_SHADER_STORAGE_BUFFER, 2);
+        glyph_vao_.bind();
+        glDrawElementsInstanced(GL_TRIANGLES, arrow_index_count_, GL_UNSIGNED_INT, nullptr,
+                                static_cast<GLsizei>(g.glyphs.size()));
+    }
+    if (!g.line_first.empty()) {
+        const Program& p = program("trace" + layout_key);
+        set_flow_space(p, s.streamlines.colour);
+        p.set("u_textured", s.streamlines.texture);
+        p.set("u_stripes", s.streamlines.stripes);
+        p.set("u_phase", s.streamlines.phase);
+        p.set("u_zebra", 0);
+        zebra_.bind(0);
+        trace_vertices_.bind_base(GL_SHADER_STORAGE_BUFFER, 3);
+        glLineWidth(std::clamp(s.streamlines.width * static_cast<float>(render_size_.width) /
+                                   static_cast<float>(output_size_.width),
+                               1.0f, max_line_width_));
+        vao_.bind();
+        glMultiDrawArrays(GL_LINE_STRIP, g.line_first.data(), g.line_count.data(),
+                          static_cast<GLsizei>(g.line_first.size()));
+        glLineWidth(1.0f);
+    }
     glDisable(GL_DEPTH_TEST);
-    return check_gl_errors("glyphs");
+    return check_gl_errors("flow geometry");
 }
 
 const Program& VolumeRenderer::program(const std::string& name) const {
@@ -222,7 +284,7 @@ Status VolumeRenderer::update_skip(const BrickRing& ring, const TransferFunction
 
 Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::RenderSettings& s,
                                        std::optional<FrameWindow> requested, float scale,
-                                       const std::vector<Glyph>* given_glyphs) {
+                                       const FlowGeometry* given_geometry) {
     const auto t0 = Clock::now();
     const FrameWindow window =
         requested.value_or(FrameWindow{ring.first_frame(), ring.end_frame()});
@@ -278,17 +340,23 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::Rend
         glDisable(GL_DEPTH_TEST);
     }
 
-    // ... and the flow glyphs, opaque, with depth.
-    std::vector<Glyph> built;
-    if (!given_glyphs && s.glyphs.enabled) {
-        built =
-            build_glyphs(FlowVolume::from_bricks(ring.resident(), window.first, window.end, 0.0f),
-                         geometry_, s.glyphs.every);
-        given_glyphs = &built;
+    // ... and the flow geometry, opaque, with depth.
+    const auto t_geometry = Clock::now();
+    const FlowGeometry* geometry = given_geometry;
+    if (!geometry) {
+        const FlowGeometryParams params = FlowGeometryParams::from(s);
+        if (params.any()) geometry = &geometry_cache_.update(ring.resident(), params);
     }
-    stats_.glyphs = given_glyphs ? static_cast<int>(given_glyphs->size()) : 0;
-    if (stats_.glyphs > 0) {
-        if (Status st = draw_glyphs(*given_glyphs, s, frame.width, view_proj); !st)
+    stats_.glyphs = geometry ? static_cast<int>(geometry->glyphs.size()) : 0;
+    stats_.lines = geometry ? static_cast<int>(geometry->line_first.size()) : 0;
+    stats_.line_vertices = geometry ? static_cast<int>(geometry->vertices.size()) : 0;
+    if (geometry && (given_geometry || geometry->version != uploaded_version_)) {
+        if (Status st = upload_geometry(*geometry); !st) return st.error();
+        uploaded_version_ = given_geometry ? ~0ull : geometry->version;
+    }
+    stats_.geometry_ms = ms_since(t_geometry);
+    if (stats_.glyphs > 0 || stats_.lines > 0) {
+        if (Status st = draw_geometry(*geometry, s, window, frame, view_proj); !st)
             return st.error();
     }
 

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 
 #include <opencv2/core.hpp>
 
@@ -180,5 +181,149 @@ TEST(Streamlines, StayNearTheirCircleOnTheSpinningDisc) {
     EXPECT_GT(glm::length(pixels.back() - pixels.front()), 6.0f);
     EXPECT_GT(pixels.back().y, pixels.front().y) << "clockwise on screen: down from the right";
 }
+
+namespace cache_tests {
+
+using vvr::pipeline::Brick;
+using vvr::pipeline::BrickPtr;
+
+// Bricks of m frames from the spinning disc, numbered from `first_brick`.
+std::vector<BrickPtr> rotate_bricks(int count, int m, int first_brick = 0) {
+    const std::vector<FieldFramePtr> frames = rotate_frames((first_brick + count) * m);
+    std::vector<BrickPtr> bricks;
+    for (int j = first_brick; j < first_brick + count; ++j) {
+        auto b = std::make_shared<Brick>();
+        b->index = j;
+        b->first_frame = static_cast<std::int64_t>(j) * m;
+        b->frame_count = m;
+        b->frames.assign(frames.begin() + j * m, frames.begin() + (j + 1) * m);
+        bricks.push_back(b);
+    }
+    return bricks;
+}
+
+FlowGeometryParams both(int steps) {
+    FlowGeometryParams p;
+    p.glyphs = true;
+    p.glyph_every = 2;
+    p.lines.steps = steps;
+    p.line_every = 3;
+    return p;
+}
+
+TEST(SeedTable, HoldsEachPointOnceWithAFlagPerBrick) {
+    SeedTable table;
+    const std::uint32_t a = table.use(8, 12, 0);
+    EXPECT_EQ(table.use(8, 12, 0), a) << "the same point in another frame";
+    EXPECT_EQ(table.use(8, 12, 5), a) << "... and in another brick";
+    const std::uint32_t b = table.use(16, 12, 5);
+    EXPECT_NE(a, b);
+    EXPECT_EQ(table.points_in_use(), 2u);
+    EXPECT_TRUE(table.used_by(a, 0));
+    EXPECT_TRUE(table.used_by(a, 5));
+    EXPECT_FALSE(table.used_by(b, 0));
+    table.release(5);
+    EXPECT_TRUE(table.used_by(a, 0));
+    EXPECT_FALSE(table.used_by(a, 5));
+    EXPECT_EQ(table.points_in_use(), 1u) << "b was only brick 5's";
+    // Its index is reused for the next new point.
+    EXPECT_EQ(table.use(40, 40, 1), b);
+    EXPECT_EQ(table.point(b), glm::u16vec2(40, 40));
+    EXPECT_EQ(table.size(), 2u);
+}
+
+// The ring advances: only the new brick is built, the oldest's geometry is
+// dropped, and the bricks in between keep theirs (same records, rebased).
+TEST(FlowGeometryCache, FollowsTheRingBuildingOnlyNewBricks) {
+    const std::vector<BrickPtr> bricks = rotate_bricks(4, 6);
+    FlowGeometryCache cache;
+    const std::vector<BrickPtr> first(bricks.begin(), bricks.begin() + 3);
+    const FlowGeometry before = cache.update(first, both(5));
+    EXPECT_EQ(cache.stats().bricks_built, 3u);
+    ASSERT_FALSE(before.glyphs.empty());
+    ASSERT_FALSE(before.line_first.empty());
+    EXPECT_EQ(before.base, 0);
+    // Glyphs of every 2nd frame, lines from every 3rd: frames 0, 2, ..., 16 and 0, 3, ..., 15.
+    std::size_t glyph_seeds = 0;
+    for (int f = 0; f < 18; f += 2) glyph_seeds += first[f / 6]->frames[f % 6]->seeds.size();
+    EXPECT_EQ(before.glyphs.size(), glyph_seeds);
+    // Shared seeds: far fewer points than seed uses.
+    EXPECT_LT(cache.seeds().points_in_use() * 3, cache.stats().seed_uses);
+
+    const std::uint64_t version = before.version;
+    EXPECT_EQ(cache.update(first, both(5)).version, version) << "nothing new: nothing rebuilt";
+    EXPECT_EQ(cache.stats().bricks_built, 3u);
+
+    const std::vector<BrickPtr> next(bricks.begin() + 1, bricks.end());
+    const FlowGeometry after = cache.update(next, both(5));
+    EXPECT_EQ(cache.stats().bricks_built, 4u) << "brick 3 alone";
+    EXPECT_EQ(cache.stats().bricks_dropped, 1u) << "brick 0";
+    EXPECT_NE(after.version, version);
+    EXPECT_EQ(after.base, 6);
+    // Bricks 1 and 2 kept their glyphs: the same records, φ moved by the new base.
+    std::vector<std::tuple<float, float, float, float>> kept_before;
+    std::vector<std::tuple<float, float, float, float>> kept_after;
+    for (const GlyphRecord& g : before.glyphs) {
+        if (g.phi < 6.0f) continue;
+        const glm::vec2 p = before.seed_points[g.seed];
+        kept_before.emplace_back(p.x, p.y, g.phi - 6.0f, g.u);
+    }
+    for (const GlyphRecord& g : after.glyphs) {
+        if (g.phi >= 12.0f) continue;
+        const glm::vec2 p = after.seed_points[g.seed];
+        kept_after.emplace_back(p.x, p.y, g.phi, g.u);
+    }
+    EXPECT_EQ(kept_before, kept_after);
+    // Every line is the vertices [first, first + count), one after the other.
+    std::int32_t expected_first = 0;
+    for (std::size_t i = 0; i < after.line_first.size(); ++i) {
+        EXPECT_EQ(after.line_first[i], expected_first);
+        expected_first += after.line_count[i];
+    }
+    EXPECT_EQ(static_cast<std::size_t>(expected_first), after.vertices.size());
+
+    // Other parameters: everything again.
+    cache.update(next, both(8));
+    EXPECT_EQ(cache.stats().bricks_built, 7u);
+}
+
+TEST(FlowGeometryCache, RebuildsTheGrowingBrickAlone) {
+    const std::vector<BrickPtr> bricks = rotate_bricks(3, 6);
+    FlowGeometryCache cache;
+    auto growing = std::make_shared<Brick>(*bricks[2]);
+    growing->frame_count = 3;
+    growing->frames.resize(3);
+    growing->growing = growing->partial = true;
+    cache.update({bricks[0], bricks[1], growing}, both(4));
+    EXPECT_EQ(cache.stats().bricks_built, 3u);
+    const FlowGeometry& full = cache.update({bricks[0], bricks[1], bricks[2]}, both(4));
+    EXPECT_EQ(cache.stats().bricks_built, 4u);
+    EXPECT_EQ(cache.stats().bricks_dropped, 1u) << "the growing snapshot";
+    float newest = 0.0f;
+    for (const GlyphRecord& g : full.glyphs) newest = std::max(newest, g.phi);
+    EXPECT_EQ(newest, 16.0f) << "frames 12..17, every 2nd: up to 16";
+}
+
+// With v_t ≠ 0 a trace moves through time, across into the next brick.
+TEST(FlowGeometryCache, TracesWithVtCrossBrickBoundaries) {
+    const std::vector<BrickPtr> bricks = rotate_bricks(2, 6);
+    FlowGeometryParams p = both(8);
+    p.glyphs = false;
+    p.vt = 1.0f;
+    FlowGeometryCache cache;
+    const FlowGeometry& g = cache.update(bricks, p);
+    float furthest = 0.0f;
+    for (std::size_t i = 0; i < g.line_first.size(); ++i) {
+        const TraceVertex& seed = g.vertices[static_cast<std::size_t>(g.line_first[i])];
+        const TraceVertex& last =
+            g.vertices[static_cast<std::size_t>(g.line_first[i] + g.line_count[i] - 1)];
+        EXPECT_NEAR(last.point.z - seed.point.z, static_cast<float>(g.line_count[i] - 1), 1e-4f)
+            << "φ grows by Δt v_t = 1 a step";
+        if (seed.point.z < 6.0f) furthest = std::max(furthest, last.point.z);
+    }
+    EXPECT_GT(furthest, 6.0f) << "a line of brick 0 reaches brick 1's frames";
+}
+
+}  // namespace cache_tests
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -284,18 +285,22 @@ class GlyphCompositingTest : public VolumeRendererTest {
         settings_.flow_max = 1000.0f;  // the ramp's blue end
     }
 
-    // A glyph of P-space length 1 (frames 32 px wide, scale 2, 2 px/frame)
-    // across the view at `c`, moved `lift` towards the eye.
-    Glyph glyph_at(const glm::vec3& c, float lift) {
+    // One glyph at C-space point c of the 20-frame window, pointing up the
+    // frame (1 px/frame, scale 2 on frames 32 px wide: P-space length 0.5,
+    // within the volume's height of 0.75).
+    static FlowGeometry glyph_at(const glm::vec3& c) {
+        FlowGeometry g;
+        g.seed_points = {{c.x, c.y}};
+        g.glyphs = {{0, kFrames - 0.5f - c.z * kFrames, 0.0f, -1.0f}};
+        return g;
+    }
+
+    // The P-space point `fraction` of the way along that glyph (the shader's
+    // mapping, on the CPU).
+    glm::vec3 along(const glm::vec3& c, float fraction) const {
         const VolumeGeometry& g = renderer_->geometry();
-        const glm::vec3 p = c_to_p(g, c);
-        const glm::vec3 to_eye = glm::normalize(renderer_->camera().eye - p);
-        const glm::vec3 across = glm::normalize(glm::cross(to_eye, glm::vec3(0, 1, 0)));
-        Glyph glyph;
-        glyph.position = p + lift * to_eye - 0.5f * across;
-        glyph.direction = across;
-        glyph.magnitude = 2.0f;
-        return glyph;
+        const glm::vec3 v = vector_to_p(g, c, flow_to_c({0.0f, -1.0f}, 0.0f, 32, 24, kFrames));
+        return c_to_p(g, c) + 0.5f * fraction * glm::normalize(v);
     }
 
     cv::Vec3b at(const cv::Mat& image, const glm::vec3& p) const {
@@ -303,19 +308,23 @@ class GlyphCompositingTest : public VolumeRendererTest {
         return image.at<cv::Vec3b>(static_cast<int>(px.y), static_cast<int>(px.x));
     }
 
+    static constexpr int kFrames = 20;  // 2 bricks of 10
     config::RenderSettings settings_;
 };
 
 TEST_F(GlyphCompositingTest, AGlyphInFrontOfOpaqueVolumeIsSeenAndCoversIt) {
     const BrickRing r = ring(2, 10, {32, 24}, [](std::int64_t, int, int) { return 220; });
-    const cv::Mat plain = render(r, settings_);  // sets the camera for glyph_at
+    const cv::Mat plain = render(r, settings_);  // sets the camera for along()
     ASSERT_FALSE(plain.empty());
-    const std::vector<Glyph> glyphs = {glyph_at({0.5f, 0.5f, 0.0f}, 0.3f)};
-    auto image = renderer_->render(r, settings_, std::nullopt, 1.0f, &glyphs);
+    // Inside the horseshoe's bend (x_C < 0: r < r_min), in front of the
+    // inner wall the camera looks at through the open end.
+    const glm::vec3 c(-0.15f, 0.05f, 0.5f);
+    const FlowGeometry glyph = glyph_at(c);
+    auto image = renderer_->render(r, settings_, std::nullopt, 1.0f, &glyph);
     ASSERT_TRUE(image.ok()) << image.error().message;
     EXPECT_EQ(renderer_->last().glyphs, 1);
     // Along the shaft (40% of the way): the glyph's blue, not the white volume.
-    const glm::vec3 mid = glyphs[0].position + 0.4f * glyphs[0].direction;
+    const glm::vec3 mid = along(c, 0.4f);
     const cv::Vec3b before = at(plain, mid);
     const cv::Vec3b after = at(*image, mid);
     EXPECT_GT(int{before[1]}, 200) << "the volume is white there without the glyph";
@@ -329,19 +338,88 @@ TEST_F(GlyphCompositingTest, AGlyphInsideOpaqueVolumeIsHidden) {
     const cv::Mat plain = render(r, settings_);
     ASSERT_FALSE(plain.empty());
     // Deep inside, well behind the front surface.
-    const std::vector<Glyph> glyphs = {glyph_at({0.5f, 0.5f, 0.5f}, 0.0f)};
-    auto image = renderer_->render(r, settings_, std::nullopt, 1.0f, &glyphs);
+    const glm::vec3 c(0.5f, 0.05f, 0.6f);
+    const FlowGeometry glyph = glyph_at(c);
+    auto image = renderer_->render(r, settings_, std::nullopt, 1.0f, &glyph);
     ASSERT_TRUE(image.ok()) << image.error().message;
     EXPECT_EQ(cv::norm(plain, *image, cv::NORM_INF), 0.0) << "nothing of it shows";
 
     // With a transparent function the same glyph is seen.
     config::RenderSettings clear = settings_;
     clear.transfer_function.points = {{0.0f, 0, 0, 0, 0.0f}, {1.0f, 0, 0, 0, 0.0f}};
-    auto seen = renderer_->render(r, clear, std::nullopt, 1.0f, &glyphs);
+    auto seen = renderer_->render(r, clear, std::nullopt, 1.0f, &glyph);
     ASSERT_TRUE(seen.ok());
-    const cv::Vec3b px = at(*seen, glyphs[0].position + 0.4f * glyphs[0].direction);
+    const cv::Vec3b px = at(*seen, along(c, 0.4f));
     EXPECT_GT(int{px[0]}, 60) << "BGR " << px;
     save_on_failure(plain, *image, "glyph_inside");
+
+    // Outside the window shown (the older brick's frames), it is not drawn at all.
+    auto newer = renderer_->render(r, clear, FrameWindow{10, 20}, 1.0f, &glyph);
+    ASSERT_TRUE(newer.ok());
+    auto without = renderer_->render(r, clear, FrameWindow{10, 20});
+    ASSERT_TRUE(without.ok());
+    EXPECT_EQ(cv::norm(*newer, *without, cv::NORM_INF), 0.0);
+}
+
+// SPEC §3 "Directional textured trace lines": the zebra texture moves along
+// the line, from the seed towards its end, as the phase grows.
+TEST_F(VolumeRendererTest, TraceTextureStripesMoveAlongTheFlowAsThePhaseGrows) {
+    const BrickRing r = ring(2, 10, {32, 24}, [](std::int64_t, int, int) { return 0; });
+    config::RenderSettings s = base_settings();
+    s.layout = config::Layout::box;
+    s.streamlines.texture = true;
+    s.streamlines.stripes = 4.0f;
+    s.streamlines.width = 5.0f;
+    s.streamlines.colour = config::GlyphColour::magnitude;
+    s.flow_max = 1e-3f;  // the ramp's red end: bright in every channel the zebra shades
+    // One straight line across the newest frame, x_C 0.1 → 0.9, flowing right.
+    const glm::vec3 a(0.1f, 0.5f, 0.0f);
+    const glm::vec3 b(0.9f, 0.5f, 0.0f);
+    FlowGeometry line;
+    line.vertices = {{{a.x, a.y, 19.5f, 0.0f}, {1, 0, 0, 0}},
+                     {{b.x, b.y, 19.5f, 1.0f}, {1, 0, 0, 0}}};
+    line.line_first = {0};
+    line.line_count = {2};
+    // Brightness along the line at 400 points of s in [0, 1].
+    const auto profile = [&](float phase) {
+        s.streamlines.phase = phase;
+        auto image = renderer_->render(r, s, std::nullopt, 1.0f, &line);
+        EXPECT_TRUE(image.ok()) << image.error().message;
+        EXPECT_EQ(renderer_->last().lines, 1);
+        std::vector<int> out;
+        for (int i = 0; i < 400; ++i) {
+            const float t = (static_cast<float>(i) + 0.5f) / 400.0f;
+            const cv::Point2f px = pixel(c_to_p(renderer_->geometry(), glm::mix(a, b, t)), s);
+            out.push_back(image->at<cv::Vec3b>(static_cast<int>(px.y), static_cast<int>(px.x))[2]);
+        }
+        return out;
+    };
+    const std::vector<int> p0 = profile(0.0f);
+    const std::vector<int> p1 = profile(0.25f);
+    const int lo = *std::min_element(p0.begin(), p0.end());
+    const int hi = *std::max_element(p0.begin(), p0.end());
+    ASSERT_GT(hi - lo, 80) << "light and dark stripes";
+    // The shift of s that best maps the first profile onto the second: a
+    // quarter period forward (0.25 / 4 stripes = 1/16 of the line).
+    int best_shift = 0;
+    double best = 1e30;
+    for (int shift = -50; shift <= 50; ++shift) {
+        double err = 0.0;
+        for (int i = 60; i < 340; ++i) {
+            const int d = p1[static_cast<std::size_t>(i)] - p0[static_cast<std::size_t>(i - shift)];
+            err += d * d;
+        }
+        if (err < best) {
+            best = err;
+            best_shift = shift;
+        }
+    }
+    EXPECT_NEAR(best_shift, 25, 3) << "samples of 1/400 of the line";
+    // Stripes: 4 light and 4 dark runs along the line.
+    int edges = 0;
+    const int mid = (lo + hi) / 2;
+    for (std::size_t i = 1; i < p0.size(); ++i) edges += (p0[i] > mid) != (p0[i - 1] > mid);
+    EXPECT_NEAR(edges, 7, 1);
 }
 
 TEST_F(VolumeRendererTest, PreviewScaleKeepsTheOutputSize) {

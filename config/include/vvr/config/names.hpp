@@ -20,6 +20,18 @@ inline constexpr std::pair<std::string_view, RenderField> kFieldNames[] = {
 inline constexpr std::pair<std::string_view, SpanMode> kSpanNames[] = {
     {"none", SpanMode::none}, {"static", SpanMode::fixed}, {"dynamic", SpanMode::dynamic}};
 
+inline constexpr std::pair<std::string_view, GlyphColour> kColourNames[] = {
+    {"direction", GlyphColour::direction}, {"magnitude", GlyphColour::magnitude}};
+inline constexpr std::pair<std::string_view, SeedSelection> kSeedSelectionNames[] = {
+    {"all", SeedSelection::all},
+    {"first", SeedSelection::first},
+    {"random", SeedSelection::random}};
+inline constexpr std::pair<std::string_view, RenderMode> kRenderModeNames[] = {
+    {"volume", RenderMode::volume},
+    {"volume+span", RenderMode::volume_span},
+    {"volume+span+geometry", RenderMode::volume_span_geometry},
+    {"all", RenderMode::all}};
+
 template <typename E, std::size_t N>
 constexpr std::string_view name_of(const std::pair<std::string_view, E> (&names)[N], E value) {
     for (const auto& n : names) {
@@ -44,5 +56,14 @@ constexpr std::string_view default_preset(RenderField field) {
            : field == RenderField::flow    ? "heat"
                                            : "objects";
 }
+
+// Sets the span and the flow geometry as the mode says: volume alone; with the
+// video span; with the span, glyphs and streamlines; and "all", with the
+// dynamic span and textured trace lines. Streamlines keep their step count
+// when they have one.
+void apply_render_mode(RenderSettings& settings, RenderMode mode);
+
+// Steps of the streamlines a mode turns on when none are set.
+inline constexpr int kModeStreamlineSteps = 20;
 
 }  // namespace vvr::config

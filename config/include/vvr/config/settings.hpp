@@ -187,6 +187,35 @@ struct GlyphSettings {
     bool operator==(const GlyphSettings&) const = default;
 };
 
+// Streamlines from the seeds (SPEC §3 "Streamlines", "Directional textured
+// trace lines").
+struct StreamlineSettings {
+    int steps = 0;          // Euler steps per line (its length); 0: no streamlines
+    float dt = 1.0f;        // step Δt, frames
+    float min_flow = 0.1f;  // a line stops where |(u, v)| falls below this, px/frame
+    int every = 5;          // lines from the seeds of every n-th frame
+    float width = 2.0f;     // line width, pixels (as wide as the driver draws lines)
+    GlyphColour colour = GlyphColour::direction;  // by the local flow's direction or magnitude
+    bool texture = false;  // the zebra texture that shows the flow's direction
+    float stripes = 4.0f;  // zebra periods along a line
+    float phase = 0.0f;    // zebra offset in periods; growing moves stripes along the flow
+
+    bool operator==(const StreamlineSettings&) const = default;
+};
+
+// Which of a frame's seeds the flow geometry uses (SPEC §2, phase 3, over the
+// seeds the pipeline placed).
+struct SeedSelectionSettings {
+    SeedSelection select = SeedSelection::all;
+    int count = 256;  // N for first/random
+    std::uint64_t random_seed = 1;
+
+    bool operator==(const SeedSelectionSettings&) const = default;
+};
+
+// The paper's render modes (Table 1): a shorthand for span and flow geometry.
+enum class RenderMode { volume, volume_span, volume_span_geometry, all };
+
 struct RenderSettings {
     int width = 800;  // image size, pixels
     int height = 600;
@@ -204,6 +233,9 @@ struct RenderSettings {
     float early_termination = 0.98f;                         // stop a ray at this opacity
     bool empty_space_skipping = true;  // used where the transfer function leaves space empty
     GlyphSettings glyphs;
+    StreamlineSettings streamlines;
+    SeedSelectionSettings seeds;
+    float vt = 0.0f;  // v_t of space-time flow, frames per frame (SPEC §3)
 
     bool operator==(const RenderSettings&) const = default;
 };

@@ -28,4 +28,10 @@ struct Seed {
 std::vector<Seed> generate_seeds(const cv::Mat& flow, const config::SeedSettings& settings,
                                  const cv::Mat& ignore = {}, std::int64_t frame_seq = 0);
 
+// Phase 3 alone, on seeds in importance order: keeps all, the first `count`,
+// or `count` at random (reproducible for random_seed and frame_seq), still in
+// importance order. The renderer uses it to thin the seeds it draws.
+void select_seeds(std::vector<Seed>& seeds, config::SeedSelection select, int count,
+                  std::uint64_t random_seed, std::int64_t frame_seq);
+
 }  // namespace vvr::pipeline

@@ -54,18 +54,21 @@ class VolumeRenderer {
     // settings.height; `scale` < 1 casts rays at that fraction of the size
     // and scales the image up (the preview while the view changes). Returns
     // BGR CV_8UC3, top row first.
-    // Flow glyphs (settings.glyphs) are built from the window's seeds, or
-    // are `glyphs` when given; they are opaque, drawn with depth before the
-    // rays, which stop at them (SPEC §3 "Compositing").
+    // Flow geometry (settings.glyphs, settings.streamlines) is kept per brick
+    // from the ring's seeds, or is `geometry` when given; it is opaque, drawn
+    // with depth before the rays, which stop at it (SPEC §3 "Compositing").
     Result<cv::Mat> render(const BrickRing& ring, const config::RenderSettings& settings,
                            std::optional<FrameWindow> window = std::nullopt, float scale = 1.0f,
-                           const std::vector<Glyph>* glyphs = nullptr);
+                           const FlowGeometry* geometry = nullptr);
 
     struct Stats {
         bool skipped_empty_space = false;
         double empty_fraction = 0.0;  // of the macro-cells, under the transfer function
         int spans = 0;
-        int glyphs = 0;
+        int glyphs = 0;  // glyph instances drawn (in the window or not: the shader culls)
+        int lines = 0;   // streamlines drawn ...
+        int line_vertices = 0;
+        double geometry_ms = 0.0;  // bringing the flow geometry up to date (build and upload)
         double render_ms = 0.0;    // from the first GL call to the image in memory
         double readback_ms = 0.0;  // of which reading back
     };
@@ -74,24 +77,32 @@ class VolumeRenderer {
     // The camera of the last render (for tests and picking).
     const Camera& camera() const { return camera_; }
     const VolumeGeometry& geometry() const { return geometry_; }
+    const FlowGeometryCache& geometry_cache() const { return geometry_cache_; }
 
   private:
     VolumeRenderer() = default;
     const Program& program(const std::string& name) const;
     Status ensure_targets(cv::Size render_size, cv::Size output_size);
     Status update_skip(const BrickRing& ring, const TransferFunction& tf);
-    Status draw_glyphs(const std::vector<Glyph>& glyphs, const config::RenderSettings& s,
-                       int frame_width, const glm::mat4& view_proj);
+    Status upload_geometry(const FlowGeometry& geometry);
+    Status draw_geometry(const FlowGeometry& geometry, const config::RenderSettings& s,
+                         const FrameWindow& window, cv::Size frame, const glm::mat4& view_proj);
 
     std::map<std::string, Program> programs_;
     VertexArray vao_;
-    // The arrow glyph: mesh and indices once, instances per render.
+    // The arrow glyph: mesh and indices once.
     Buffer arrow_vertices_;
     Buffer arrow_indices_;
     GLsizei arrow_index_count_ = 0;
     VertexArray glyph_vao_;  // holds the index buffer
-    Buffer glyph_instances_;
-    std::vector<glm::vec4> glyph_staging_;
+    // Flow geometry: built per brick by the cache, uploaded when it changes.
+    FlowGeometryCache geometry_cache_;
+    std::uint64_t uploaded_version_ = ~0ull;
+    Buffer glyph_records_;
+    Buffer seed_points_;
+    Buffer trace_vertices_;
+    Texture zebra_;
+    float max_line_width_ = 1.0f;
     Texture tf_texture_;
     Texture skip_texture_;
     std::uint64_t skip_version_ = ~0ull;
