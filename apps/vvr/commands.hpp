@@ -59,8 +59,17 @@ struct RenderArgs {
     std::optional<float> elevation;
     std::optional<float> distance;
     std::optional<int> bricks;
+    std::optional<std::string> mode;
     bool glyphs = false;
     std::optional<float> glyph_scale;
+    std::optional<int> streamlines;  // steps
+    std::optional<float> dt;
+    bool trace_texture = false;
+    std::optional<float> phase;
+    std::optional<float> vt;
+    std::optional<std::string> seeds;  // all, first:N, random:N
+    std::optional<int> grid;
+    std::optional<float> min_flow;
     std::optional<std::string> flow;
     std::string egl = "auto";
 };

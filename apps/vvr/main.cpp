@@ -107,9 +107,31 @@ int main(int argc, char** argv) {
     render_cmd->add_option("--distance", render.distance, "Camera distance (0: fit)")
         ->check(CLI::Range(0.0f, 10000.0f));
     render_cmd->add_option("--bricks", render.bricks, "Visible bricks k")->check(CLI::Range(1, 64));
+    render_cmd
+        ->add_option("--mode", render.mode,
+                     "Render mode: span and flow geometry together (the options below refine it)")
+        ->check(CLI::IsMember({"volume", "volume+span", "volume+span+geometry", "all"}));
     render_cmd->add_flag("--glyphs", render.glyphs, "Arrow glyphs at the seeds, along the flow");
     render_cmd->add_option("--glyph-scale", render.glyph_scale, "Glyph length scale")
         ->check(CLI::Range(0.01f, 100.0f));
+    render_cmd
+        ->add_option("--streamlines", render.streamlines,
+                     "Streamlines from the seeds, of N Euler steps (0: none)")
+        ->check(CLI::Range(0, 10000));
+    render_cmd->add_option("--dt", render.dt, "Streamline step Δt, frames")
+        ->check(CLI::Range(0.001f, 100.0f));
+    render_cmd->add_flag("--trace-texture", render.trace_texture,
+                         "Zebra texture along the streamlines, showing the flow's direction");
+    render_cmd->add_option("--phase", render.phase,
+                           "Offset of the trace texture, periods (animates the stripes)");
+    render_cmd->add_option("--vt", render.vt, "v_t of space-time flow, frames per frame")
+        ->check(CLI::Range(-100.0f, 100.0f));
+    render_cmd->add_option("--seeds", render.seeds,
+                           "Seeds drawn per frame: all, first:N, random:N");
+    render_cmd->add_option("--grid", render.grid, "Seed grid interval, pixels")
+        ->check(CLI::Range(1, 1024));
+    render_cmd->add_option("--min-flow", render.min_flow, "Seed flow threshold τ, pixels per frame")
+        ->check(CLI::Range(0.0f, 1000.0f));
     render_cmd->add_option("--flow", render.flow, "Optical flow method (for --field flow)")
         ->check(CLI::IsMember({"hs", "hs-pyramid", "dis", "farneback"}));
     render_cmd->add_option("--egl", render.egl, "EGL platform")

@@ -9,6 +9,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "commands.hpp"
+#include "vvr/config/config.hpp"
 #include "vvr/config/names.hpp"
 #include "vvr/pipeline/flow.hpp"
 #include "vvr/pipeline/pipeline.hpp"
@@ -44,6 +45,11 @@ Result<config::VvrConfig> effective_config(const RenderArgs& a) {
         // A field without a function: the one made for it.
         r.transfer_function.preset = config::default_preset(r.field);
     }
+    // A mode first: the options below refine it.
+    if (a.mode) {
+        config::apply_render_mode(r, config::value_of(config::kRenderModeNames, *a.mode,
+                                                      config::RenderMode::volume_span));
+    }
     if (a.span) r.span = config::value_of(config::kSpanNames, *a.span, r.span);
     if (a.azimuth) r.camera.azimuth_deg = *a.azimuth;
     if (a.elevation) r.camera.elevation_deg = *a.elevation;
@@ -51,6 +57,18 @@ Result<config::VvrConfig> effective_config(const RenderArgs& a) {
     if (a.bricks) r.bricks = *a.bricks;
     if (a.glyphs) r.glyphs.enabled = true;
     if (a.glyph_scale) r.glyphs.scale = *a.glyph_scale;
+    if (a.streamlines) r.streamlines.steps = *a.streamlines;
+    if (a.dt) r.streamlines.dt = *a.dt;
+    if (a.trace_texture) r.streamlines.texture = true;
+    if (a.phase) r.streamlines.phase = *a.phase;
+    if (a.vt) r.vt = *a.vt;
+    if (a.seeds) {
+        auto pick = config::parse_seed_selection(*a.seeds);
+        if (!pick) return usage_error("--seeds: " + pick.error().message);
+        r.seeds = *pick;
+    }
+    if (a.grid) config->pipeline.seeds.grid = *a.grid;
+    if (a.min_flow) config->pipeline.seeds.min_flow = *a.min_flow;
     if (a.flow) {
         auto method = pipeline::parse_flow_method(*a.flow);
         if (!method) return method.error();
@@ -103,7 +121,8 @@ int run_render(const RenderArgs& args) {
     pipeline::PipelineOptions options;
     options.pipeline = config->pipeline;
     options.pace = config::Pacing::fast;  // a still image: every frame, as fast as possible
-    options.compute_flow = rs.field == config::RenderField::flow || rs.glyphs.enabled;
+    options.compute_flow =
+        rs.field == config::RenderField::flow || render::FlowGeometryParams::from(rs).any();
     if (args.to) options.max_frames = *args.to;
     auto created = pipeline::Pipeline::create(std::move(source).value(), options);
     if (!created) {
@@ -207,6 +226,14 @@ int run_render(const RenderArgs& args) {
                  window.end, rs.width, rs.height,
                  rs.layout == config::Layout::box ? "box" : "horseshoe", stats.render_ms,
                  stats.skipped_empty_space ? " (empty space skipped)" : "");
+    if (stats.glyphs > 0 || stats.lines > 0) {
+        const auto& cache = renderer->geometry_cache();
+        spdlog::info(
+            "flow geometry: {} glyphs, {} streamlines ({} vertices) from {} seed points "
+            "shared by {} seed uses; {:.1f} ms to build and upload",
+            stats.glyphs, stats.lines, stats.line_vertices, cache.seeds().points_in_use(),
+            cache.stats().seed_uses, stats.geometry_ms);
+    }
     return 0;
 }
 

@@ -1,5 +1,6 @@
 #include "vvr/config/config.hpp"
 
+#include <charconv>
 #include <fstream>
 #include <functional>
 #include <sstream>
@@ -184,6 +185,32 @@ void apply_render_mode(RenderSettings& s, RenderMode mode) {
         s.streamlines.steps = kModeStreamlineSteps;
     }
     s.streamlines.texture = mode == RenderMode::all;
+}
+
+Result<SeedSelectionSettings> parse_seed_selection(std::string_view text) {
+    SeedSelectionSettings out;
+    if (text == "all") return out;
+    for (const auto& [name, select] : kSeedSelectionNames) {
+        if (select == SeedSelection::all || !text.starts_with(name) ||
+            text.substr(name.size(), 1) != ":") {
+            continue;
+        }
+        const std::string_view n = text.substr(name.size() + 1);
+        int value = 0;
+        const auto [end, ec] = std::from_chars(n.data(), n.data() + n.size(), value);
+        if (ec == std::errc() && end == n.data() + n.size() && value >= 1 && value <= 1000000) {
+            out.select = select;
+            out.count = value;
+            return out;
+        }
+    }
+    return usage_error("expected all, first:N or random:N (1 <= N <= 1000000), got \"" +
+                       std::string(text) + "\"");
+}
+
+std::string seed_selection_name(const SeedSelectionSettings& s) {
+    if (s.select == SeedSelection::all) return "all";
+    return std::string(name_of(kSeedSelectionNames, s.select)) + ":" + std::to_string(s.count);
 }
 
 void read_input_fields(ObjectReader& r, InputSettings& out) {

@@ -39,6 +39,8 @@ void read_stream(ObjectReader r, StreamSettings& out) {
     r.integer("jpeg_quality", out.jpeg_quality, {1, 100});
     r.number("live_edge_hz", out.live_edge_hz, {0.0, 60.0});
     r.number("preview_scale", out.preview_scale, {0.05, 1.0});
+    r.number("animate_hz", out.animate_hz, {0.0, 60.0, true, false});
+    r.number("animate_speed", out.animate_speed, {-100.0, 100.0});
     r.finish();
 }
 

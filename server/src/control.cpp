@@ -1,7 +1,5 @@
 #include "vvr/server/control.hpp"
 
-#include <charconv>
-
 #include "vvr/config/config.hpp"
 #include "vvr/config/json_reader.hpp"
 #include "vvr/config/names.hpp"
@@ -20,18 +18,6 @@ void optional_field(const nlohmann::json& msg, std::string_view key, std::option
     T value{};
     read(value);
     out = value;
-}
-
-bool valid_seeds(const std::string& s) {
-    if (s == "all") return true;
-    for (std::string_view prefix : {"first:", "random:"}) {
-        if (!s.starts_with(prefix)) continue;
-        const std::string_view n = std::string_view(s).substr(prefix.size());
-        int value = 0;
-        const auto [end, ec] = std::from_chars(n.data(), n.data() + n.size(), value);
-        return ec == std::errc() && end == n.data() + n.size() && value >= 1 && value <= 1000000;
-    }
-    return false;
 }
 
 ViewChange read_view(const nlohmann::json& msg, ObjectReader& r) {
@@ -54,6 +40,8 @@ RenderChange read_render(const nlohmann::json& msg, ObjectReader& r) {
     using config::RenderField;
     using config::SpanMode;
     RenderChange c;
+    optional_field(msg, "mode", c.mode,
+                   [&](config::RenderMode& x) { r.choice("mode", x, config::kRenderModeNames); });
     optional_field(msg, "layout", c.layout,
                    [&](Layout& x) { r.choice("layout", x, config::kLayoutNames); });
     optional_field(msg, "field", c.field,
@@ -75,10 +63,16 @@ RenderChange read_render(const nlohmann::json& msg, ObjectReader& r) {
     optional_field(msg, "streamline_dt", c.streamline_dt, [&](float& x) {
         r.number("streamline_dt", x, {0.0, 100.0, true, false});
     });
-    optional_field(msg, "seeds", c.seeds, [&](std::string& x) {
-        r.string("seeds", x);
-        if (msg["seeds"].is_string() && !valid_seeds(x)) {
-            r.error("seeds", "expected all, first:N or random:N (N >= 1), got \"" + x + "\"");
+    optional_field(msg, "trace_texture", c.trace_texture,
+                   [&](bool& x) { r.boolean("trace_texture", x); });
+    optional_field(msg, "seeds", c.seeds, [&](config::SeedSelectionSettings& x) {
+        std::string text;
+        r.string("seeds", text);
+        if (!msg["seeds"].is_string()) return;
+        if (auto pick = config::parse_seed_selection(text); !pick) {
+            r.error("seeds", pick.error().message);
+        } else {
+            x = *pick;
         }
     });
     optional_field(msg, "vt", c.vt, [&](float& x) { r.number("vt", x, {-100.0, 100.0}); });
@@ -112,7 +106,8 @@ PlaybackChange read_playback(const nlohmann::json& msg, ObjectReader& r) {
 
 }  // namespace
 
-void RenderChange::apply(config::RenderSettings& render, GeometryView& geometry) const {
+void RenderChange::apply(config::RenderSettings& render, bool& animate_lines) const {
+    if (mode) config::apply_render_mode(render, *mode);
     if (layout) render.layout = *layout;
     if (field) render.field = *field;
     if (transfer_function) {
@@ -121,13 +116,14 @@ void RenderChange::apply(config::RenderSettings& render, GeometryView& geometry)
         render.transfer_function.preset = config::default_preset(*field);
     }
     if (span) render.span = *span;
-    if (glyphs) geometry.glyphs = render.glyphs.enabled = *glyphs;
-    if (glyph_scale) geometry.glyph_scale = render.glyphs.scale = *glyph_scale;
-    if (streamline_steps) geometry.streamline_steps = *streamline_steps;
-    if (streamline_dt) geometry.streamline_dt = *streamline_dt;
-    if (seeds) geometry.seeds = *seeds;
-    if (vt) geometry.vt = *vt;
-    if (animate) geometry.animate = *animate;
+    if (glyphs) render.glyphs.enabled = *glyphs;
+    if (glyph_scale) render.glyphs.scale = *glyph_scale;
+    if (streamline_steps) render.streamlines.steps = *streamline_steps;
+    if (streamline_dt) render.streamlines.dt = *streamline_dt;
+    if (trace_texture) render.streamlines.texture = *trace_texture;
+    if (seeds) render.seeds = *seeds;
+    if (vt) render.vt = *vt;
+    if (animate) animate_lines = *animate;
 }
 
 std::variant<ControlMessage, ControlError> parse_control(std::string_view text) {

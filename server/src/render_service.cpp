@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
+#include "vvr/config/config.hpp"
 #include "vvr/render/brick_ring.hpp"
 #include "vvr/render/volume_renderer.hpp"
 #include "vvr/server/jpeg.hpp"
@@ -27,7 +28,6 @@ constexpr auto kRefineDelay = std::chrono::milliseconds(200);
 nlohmann::json view_json(const ViewState& v) {
     const auto& r = v.render;
     const auto& tf = r.transfer_function;
-    const auto& g = v.geometry;
     return {{"azimuth", r.camera.azimuth_deg},
             {"elevation", r.camera.elevation_deg},
             {"distance", r.camera.distance},
@@ -37,13 +37,14 @@ nlohmann::json view_json(const ViewState& v) {
             {"transfer_function", tf.points.empty() ? tf.preset : std::string("custom")},
             {"span", span_name(r.span)},
             {"geometry",
-             {{"glyphs", g.glyphs},
-              {"glyph_scale", g.glyph_scale},
-              {"streamline_steps", g.streamline_steps},
-              {"streamline_dt", g.streamline_dt},
-              {"seeds", g.seeds},
-              {"vt", g.vt},
-              {"animate", g.animate}}}};
+             {{"glyphs", r.glyphs.enabled},
+              {"glyph_scale", r.glyphs.scale},
+              {"streamline_steps", r.streamlines.steps},
+              {"streamline_dt", r.streamlines.dt},
+              {"trace_texture", r.streamlines.texture},
+              {"seeds", config::seed_selection_name(r.seeds)},
+              {"vt", r.vt},
+              {"animate", v.animate}}}};
 }
 
 struct RenderService::Slot {
@@ -74,6 +75,13 @@ struct RenderService::Slot {
     bool interactive_recent(Clock::time_point now) const {
         return interactive && now - view_changed < kRefineDelay;
     }
+    // Animated trace lines want a new image every `period`.
+    bool animating() const { return view.animate && view.render.streamlines.steps > 0; }
+    bool animation_due(Clock::time_point now, Clock::duration period) const {
+        return animating() && watchers > 0 && ring_version != 0 && now - last_image >= period;
+    }
+    Clock::time_point last_image;
+
     bool stale() const {
         return ring_version != 0 &&
                (ring_version != rendered_ring_version || view_version != rendered_view_version);
@@ -93,8 +101,6 @@ RenderService::RenderService(std::vector<std::string> ids, const config::RenderS
         auto slot = std::make_unique<Slot>();
         slot->id = std::move(id);
         slot->view.render = render;
-        slot->view.geometry.glyphs = render.glyphs.enabled;
-        slot->view.geometry.glyph_scale = render.glyphs.scale;
         slots_.push_back(std::move(slot));
     }
 }
@@ -181,7 +187,7 @@ void RenderService::change_view(std::size_t source, const ViewChange& change) {
 void RenderService::change_render(std::size_t source, const RenderChange& change) {
     std::lock_guard lock(mu_);
     Slot& s = *slots_.at(source);
-    change.apply(s.view.render, s.view.geometry);
+    change.apply(s.view.render, s.view.animate);
     s.interactive = false;
     ++s.view_version;
     wake_.notify_all();
@@ -226,6 +232,7 @@ bool RenderService::has_work_locked() const {
         if (s.ring_version == 0) continue;
         if (s.requests > 0) return true;
         if (s.watchers > 0 && (s.stale() || s.refine_due(now))) return true;
+        if (s.animation_due(now, animate_period())) return true;
     }
     return false;
 }
@@ -272,6 +279,10 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                 for (const auto& p : slots_) {
                     if (p->rendered_preview && p->watchers > 0) {
                         const auto t = p->view_changed + kRefineDelay;
+                        if (!deadline || t < *deadline) deadline = t;
+                    }
+                    if (p->animating() && p->watchers > 0 && p->ring_version != 0) {
+                        const auto t = p->last_image + animate_period();
                         if (!deadline || t < *deadline) deadline = t;
                     }
                 }
@@ -346,14 +357,25 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                     ++slot.ring_version;
                     slot.stats.bricks += j.bricks.size();
                 }
-                const bool refine = slot.refine_due(Clock::now());
+                const auto now = Clock::now();
+                const bool refine = slot.refine_due(now);
                 render_now = j.wanted && L.ring && L.ring->end_frame() > 0 &&
-                             (slot.stale() || refine || slot.requests > 0);
+                             (slot.stale() || refine || slot.requests > 0 ||
+                              slot.animation_due(now, animate_period()));
             }
             if (!render_now) continue;
 
             const float scale = j.preview ? stream_.preview_scale : 1.0f;
-            auto image = renderer->render(*L.ring, rs, std::nullopt, scale);
+            config::RenderSettings settings = rs;
+            if (j.view.animate) {
+                // The phase runs with the clock, so every viewer sees the stripes move alike.
+                settings.streamlines.texture = true;
+                settings.streamlines.phase += static_cast<float>(
+                    stream_.animate_speed *
+                    std::fmod(std::chrono::duration<double>(Clock::now() - started_at_).count(),
+                              3600.0));
+            }
+            auto image = renderer->render(*L.ring, settings, std::nullopt, scale);
             if (!image) {
                 spdlog::error("source {}: render: {}", slot.id, image.error().message);
                 std::lock_guard lock(mu_);
@@ -413,6 +435,7 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                 slot.rendered_ring_version = slot.ring_version;
                 slot.rendered_view_version = j.view_version;
                 slot.rendered_preview = j.preview;
+                slot.last_image = now;
                 ++slot.stats.images;
                 if (j.preview) ++slot.stats.previews;
                 slot.stats.render_ms = stats.render_ms;

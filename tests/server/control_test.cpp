@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "vvr/config/config.hpp"
+#include "vvr/config/names.hpp"
 #include "vvr/server/control.hpp"
 
 namespace {
@@ -40,20 +42,49 @@ TEST(Control, RenderChangesApplyToTheSettings) {
         R"("streamline_steps":30,"seeds":"random:100","vt":0.5,"animate":true})");
     const auto& c = std::get<RenderChange>(m.change);
     vvr::config::RenderSettings render;
-    GeometryView geometry;
-    c.apply(render, geometry);
+    bool animate = false;
+    c.apply(render, animate);
     EXPECT_EQ(render.layout, vvr::config::Layout::box);
     EXPECT_EQ(render.field, vvr::config::RenderField::flow);
     EXPECT_EQ(render.transfer_function.preset, "heat") << "the flow field's own function";
     EXPECT_EQ(render.span, vvr::config::SpanMode::dynamic);
-    EXPECT_TRUE(geometry.glyphs);
-    EXPECT_EQ(geometry.streamline_steps, 30);
-    EXPECT_EQ(geometry.seeds, "random:100");
-    EXPECT_FLOAT_EQ(geometry.vt, 0.5f);
-    EXPECT_TRUE(geometry.animate);
+    EXPECT_TRUE(render.glyphs.enabled);
+    EXPECT_EQ(render.streamlines.steps, 30);
+    EXPECT_EQ(render.seeds.select, vvr::config::SeedSelection::random);
+    EXPECT_EQ(render.seeds.count, 100);
+    EXPECT_EQ(vvr::config::seed_selection_name(render.seeds), "random:100");
+    EXPECT_FLOAT_EQ(render.vt, 0.5f);
+    EXPECT_TRUE(animate);
     // Untouched: the camera and the sizes.
     EXPECT_EQ(render.width, 800);
     EXPECT_EQ(render.camera, vvr::config::CameraSettings{});
+}
+
+// The paper's render modes set span and flow geometry; fields given with the
+// mode refine it.
+TEST(Control, RenderModesSetSpanAndGeometry) {
+    using vvr::config::SpanMode;
+    bool animate = false;
+    vvr::config::RenderSettings render;
+    std::get<RenderChange>(message_of(R"({"type":"render","mode":"volume+span+geometry"})").change)
+        .apply(render, animate);
+    EXPECT_EQ(render.span, SpanMode::fixed);
+    EXPECT_TRUE(render.glyphs.enabled);
+    EXPECT_EQ(render.streamlines.steps, vvr::config::kModeStreamlineSteps);
+    EXPECT_FALSE(render.streamlines.texture);
+    std::get<RenderChange>(
+        message_of(R"({"type":"render","mode":"all","streamline_steps":12})").change)
+        .apply(render, animate);
+    EXPECT_EQ(render.span, SpanMode::dynamic);
+    EXPECT_TRUE(render.streamlines.texture);
+    EXPECT_EQ(render.streamlines.steps, 12);
+    std::get<RenderChange>(message_of(R"({"type":"render","mode":"volume"})").change)
+        .apply(render, animate);
+    EXPECT_EQ(render.span, SpanMode::none);
+    EXPECT_FALSE(render.glyphs.enabled);
+    EXPECT_EQ(render.streamlines.steps, 0);
+    EXPECT_EQ(error_of(R"({"type":"render","mode":"everything"})").field, "/mode");
+    EXPECT_EQ(error_of(R"({"type":"render","trace_texture":1})").field, "/trace_texture");
 }
 
 TEST(Control, ControlPointsReplaceThePreset) {
@@ -61,8 +92,8 @@ TEST(Control, ControlPointsReplaceThePreset) {
         R"({"type":"render","transfer_function":{"points":[)"
         R"({"value":0,"r":0,"g":0,"b":0,"a":0},{"value":1,"r":1,"g":0.5,"b":0,"a":0.8}]}})");
     vvr::config::RenderSettings render;
-    GeometryView geometry;
-    std::get<RenderChange>(m.change).apply(render, geometry);
+    bool animate = false;
+    std::get<RenderChange>(m.change).apply(render, animate);
     ASSERT_EQ(render.transfer_function.points.size(), 2u);
     EXPECT_FLOAT_EQ(render.transfer_function.points[1].a, 0.8f);
 }

@@ -20,6 +20,11 @@ class ObjectReader;
 // pointer. Errors are ErrorKind::usage.
 Result<VvrConfig> parse_config(std::string_view text, std::string_view origin);
 
+// "all", "first:N" or "random:N" (1 <= N <= 1000000), as the command line and
+// the control messages write a seed selection; random_seed stays 1.
+Result<SeedSelectionSettings> parse_seed_selection(std::string_view text);
+std::string seed_selection_name(const SeedSelectionSettings& selection);
+
 // Reads and parses a file; a missing or unreadable file is ErrorKind::input.
 Result<VvrConfig> load_config_file(const std::string& path);
 

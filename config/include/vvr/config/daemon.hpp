@@ -31,6 +31,8 @@ struct StreamSettings {
     int jpeg_quality = 85;
     double live_edge_hz = 3.0;   // how often the growing newest brick is shown; 0: bricks only
     float preview_scale = 0.5f;  // ray resolution while a client changes the view
+    double animate_hz = 5.0;     // images per second of animated trace lines
+    double animate_speed = 1.0;  // zebra periods per second they move along the flow
 
     bool operator==(const StreamSettings&) const = default;
 };

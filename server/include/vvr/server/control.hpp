@@ -6,9 +6,9 @@
 // connection stays open.
 //
 //   {"type":"view", "azimuth":deg, "elevation":deg, "distance":d, "interactive":bool}
-//   {"type":"render", "layout":..., "field":..., "transfer_function":{...}, "span":...,
-//    "glyphs":bool, "glyph_scale":s, "streamline_steps":n, "streamline_dt":dt,
-//    "seeds":"all|first:N|random:N", "vt":v, "animate":bool}
+//   {"type":"render", "mode":..., "layout":..., "field":..., "transfer_function":{...},
+//    "span":..., "glyphs":bool, "glyph_scale":s, "streamline_steps":n, "streamline_dt":dt,
+//    "trace_texture":bool, "seeds":"all|first:N|random:N", "vt":v, "animate":bool}
 //   {"type":"playback", "action":"pause|resume|seek|speed", "position_s":t, "speed":s}
 //
 // An optional "id" (number or string) is echoed in the reply.
@@ -31,22 +31,8 @@ struct ViewChange {
     bool interactive = false;  // more changes follow (a drag): a preview is enough
 };
 
-// The flow-geometry parameters a client can set. Glyphs are drawn (they set
-// /render/glyphs); streamlines, seeds, v_t and animation are kept and
-// reported until the renderer draws trace lines.
-struct GeometryView {
-    bool glyphs = false;
-    float glyph_scale = 1.0f;
-    int streamline_steps = 0;  // 0: no streamlines
-    float streamline_dt = 1.0f;
-    std::string seeds = "all";  // all, first:N, random:N
-    float vt = 0.0f;            // v_t, the time component of space-time flow
-    bool animate = false;       // animate trace lines
-
-    bool operator==(const GeometryView&) const = default;
-};
-
 struct RenderChange {
+    std::optional<config::RenderMode> mode;  // first, so the fields below refine it
     std::optional<config::Layout> layout;
     std::optional<config::RenderField> field;
     std::optional<config::TransferFunctionSettings> transfer_function;
@@ -55,13 +41,15 @@ struct RenderChange {
     std::optional<float> glyph_scale;
     std::optional<int> streamline_steps;
     std::optional<float> streamline_dt;
-    std::optional<std::string> seeds;
+    std::optional<bool> trace_texture;
+    std::optional<config::SeedSelectionSettings> seeds;
     std::optional<float> vt;
     std::optional<bool> animate;
 
     // Applies the change; a field without a transfer function gets the
-    // function made for it (as `vvr render --field` does).
-    void apply(config::RenderSettings& render, GeometryView& geometry) const;
+    // function made for it (as `vvr render --field` does). `animate` is the
+    // source's trace-line animation, which is not a render setting.
+    void apply(config::RenderSettings& render, bool& animate) const;
 };
 
 struct PlaybackChange {

@@ -5,13 +5,15 @@
 // source's ring up to date whether or not anyone watches, and renders only
 // for watched sources and only when something changed: a brick completed or
 // grew (the live edge), the view or the render settings changed, or a
-// snapshot was asked for. While a client drags the view it casts rays at the
+// snapshot was asked for, or animated trace lines are due their next image
+// (/stream/animate_hz). While a client drags the view it casts rays at the
 // preview scale and renders at full resolution once the view rests. Each
 // image is JPEG-encoded once and left in the source's latest-image slot;
 // on_image is called (on the render thread) after each one.
 //
 // Thread-safe, apart from construction and destruction.
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -57,7 +59,7 @@ struct RenderStats {
 // What a source's clients see of its view state.
 struct ViewState {
     config::RenderSettings render;
-    GeometryView geometry;
+    bool animate = false;  // trace lines move along the flow (SPEC §3), with the zebra texture
     float effective_distance = 0.0f;  // the camera's distance in the last image (0: none yet)
 };
 
@@ -110,10 +112,15 @@ class RenderService {
                   const config::StreamSettings& stream, ImageCallback on_image);
     void run(const render::EglOptions& egl, std::function<void(Status)> started);
     bool has_work_locked() const;
+    std::chrono::steady_clock::duration animate_period() const {
+        return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double>(1.0 / stream_.animate_hz));
+    }
 
     config::StreamSettings stream_;
     ImageCallback on_image_;
     std::string renderer_;
+    std::chrono::steady_clock::time_point started_at_ = std::chrono::steady_clock::now();
 
     mutable std::mutex mu_;
     std::condition_variable wake_;
