@@ -53,6 +53,7 @@
         span: $('span'),
         glyphs: $('glyphs'),
         streamlines: $('streamlines'),
+        animate: $('animate'),
     };
     const ctx = el.canvas.getContext('2d');
 
@@ -684,8 +685,8 @@
         const tf = typeof view.transfer_function === 'string' ? view.transfer_function
             : view.transfer_function && view.transfer_function.preset;
         if (tf) reflect('tf', tf, (v) => setSelect(el.tf, v));
-        if (view.span) reflect('span', view.span, (v) => setSelect(el.span, v));
         const g = view.geometry;
+        if (view.span) reflect('span', renderMode(view), (v) => setSelect(el.span, v));
         if (g) {
             if (typeof g.glyphs === 'boolean') {
                 reflect('glyphs', g.glyphs, (v) => { el.glyphs.checked = v; });
@@ -693,7 +694,21 @@
             if (typeof g.streamline_steps === 'number') {
                 reflect('streamlines', g.streamline_steps > 0, (v) => { el.streamlines.checked = v; });
             }
+            if (typeof g.animate === 'boolean') {
+                reflect('animate', g.animate, (v) => { el.animate.checked = v; });
+            }
         }
+    }
+
+    // The Render menu: a span alone, or one of the paper's modes with flow
+    // geometry (the server's "mode" sets span, glyphs and streamlines).
+    const SPANS = ['none', 'static', 'dynamic'];
+    function renderMode(view) {
+        const g = view.geometry || {};
+        const geometry = g.glyphs && g.streamline_steps > 0;
+        if (geometry && view.span === 'dynamic' && g.trace_texture) return 'all';
+        if (geometry && view.span === 'static') return 'volume+span+geometry';
+        return view.span;
     }
 
     function sendRender(key, value, message) {
@@ -713,7 +728,14 @@
         sendRender('tf', el.tf.value, { transfer_function: { preset: el.tf.value } });
     });
     el.span.addEventListener('change', () => {
-        sendRender('span', el.span.value, { span: el.span.value });
+        const v = el.span.value;
+        if (SPANS.includes(v)) {
+            sendRender('span', v, { span: v });
+        } else {
+            state.pendingRender.delete('glyphs');
+            state.pendingRender.delete('streamlines');
+            sendRender('span', v, { mode: v, animate: v === 'all' });
+        }
     });
     el.glyphs.addEventListener('change', () => {
         sendRender('glyphs', el.glyphs.checked, { glyphs: el.glyphs.checked });
@@ -721,6 +743,12 @@
     el.streamlines.addEventListener('change', () => {
         const on = el.streamlines.checked;
         sendRender('streamlines', on, { streamline_steps: on ? STREAMLINE_STEPS : 0 });
+    });
+    el.animate.addEventListener('change', () => {
+        const on = el.animate.checked;
+        // Animation moves the trace lines' stripes: it needs trace lines.
+        const lines = on && !el.streamlines.checked ? { streamline_steps: STREAMLINE_STEPS } : {};
+        sendRender('animate', on, { animate: on, trace_texture: on, ...lines });
     });
     el.sourceSelect.addEventListener('change', () => switchSource(el.sourceSelect.value));
 

@@ -1,7 +1,8 @@
 // Browser test of the viewer that vvrd serves: starts vvrd on a synthetic
 // source, drives the page in headless Chromium (Debian's, through
 // playwright-core) and checks that images stream, that dragging orbits the
-// view, that a transfer function change reaches the server, that the page
+// view, that a transfer function change reaches the server, that the "all"
+// render mode animates the trace lines, that the page
 // logs no errors (CSP violations included), and that vvrd stops cleanly.
 //
 //   node viewer.test.mjs <path-to-vvrd> <artifact-dir>
@@ -142,6 +143,9 @@ async function waitForImage(page, afterSeq, want, what) {
             if (w.transferFunction !== undefined && img.view.transfer_function !== w.transferFunction) {
                 return false;
             }
+            if (w.animated !== undefined && !(img.view.geometry && img.view.geometry.animate === w.animated)) {
+                return false;
+            }
             return true;
         }, [afterSeq, want], { timeout: STEP_MS, polling: 100 });
     } catch {
@@ -245,6 +249,21 @@ async function main() {
             check(shown === 'grey', `the menu shows "${shown}" after the change`);
             return `${before.view.transfer_function} → ${after.view.transfer_function}, ` +
                 `${(diff * 100).toFixed(0)}% of pixels changed`;
+        });
+
+        await step('render mode "all" draws flow geometry and animates the trace lines', async () => {
+            const before = await waitForImage(page, 0, {}, 'full quality');
+            await page.selectOption('#span', 'all');
+            const first = await waitForImage(page, before.seq, { animated: true }, 'animated trace lines');
+            const g = first.view.geometry;
+            check(first.view.span === 'dynamic' && g.glyphs && g.streamline_steps > 0 && g.trace_texture,
+                `mode "all" gave ${JSON.stringify(first.view)}`);
+            // Images keep coming with the animation, whatever the ring does.
+            const later = await waitForImage(page, first.seq + 2, { animated: true }, 'more animated images');
+            const shown = await page.$eval('#span', (s) => s.value);
+            check(shown === 'all', `the menu shows "${shown}" after the change`);
+            check(await page.$eval('#animate', (c) => c.checked), 'the Animate box is not ticked');
+            return `${later.seq - first.seq} images since the first animated one`;
         });
 
         await step('screenshot and no page errors', async () => {

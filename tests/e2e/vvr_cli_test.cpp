@@ -283,6 +283,46 @@ TEST_F(VvrCli, RenderWritesTheHorseshoeAndTheBox) {
     EXPECT_TRUE(red(h, 160, 160));
 }
 
+// Flow geometry alone (a transparent volume on black): glyphs and
+// streamlines from the seeds, thinned by --seeds, moved by --phase.
+TEST_F(VvrCli, RenderDrawsFlowGeometry) {
+    std::ofstream(path("clear.json")) << R"({"render": {"background": [0, 0, 0], "span": "none",
+        "transfer_function": {"points": [{"value": 0, "r": 0, "g": 0, "b": 0, "a": 0},
+                                          {"value": 1, "r": 0, "g": 0, "b": 0, "a": 0}]}}})";
+    const std::string common =
+        "render 'synthetic:rotate?seconds=2&width=96&height=72' "
+        "--size 320x240 --grid 8 --min-flow 0.2 --config " +
+        path("clear.json");
+    const auto count = [](const std::string& output, const std::string& what) {
+        const std::size_t at = output.find(" " + what);
+        if (at == std::string::npos) return -1;
+        const std::size_t start = output.rfind(' ', at - 1) + 1;
+        return std::stoi(output.substr(start, at - start));
+    };
+    const CommandResult all = run(common + " --glyphs --streamlines 10 --out " + path("all.png"));
+    ASSERT_EQ(all.rc, 0) << all.output;
+    const int glyphs = count(all.output, "glyphs,");
+    EXPECT_GT(glyphs, 100) << all.output;
+    EXPECT_EQ(count(all.output, "streamlines"), glyphs) << "both from every 5th frame";
+    // Ten seeds per frame: 50 frames, every 5th.
+    const CommandResult few = run(common + " --glyphs --seeds first:10 --out " + path("few.png"));
+    ASSERT_EQ(few.rc, 0) << few.output;
+    EXPECT_EQ(count(few.output, "glyphs,"), 10 * 10) << few.output;
+    EXPECT_EQ(count(few.output, "streamlines"), 0);
+    const cv::Mat none = cv::Mat::zeros(240, 320, CV_8UC3);
+    const cv::Mat image = cv::imread(path("all.png"));
+    ASSERT_EQ(image.size(), none.size());
+    EXPECT_GT(cv::countNonZero(image.reshape(1)), 2000) << "the geometry shows";
+    // The trace texture moves with the phase.
+    const std::string lines = common + " --streamlines 20 --trace-texture --out ";
+    ASSERT_EQ(run(lines + path("p0.png")).rc, 0);
+    ASSERT_EQ(run(lines + path("p1.png") + " --phase 0.5").rc, 0);
+    EXPECT_GT(cv::norm(cv::imread(path("p0.png")), cv::imread(path("p1.png")), cv::NORM_L1), 1e4);
+    const CommandResult bad = run(common + " --seeds some:3 --out " + path("x.png"));
+    EXPECT_EQ(bad.rc, 2);
+    EXPECT_NE(bad.output.find("--seeds"), std::string::npos) << bad.output;
+}
+
 TEST_F(VvrCli, RenderUsageErrorsExitTwo) {
     const std::string scene = "render 'synthetic:left-box?width=96&height=72' ";
     EXPECT_EQ(run("render synthetic:left-box").rc, 2);  // no --out

@@ -236,6 +236,52 @@ TEST_F(Vvrd, ControlMessagesChangeTheNextImage) {
     ASSERT_TRUE(full);
 }
 
+// Flow geometry through the protocol, and trace lines that animate while
+// nothing else changes (a paused replay).
+TEST_F(Vvrd, FlowGeometryShowsAndTraceLinesAnimate) {
+    const int port = start({"--source", "rot=synthetic:rotate"});
+    auto ws = WsClient::connect(port, "/ws?source=rot");
+    ASSERT_TRUE(ws);
+    ASSERT_TRUE(next_image_where(*ws, [](const json& m) { return m["frames"][1] >= 50; }));
+    ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"pause"})"));
+    ASSERT_TRUE(next_of_type(*ws, "ack"));
+    ASSERT_TRUE(ws->send_text(R"({"type":"render","span":"none"})"));
+    auto plain = next_image_where(*ws, [](const json& m) { return m["view"]["span"] == "none"; });
+    ASSERT_TRUE(plain);
+    std::this_thread::sleep_for(500ms);  // the last snapshot of the paused brick is in
+
+    ASSERT_TRUE(ws->send_text(
+        R"({"type":"render","glyphs":true,"streamline_steps":15,"seeds":"first:40"})"));
+    auto lines = next_image_where(
+        *ws, [](const json& m) { return m["view"]["geometry"]["streamline_steps"] == 15; });
+    ASSERT_TRUE(lines);
+    EXPECT_EQ(lines->meta["view"]["geometry"]["seeds"], "first:40");
+    EXPECT_TRUE(lines->meta["view"]["geometry"]["glyphs"].get<bool>());
+    EXPECT_GT(mean_abs_diff(plain->pixels, lines->pixels), 0.2) << "glyphs and lines show";
+
+    ASSERT_TRUE(ws->send_text(R"({"type":"render","animate":true})"));
+    auto animated = next_image_where(
+        *ws, [](const json& m) { return m["view"]["geometry"]["animate"] == true; });
+    ASSERT_TRUE(animated);
+    // With the ring and the view unchanged, images keep coming, each with
+    // the stripes moved on.
+    const auto t0 = vvr::test::Clock::now();
+    std::vector<Image> frames{*animated};
+    while (frames.size() < 6) {
+        auto img = next_image(*ws, scaled(5s));
+        ASSERT_TRUE(img) << "animated image " << frames.size();
+        EXPECT_EQ(img->meta["frames"], frames.front().meta["frames"]) << "the ring is as it was";
+        EXPECT_GT(mean_abs_diff(frames.back().pixels, img->pixels), 0.01) << "the stripes moved";
+        frames.push_back(std::move(*img));
+    }
+    EXPECT_LT(vvr::test::Clock::now() - t0, scaled(5s)) << "5 images at /stream/animate_hz 5";
+
+    ASSERT_TRUE(ws->send_text(R"({"type":"render","animate":false})"));
+    ASSERT_TRUE(next_image_where(
+        *ws, [](const json& m) { return m["view"]["geometry"]["animate"] == false; }));
+    EXPECT_FALSE(next_image(*ws, 1500ms)) << "still again once the animation stops";
+}
+
 TEST_F(Vvrd, EveryImageMessageIsFollowedByItsJpegWhateverElseIsSent) {
     const int port = start();
     auto ws = WsClient::connect(port, "/ws");
