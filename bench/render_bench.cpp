@@ -5,11 +5,19 @@
 // back". Each benchmark's label names the GL renderer that ran it.
 //
 //   render/<layout>/<mode>/<W>x<H>[/close][/preview]
+//   render/<layout>/cost-of-<mode>/800x600[/close]: span alone and with the
+//     *-1k mode's geometry, rendered in turn, and the ratio of their times
 //   render/brick-update/<W>x<H>, render/live-edge/<W>x<H>
 //
 // Modes: volume (object field, `objects`), volume-grey (intensity, `grey`),
-// span and dynamic-span (volume + video span). /preview casts rays at half
-// the size and scales the image up, as while the user drags the view.
+// span and dynamic-span (volume + video span), the paper's geometry
+// (volume + span + glyphs + streamlines of 20 steps) and all (dynamic span,
+// glyphs, textured streamlines), and geometry-1k (span + about 1000 glyphs
+// and 1000 streamlines: the cost of flow geometry against `span`), with
+// glyphs-1k and lines-1k, each alone. The geometry is
+// built once (it is kept per brick); what is timed is drawing it. /preview
+// casts rays at half the size and scales the image up, as while the user
+// drags the view.
 
 #include <benchmark/benchmark.h>
 
@@ -24,9 +32,11 @@
 
 #include <opencv2/core.hpp>
 
+#include "vvr/config/names.hpp"
 #include "vvr/pipeline/pipeline.hpp"
 #include "vvr/render/brick_ring.hpp"
 #include "vvr/render/egl_context.hpp"
+#include "vvr/render/flow_geometry.hpp"
 #include "vvr/render/volume_renderer.hpp"
 
 namespace {
@@ -76,7 +86,7 @@ struct Scene {
         Scene s{take(render::EglContext::create()), {}, 0, {}, {}, {}};
         auto source = take(pipeline::open_source("synthetic:left-box", {}));
         pipeline::PipelineOptions options;
-        options.compute_flow = false;  // the volume shows the object field and intensity
+        // The volume shows the object field and intensity; the flow geometry needs flow and seeds.
         auto pipe = take(pipeline::Pipeline::create(std::move(source), options));
         s.frames_per_brick = pipe->frames_per_brick();
         s.frame_size = pipe->working_size();
@@ -101,7 +111,29 @@ struct Scene {
     }
 };
 
-enum class Mode { volume, volume_grey, span, dynamic_span };
+enum class Mode {
+    volume,
+    volume_grey,
+    span,
+    dynamic_span,
+    geometry,
+    all,
+    geometry_1k,
+    glyphs_1k,
+    lines_1k
+};
+
+// The seeds per frame (first:N) that give about `lines` streamlines over the ring.
+int seeds_for_lines(const render::BrickRing& ring, config::RenderSettings s, int lines) {
+    for (int n = 1; n < 10000; ++n) {
+        s.seeds = {config::SeedSelection::first, n, 1};
+        render::FlowGeometryCache cache;
+        if (static_cast<int>(cache.update(ring.resident(), render::FlowGeometryParams::from(s))
+                                 .line_first.size()) >= lines)
+            return n;
+    }
+    return 10000;
+}
 
 config::RenderSettings settings_for(config::Layout layout, Mode mode, int width, int height) {
     config::RenderSettings s;
@@ -115,6 +147,14 @@ config::RenderSettings settings_for(config::Layout layout, Mode mode, int width,
     s.span = mode == Mode::span           ? config::SpanMode::fixed
              : mode == Mode::dynamic_span ? config::SpanMode::dynamic
                                           : config::SpanMode::none;
+    if (mode == Mode::geometry || mode == Mode::geometry_1k || mode == Mode::glyphs_1k ||
+        mode == Mode::lines_1k) {
+        config::apply_render_mode(s, config::RenderMode::volume_span_geometry);
+        if (mode == Mode::glyphs_1k) s.streamlines.steps = 0;
+        if (mode == Mode::lines_1k) s.glyphs.enabled = false;
+    } else if (mode == Mode::all) {
+        config::apply_render_mode(s, config::RenderMode::all);
+    }
     return s;
 }
 
@@ -179,6 +219,11 @@ void BM_render(benchmark::State& state, config::Layout layout, Mode mode, int wi
         return;
     }
     const render::BrickRing& ring = scene->rings.at(s.field);
+    if (mode == Mode::geometry_1k || mode == Mode::glyphs_1k || mode == Mode::lines_1k) {
+        config::RenderSettings lines = s;
+        lines.streamlines.steps = config::kModeStreamlineSteps;
+        s.seeds = {config::SeedSelection::first, seeds_for_lines(ring, lines, 1000), 1};
+    }
     const float scale = preview ? 0.5f : 1.0f;
     if (!scene->renderer->render(ring, s, std::nullopt, scale)) {  // warm: targets, distances
         state.SkipWithError("render failed");
@@ -195,7 +240,60 @@ void BM_render(benchmark::State& state, config::Layout layout, Mode mode, int wi
     }
     report(state, *scene, Clock::now() - t0);
     state.counters["readback_ms"] = scene->renderer->last().readback_ms;
+    if (scene->renderer->last().glyphs > 0 || scene->renderer->last().lines > 0) {
+        state.counters["glyphs"] = scene->renderer->last().glyphs;
+        state.counters["lines"] = scene->renderer->last().lines;
+    }
     state.counters["skipping"] = scene->renderer->last().skipped_empty_space ? 1 : 0;
+}
+
+// The cost of flow geometry, paired: each iteration renders the same view
+// with the video span alone and with `with` (one of the *-1k modes), so both
+// see the same machine load; counters give both times and their ratio.
+void BM_geometry_cost(benchmark::State& state, config::Layout layout, Mode with, bool close) {
+    Scene* scene = scene_or_skip(state);
+    if (scene == nullptr) return;
+    config::RenderSettings plain = settings_for(layout, Mode::span, 800, 600);
+    config::RenderSettings geometry = settings_for(layout, with, 800, 600);
+    const render::BrickRing& ring = scene->rings.at(plain.field);
+    try {
+        if (close) plain.camera.distance = close_distance(*scene, layout, 800, 600);
+    } catch (const std::exception& e) {
+        state.SkipWithError(e.what());
+        return;
+    }
+    geometry.camera = plain.camera;
+    config::RenderSettings lines = geometry;
+    lines.streamlines.steps = config::kModeStreamlineSteps;
+    geometry.seeds = {config::SeedSelection::first, seeds_for_lines(ring, lines, 1000), 1};
+    double plain_ms = 0.0;
+    double geometry_ms = 0.0;
+    for (const auto* s : {&plain, &geometry}) {  // warm: targets, distances, geometry built
+        if (!scene->renderer->render(ring, *s)) {
+            state.SkipWithError("render failed");
+            return;
+        }
+    }
+    for (auto _ : state) {
+        for (const auto* s : {&plain, &geometry}) {
+            const auto t0 = Clock::now();
+            auto image = scene->renderer->render(ring, *s);
+            if (!image) {
+                state.SkipWithError(image.error().message.c_str());
+                return;
+            }
+            benchmark::DoNotOptimize(image->data);
+            (s == &plain ? plain_ms : geometry_ms) +=
+                std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+        }
+    }
+    const auto n = static_cast<double>(state.iterations());
+    state.counters["span_ms"] = plain_ms / n;
+    state.counters["with_ms"] = geometry_ms / n;
+    state.counters["ratio"] = geometry_ms / plain_ms;
+    state.counters["glyphs"] = scene->renderer->last().glyphs;
+    state.counters["lines"] = scene->renderer->last().lines;
+    state.SetLabel(scene->context.info().gl_renderer);
 }
 
 // New frames reach the ring and the view is rendered and read back, in the
@@ -264,6 +362,16 @@ const char* mode_name(Mode mode) {
             return "span";
         case Mode::dynamic_span:
             return "dynamic-span";
+        case Mode::geometry:
+            return "geometry";
+        case Mode::all:
+            return "all";
+        case Mode::geometry_1k:
+            return "geometry-1k";
+        case Mode::glyphs_1k:
+            return "glyphs-1k";
+        case Mode::lines_1k:
+            return "lines-1k";
     }
     return "";
 }
@@ -272,7 +380,9 @@ const int registered = [] {
     const std::pair<int, int> sizes[] = {{800, 600}, {1024, 768}, {1280, 1024}};
     for (const auto layout : {config::Layout::horseshoe, config::Layout::box}) {
         const std::string l = layout == config::Layout::box ? "box" : "horseshoe";
-        for (const auto mode : {Mode::volume, Mode::volume_grey, Mode::span, Mode::dynamic_span}) {
+        for (const auto mode :
+             {Mode::volume, Mode::volume_grey, Mode::span, Mode::dynamic_span, Mode::geometry,
+              Mode::all, Mode::geometry_1k, Mode::glyphs_1k, Mode::lines_1k}) {
             for (const auto& [w, h] : sizes) {
                 for (const bool close : {false, true}) {
                     std::string name = "render/" + l + "/" + mode_name(mode) + "/" +
@@ -289,6 +399,18 @@ const int registered = [] {
                             ->UseRealTime();
                     }
                 }
+            }
+        }
+    }
+    for (const auto layout : {config::Layout::horseshoe, config::Layout::box}) {
+        const std::string l = layout == config::Layout::box ? "box" : "horseshoe";
+        for (const auto with : {Mode::geometry_1k, Mode::glyphs_1k, Mode::lines_1k}) {
+            for (const bool close : {false, true}) {
+                const std::string name = "render/" + l + "/cost-of-" + mode_name(with) +
+                                         "/800x600" + (close ? "/close" : "");
+                benchmark::RegisterBenchmark(name.c_str(), BM_geometry_cost, layout, with, close)
+                    ->Unit(benchmark::kMillisecond)
+                    ->UseRealTime();
             }
         }
     }

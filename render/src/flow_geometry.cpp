@@ -104,6 +104,9 @@ std::vector<Glyph> build_glyphs(const FlowVolume& volume, const VolumeGeometry& 
 }
 
 ArrowMesh make_arrow_mesh(int sides) {
+    // Vertices are shared wherever position and normal agree, so that an
+    // indexed draw shades each once (~50 for 8 sides, not 120): the vertex
+    // stage is most of what thousands of glyphs cost on a CPU rasteriser.
     ArrowMesh mesh;
     constexpr float kShaftRadius = 0.05f;
     constexpr float kHeadRadius = 0.14f;
@@ -114,34 +117,31 @@ ArrowMesh make_arrow_mesh(int sides) {
         mesh.vertices.emplace_back(glm::normalize(n), 0.0f);
         return static_cast<std::uint32_t>(mesh.vertices.size() / 2 - 1);
     };
+    const auto radial = [&](int i) {
+        const float a = kTwoPi * static_cast<float>(i % sides) / static_cast<float>(sides);
+        return glm::vec3(std::cos(a), std::sin(a), 0.0f);
+    };
+    const glm::vec3 head(0.0f, 0.0f, kHeadStart);
     const float slope = kHeadRadius / (1.0f - kHeadStart);  // the cone's normal tilts by this
+    const auto ring = [&](float radius, glm::vec3 centre, auto normal) {
+        const auto first = static_cast<std::uint32_t>(mesh.vertices.size() / 2);
+        for (int i = 0; i < sides; ++i) add(centre + radius * radial(i), normal(i));
+        return first;
+    };
+    const auto u = [](int i) { return static_cast<std::uint32_t>(i); };
+    const std::uint32_t shaft0 = ring(kShaftRadius, {}, radial);
+    const std::uint32_t shaft1 = ring(kShaftRadius, head, radial);
+    const std::uint32_t cone =
+        ring(kHeadRadius, head, [&](int i) { return radial(i) + glm::vec3(0, 0, slope); });
     for (int i = 0; i < sides; ++i) {
-        const float a0 = kTwoPi * static_cast<float>(i) / static_cast<float>(sides);
-        const float a1 = kTwoPi * static_cast<float>(i + 1) / static_cast<float>(sides);
-        const glm::vec3 r0(std::cos(a0), std::sin(a0), 0.0f);
-        const glm::vec3 r1(std::cos(a1), std::sin(a1), 0.0f);
-        // Shaft side.
-        const auto s0 = add(kShaftRadius * r0, r0);
-        const auto s1 = add(kShaftRadius * r1, r1);
-        const auto s2 = add(kShaftRadius * r1 + glm::vec3(0, 0, kHeadStart), r1);
-        const auto s3 = add(kShaftRadius * r0 + glm::vec3(0, 0, kHeadStart), r0);
-        mesh.indices.insert(mesh.indices.end(), {s0, s1, s2, s0, s2, s3});
-        // Tail cap and the underside of the head.
-        const auto t0 = add({0, 0, 0}, {0, 0, -1});
-        const auto t1 = add(kShaftRadius * r1, {0, 0, -1});
-        const auto t2 = add(kShaftRadius * r0, {0, 0, -1});
-        mesh.indices.insert(mesh.indices.end(), {t0, t1, t2});
-        const auto h0 = add(glm::vec3(0, 0, kHeadStart), {0, 0, -1});
-        const auto h1 = add(kHeadRadius * r1 + glm::vec3(0, 0, kHeadStart), {0, 0, -1});
-        const auto h2 = add(kHeadRadius * r0 + glm::vec3(0, 0, kHeadStart), {0, 0, -1});
-        mesh.indices.insert(mesh.indices.end(), {h0, h1, h2});
-        // Cone.
-        const auto c0 =
-            add(kHeadRadius * r0 + glm::vec3(0, 0, kHeadStart), r0 + glm::vec3(0, 0, slope));
-        const auto c1 =
-            add(kHeadRadius * r1 + glm::vec3(0, 0, kHeadStart), r1 + glm::vec3(0, 0, slope));
-        const auto c2 = add({0, 0, 1}, 0.5f * (r0 + r1) + glm::vec3(0, 0, slope));
-        mesh.indices.insert(mesh.indices.end(), {c0, c1, c2});
+        const std::uint32_t a = u(i);
+        const std::uint32_t b = u((i + 1) % sides);
+        mesh.indices.insert(mesh.indices.end(), {shaft0 + a, shaft0 + b, shaft1 + b, shaft0 + a,
+                                                 shaft1 + b, shaft1 + a});
+        // The apex once per side: its normal bisects the side's face.
+        const std::uint32_t apex =
+            add({0, 0, 1}, 0.5f * (radial(i) + radial(i + 1)) + glm::vec3(0, 0, slope));
+        mesh.indices.insert(mesh.indices.end(), {cone + a, cone + b, apex});
     }
     return mesh;
 }
