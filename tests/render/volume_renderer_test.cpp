@@ -361,6 +361,36 @@ TEST_F(GlyphCompositingTest, AGlyphInsideOpaqueVolumeIsHidden) {
     EXPECT_EQ(cv::norm(*newer, *without, cv::NORM_INF), 0.0);
 }
 
+// The shader turns a glyph with v_t as geometry.hpp's Jacobian says: at the
+// horseshoe's apex e_t runs across the view, so a glyph with v_t leans
+// sideways, to the side the CPU predicts.
+TEST_F(GlyphCompositingTest, GlyphsLeanAlongTimeWithVt) {
+    const BrickRing r = ring(2, 10, {32, 24}, [](std::int64_t, int, int) { return 0; });
+    config::RenderSettings s = settings_;
+    s.vt = 4.0f;
+    s.glyphs.scale = 8.0f;  // 1 px/frame: P-space length 2
+    const cv::Mat plain = render(r, s);
+    ASSERT_FALSE(plain.empty());
+    const glm::vec3 c(-0.3f, 0.5f, 0.5f);  // in the bend, in front of the inner wall
+    FlowGeometry glyph;
+    glyph.seed_points = {{c.x, c.y}};
+    glyph.glyphs = {{0, kFrames - 0.5f - c.z * kFrames, 1.0f, 0.0f}};
+    auto image = renderer_->render(r, s, std::nullopt, 1.0f, &glyph);
+    ASSERT_TRUE(image.ok()) << image.error().message;
+    const VolumeGeometry& g = renderer_->geometry();
+    const glm::vec3 v = vector_to_p(g, c, flow_to_c({1.0f, 0.0f}, s.vt, 32, 24, kFrames));
+    const glm::vec3 d = glm::normalize(v);
+    ASSERT_GT(std::abs(d.x), 0.9f) << "mostly along e_t, across the view";
+    const glm::vec3 p = c_to_p(g, c);
+    const auto px = [&](const glm::vec3& q) {
+        const cv::Point2f at = pixel(q, s);
+        return image->at<cv::Vec3b>(static_cast<int>(at.y), static_cast<int>(at.x));
+    };
+    EXPECT_GT(int{px(p + 0.8f * d)[0]}, 60) << "the shaft, where the CPU puts it";
+    EXPECT_EQ(px(p - 0.8f * d), cv::Vec3b(0, 0, 0)) << "nothing on the other side";
+    save_on_failure(plain, *image, "glyph_vt");
+}
+
 // SPEC §3 "Directional textured trace lines": the zebra texture moves along
 // the line, from the seed towards its end, as the phase grows.
 TEST_F(VolumeRendererTest, TraceTextureStripesMoveAlongTheFlowAsThePhaseGrows) {
