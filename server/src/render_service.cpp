@@ -425,6 +425,8 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                                        {"capture_ms", unix_ms_of(frame.ingest)},
                                        {"rendered_ms", unix_ms(std::chrono::system_clock::now())},
                                        {"render_ms", stats.render_ms},
+                                       {"glyphs", stats.glyphs},
+                                       {"lines", stats.lines},
                                        {"encode_ms", encode_ms},
                                        {"fps", slot.images.rate(now)},
                                        {"dropped", j.dropped},

@@ -257,6 +257,9 @@ TEST_F(Vvrd, FlowGeometryShowsAndTraceLinesAnimate) {
     ASSERT_TRUE(lines);
     EXPECT_EQ(lines->meta["view"]["geometry"]["seeds"], "first:40");
     EXPECT_TRUE(lines->meta["view"]["geometry"]["glyphs"].get<bool>());
+    EXPECT_GT(lines->meta["glyphs"].get<int>(), 0);
+    EXPECT_GT(lines->meta["lines"].get<int>(), 0);
+    EXPECT_EQ(plain->meta["glyphs"], 0);
     EXPECT_GT(mean_abs_diff(plain->pixels, lines->pixels), 0.2) << "glyphs and lines show";
 
     ASSERT_TRUE(ws->send_text(R"({"type":"render","animate":true})"));
