@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <tuple>
 
 #include "vvr/pipeline/seeds.hpp"
 
@@ -233,14 +234,16 @@ FlowGeometryCache::Entry FlowGeometryCache::build(const std::vector<pipeline::Br
     e.brick = brick.index;
     e.first_frame = brick.first_frame;
     e.frame_count = brick.frame_count;
+    e.growing = brick.growing;
     e.slot = static_cast<int>(brick.index % SeedTable::kSlots);
-    // The brick's frames and its neighbours', so that traces with v_t ≠ 0 can
-    // cross into them.
+    // The brick's frames and its complete neighbours', so that traces with
+    // v_t ≠ 0 can cross into them.
     std::vector<pipeline::FieldFramePtr> frames;
-    const std::size_t from = which > 0 ? which - 1 : 0;
-    const std::size_t to = std::min(which + 2, resident.size());
-    for (std::size_t b = from; b < to; ++b) {
-        frames.insert(frames.end(), resident[b]->frames.begin(), resident[b]->frames.end());
+    std::tie(e.reach_first, e.reach_end) = reach(resident, which);
+    for (const pipeline::BrickPtr& b : resident) {
+        for (const pipeline::FieldFramePtr& f : b->frames) {
+            if (f->index >= e.reach_first && f->index < e.reach_end) frames.push_back(f);
+        }
     }
     if (frames.empty()) return e;
     const std::int64_t first = frames.front()->index;
@@ -278,6 +281,22 @@ FlowGeometryCache::Entry FlowGeometryCache::build(const std::vector<pipeline::Br
         }
     }
     return e;
+}
+
+std::pair<std::int64_t, std::int64_t> FlowGeometryCache::reach(
+    const std::vector<pipeline::BrickPtr>& resident, std::size_t which) {
+    const pipeline::Brick& brick = *resident[which];
+    std::int64_t first = brick.first_frame;
+    std::int64_t end = brick.first_frame + brick.frame_count;
+    const auto adjacent = [&](std::size_t i) {
+        const pipeline::Brick& b = *resident[i];
+        return !b.growing && (b.first_frame + b.frame_count == first || b.first_frame == end);
+    };
+    if (which > 0 && adjacent(which - 1)) first = resident[which - 1]->first_frame;
+    if (which + 1 < resident.size() && adjacent(which + 1)) {
+        end = resident[which + 1]->first_frame + resident[which + 1]->frame_count;
+    }
+    return {first, end};
 }
 
 void FlowGeometryCache::merge() {
@@ -333,12 +352,21 @@ const FlowGeometry& FlowGeometryCache::update(const std::vector<pipeline::BrickP
         height_ = height;
         changed = true;
     }
-    // Drop what left the ring, and the bricks that changed (the growing one).
+    // Drop what left the ring, the bricks that changed (the growing one), and
+    // with v_t ≠ 0 those whose traces could now run on into a new neighbour.
+    const bool across = params_.lines.steps > 0 && params_.vt != 0.0f;
     const auto current = [&](const Entry& e) {
-        return std::any_of(resident.begin(), resident.end(), [&](const pipeline::BrickPtr& b) {
-            return b->index == e.brick && b->first_frame == e.first_frame &&
-                   b->frame_count == e.frame_count;
-        });
+        for (std::size_t i = 0; i < resident.size(); ++i) {
+            const pipeline::Brick& b = *resident[i];
+            if (b.index != e.brick || b.first_frame != e.first_frame ||
+                b.frame_count != e.frame_count || b.growing != e.growing) {
+                continue;
+            }
+            if (!across) return true;
+            const auto [first, end] = reach(resident, i);
+            return first >= e.reach_first && end <= e.reach_end;
+        }
+        return false;
     };
     for (auto it = entries_.begin(); it != entries_.end();) {
         if (current(*it)) {

@@ -322,6 +322,36 @@ TEST(FlowGeometryCache, TracesWithVtCrossBrickBoundaries) {
         if (seed.point.z < 6.0f) furthest = std::max(furthest, last.point.z);
     }
     EXPECT_GT(furthest, 6.0f) << "a line of brick 0 reaches brick 1's frames";
+
+    // Built before brick 1 arrived, brick 0's lines end with its frames; when
+    // brick 1 comes (growing, then complete) brick 0 is built again once.
+    FlowGeometryCache alone;
+    const auto reach_of_brick0 = [](const FlowGeometry& geometry) {
+        float last = 0.0f;
+        for (std::size_t i = 0; i < geometry.line_first.size(); ++i) {
+            const auto first = static_cast<std::size_t>(geometry.line_first[i]);
+            if (geometry.vertices[first].point.z >= 6.0f) continue;
+            last = std::max(
+                last,
+                geometry.vertices[first + static_cast<std::size_t>(geometry.line_count[i] - 1)]
+                    .point.z);
+        }
+        return last;
+    };
+    EXPECT_LE(reach_of_brick0(alone.update({bricks[0]}, p)), 5.5f);
+    auto growing = std::make_shared<Brick>(*bricks[1]);
+    growing->growing = growing->partial = true;
+    alone.update({bricks[0], growing}, p);
+    EXPECT_EQ(alone.stats().bricks_built, 2u) << "a growing neighbour does not count";
+    EXPECT_GT(reach_of_brick0(alone.update(bricks, p)), 6.0f);
+    EXPECT_EQ(alone.stats().bricks_built, 4u) << "brick 1 complete, and brick 0 again";
+    // Without v_t the lines stay in their frames: nothing is built again.
+    FlowGeometryParams still = p;
+    still.vt = 0.0f;
+    FlowGeometryCache flat;
+    flat.update({bricks[0]}, still);
+    flat.update(bricks, still);
+    EXPECT_EQ(flat.stats().bricks_built, 2u);
 }
 
 }  // namespace cache_tests

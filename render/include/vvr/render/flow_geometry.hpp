@@ -182,8 +182,9 @@ struct FlowGeometryParams {
 // Flow geometry per brick, following the ring: when a brick arrives (or the
 // growing brick gains frames) its geometry is built; when one leaves, its
 // geometry goes; the others' are kept. Streamlines of a brick trace through
-// its frames and those of its resident neighbours (v_t ≠ 0 carries them
-// across brick boundaries).
+// its frames and those of its complete neighbours (v_t ≠ 0 carries them
+// across brick boundaries); with v_t ≠ 0 a brick is built again when a
+// neighbour completes, so its lines run on into it.
 class FlowGeometryCache {
   public:
     const FlowGeometry& update(const std::vector<pipeline::BrickPtr>& resident,
@@ -203,13 +204,19 @@ class FlowGeometryCache {
         std::int64_t brick = 0;
         std::int64_t first_frame = 0;
         int frame_count = 0;
+        bool growing = false;
         int slot = 0;
         std::vector<GlyphRecord> glyphs;    // φ relative to first_frame
         std::vector<TraceVertex> vertices;  // φ relative to first_frame
         std::vector<std::int32_t> line_count;
         std::size_t seed_uses = 0;
+        std::int64_t reach_first = 0;  // the frames its traces could use
+        std::int64_t reach_end = 0;
     };
     Entry build(const std::vector<pipeline::BrickPtr>& resident, std::size_t which);
+    // The frames brick `which` traces through: its own and its complete neighbours'.
+    static std::pair<std::int64_t, std::int64_t> reach(
+        const std::vector<pipeline::BrickPtr>& resident, std::size_t which);
     void merge();
 
     std::vector<Entry> entries_;  // oldest first
