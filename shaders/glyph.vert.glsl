@@ -23,9 +23,9 @@ uniform mat4 u_view_proj;
 uniform vec3 u_eye;
 uniform float u_length_per_flow;  // P-space length of a glyph per px/frame
 
+// Lit per vertex: one interpolated colour is what a CPU rasteriser's
+// triangle set-up can afford for thousands of small arrows.
 out vec3 v_colour;
-out vec3 v_normal;
-out vec3 v_to_eye;
 
 void main() {
     GlyphRecord g = u_glyphs[gl_InstanceID];
@@ -36,12 +36,9 @@ void main() {
         // Not in the window (or no direction): every vertex outside the clip volume.
         gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
         v_colour = vec3(0.0);
-        v_normal = vec3(0.0, 0.0, 1.0);
-        v_to_eye = vec3(0.0, 0.0, 1.0);
         return;
     }
     vec3 d = normalize(v);
-    v_colour = flow_colour(g.flow);
     // An orthonormal frame (a, b, d) about the direction.
     vec3 helper = abs(d.y) < 0.9 ? vec3(0.0, 1.0, 0.0) : vec3(1.0, 0.0, 0.0);
     vec3 a = normalize(cross(helper, d));
@@ -49,7 +46,8 @@ void main() {
     vec3 local = u_mesh[2 * gl_VertexID].xyz;
     vec3 n = u_mesh[2 * gl_VertexID + 1].xyz;
     vec3 p = c_to_p(c) + u_length_per_flow * magnitude * (local.x * a + local.y * b + local.z * d);
-    v_normal = n.x * a + n.y * b + n.z * d;
-    v_to_eye = u_eye - p;
+    // A headlight, from either side, so the shape reads from any view.
+    float lambert = abs(dot(n.x * a + n.y * b + n.z * d, normalize(u_eye - p)));
+    v_colour = flow_colour(g.flow) * (0.35 + 0.65 * lambert);
     gl_Position = u_view_proj * vec4(p, 1.0);
 }

@@ -104,10 +104,10 @@ std::vector<Glyph> build_glyphs(const FlowVolume& volume, const VolumeGeometry& 
     return out;
 }
 
-ArrowMesh make_arrow_mesh(int sides) {
-    // Vertices are shared wherever position and normal agree, so that an
-    // indexed draw shades each once (~50 for 8 sides, not 120): the vertex
-    // stage is most of what thousands of glyphs cost on a CPU rasteriser.
+ArrowMesh make_arrow_mesh(int shaft_sides, int head_sides) {
+    // Few triangles, vertices shared where position and normal agree: on a
+    // CPU rasteriser every small triangle costs whole pixel blocks, and
+    // thousands of arrows are drawn. No caps: the ends are rarely seen.
     ArrowMesh mesh;
     constexpr float kShaftRadius = 0.05f;
     constexpr float kHeadRadius = 0.14f;
@@ -118,31 +118,37 @@ ArrowMesh make_arrow_mesh(int sides) {
         mesh.vertices.emplace_back(glm::normalize(n), 0.0f);
         return static_cast<std::uint32_t>(mesh.vertices.size() / 2 - 1);
     };
-    const auto radial = [&](int i) {
+    const auto radial = [&](int i, int sides) {
         const float a = kTwoPi * static_cast<float>(i % sides) / static_cast<float>(sides);
         return glm::vec3(std::cos(a), std::sin(a), 0.0f);
     };
     const glm::vec3 head(0.0f, 0.0f, kHeadStart);
     const float slope = kHeadRadius / (1.0f - kHeadStart);  // the cone's normal tilts by this
-    const auto ring = [&](float radius, glm::vec3 centre, auto normal) {
-        const auto first = static_cast<std::uint32_t>(mesh.vertices.size() / 2);
-        for (int i = 0; i < sides; ++i) add(centre + radius * radial(i), normal(i));
-        return first;
-    };
     const auto u = [](int i) { return static_cast<std::uint32_t>(i); };
-    const std::uint32_t shaft0 = ring(kShaftRadius, {}, radial);
-    const std::uint32_t shaft1 = ring(kShaftRadius, head, radial);
-    const std::uint32_t cone =
-        ring(kHeadRadius, head, [&](int i) { return radial(i) + glm::vec3(0, 0, slope); });
-    for (int i = 0; i < sides; ++i) {
-        const std::uint32_t a = u(i);
-        const std::uint32_t b = u((i + 1) % sides);
-        mesh.indices.insert(mesh.indices.end(), {shaft0 + a, shaft0 + b, shaft1 + b, shaft0 + a,
-                                                 shaft1 + b, shaft1 + a});
-        // The apex once per side: its normal bisects the side's face.
+    // The shaft: a prism of shaft_sides faces.
+    const auto shaft = u(static_cast<int>(mesh.vertices.size() / 2));
+    for (int i = 0; i < shaft_sides; ++i) {
+        add(kShaftRadius * radial(i, shaft_sides), radial(i, shaft_sides));
+        add(kShaftRadius * radial(i, shaft_sides) + head, radial(i, shaft_sides));
+    }
+    for (int i = 0; i < shaft_sides; ++i) {
+        const std::uint32_t a = shaft + 2 * u(i);
+        const std::uint32_t b = shaft + 2 * u((i + 1) % shaft_sides);
+        mesh.indices.insert(mesh.indices.end(), {a, b, b + 1, a, b + 1, a + 1});
+    }
+    // The head: a cone of head_sides faces, its apex once per face so that
+    // the apex's normal bisects the face.
+    const auto cone = u(static_cast<int>(mesh.vertices.size() / 2));
+    for (int i = 0; i < head_sides; ++i) {
+        add(head + kHeadRadius * radial(i, head_sides),
+            radial(i, head_sides) + glm::vec3(0, 0, slope));
+    }
+    for (int i = 0; i < head_sides; ++i) {
         const std::uint32_t apex =
-            add({0, 0, 1}, 0.5f * (radial(i) + radial(i + 1)) + glm::vec3(0, 0, slope));
-        mesh.indices.insert(mesh.indices.end(), {cone + a, cone + b, apex});
+            add({0, 0, 1}, 0.5f * (radial(i, head_sides) + radial(i + 1, head_sides)) +
+                               glm::vec3(0, 0, slope));
+        mesh.indices.insert(mesh.indices.end(),
+                            {cone + u(i), cone + u((i + 1) % head_sides), apex});
     }
     return mesh;
 }

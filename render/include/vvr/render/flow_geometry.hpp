@@ -79,13 +79,13 @@ struct Glyph {
 std::vector<Glyph> build_glyphs(const FlowVolume& volume, const VolumeGeometry& geometry,
                                 int every = 1);
 
-// The reference arrow along +z from 0 to 1 (a shaft and a cone), indexed
-// triangles; vertices interleave position and normal.
+// The reference arrow along +z from 0 to 1 (a prism shaft and a cone),
+// indexed triangles; vertices interleave position and normal.
 struct ArrowMesh {
     std::vector<glm::vec4> vertices;  // position (w 1), normal (w 0), position, ...
     std::vector<std::uint32_t> indices;
 };
-ArrowMesh make_arrow_mesh(int sides = 8);
+ArrowMesh make_arrow_mesh(int shaft_sides = 3, int head_sides = 6);
 
 // Seeds sit on an 8-px grid by default: a glyph of scale 1 is one grid
 // interval long per px/frame.
