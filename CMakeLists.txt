@@ -25,6 +25,9 @@ find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 find_package(glm REQUIRED)
+find_package(PkgConfig REQUIRED)
+# JPEG: the pipeline decodes MJPEG cameras, the server encodes its images.
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET GLOBAL libturbojpeg)
 
 # Warnings for our own targets only.
 add_library(vvr_warnings INTERFACE)

@@ -6,4 +6,4 @@ add_library(vvr::pipeline ALIAS vvr_pipeline)
 target_include_directories(vvr_pipeline PUBLIC include PRIVATE src)
 target_link_libraries(vvr_pipeline
     PUBLIC vvr::config ${OpenCV_LIBS} Threads::Threads
-    PRIVATE vvr_warnings spdlog::spdlog)
+    PRIVATE vvr_warnings spdlog::spdlog PkgConfig::TURBOJPEG)

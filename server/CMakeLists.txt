@@ -1,7 +1,5 @@
 # server: what the daemon adds on top of the pipeline and the renderer (the render thread, the
 # sources' runners, libwebsockets, the embedded viewer). It wires them; they know nothing of it.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(LWS REQUIRED IMPORTED_TARGET libwebsockets>=4.1)
 
 # web/ (the viewer) embedded into the binary, so vvrd runs from anywhere.

@@ -13,6 +13,7 @@ endfunction()
 
 add_subdirectory(config)
 add_subdirectory(pipeline)
+add_subdirectory(v4l2fake)
 add_subdirectory(render)
 add_subdirectory(server)
 add_subdirectory(e2e)
