@@ -1,5 +1,6 @@
 #include "vvr/config/config.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <fstream>
 #include <functional>
@@ -217,6 +218,27 @@ void read_input_fields(ObjectReader& r, InputSettings& out) {
     r.boolean("loop", out.loop);
     r.choice("pace", out.pace, {{"fast", Pacing::fast}, {"realtime", Pacing::realtime}});
     r.number("fallback_fps", out.fallback_fps, {0.0, 1000.0, true, false});
+    auto c = r.object("capture");
+    c.integer("width", out.capture.width, {16, 8192});
+    c.integer("height", out.capture.height, {16, 8192});
+    c.number("fps", out.capture.fps, {0.0, 1000.0, true, false});
+    std::vector<std::string> formats;
+    if (c.strings("formats", formats)) {
+        static constexpr std::string_view kFormats[] = {"MJPG", "YUYV", "NV12", "GREY"};
+        for (std::size_t i = 0; i < formats.size(); ++i) {
+            if (std::find(std::begin(kFormats), std::end(kFormats), formats[i]) ==
+                std::end(kFormats)) {
+                c.errors().add(c.pointer() + "/formats/" + std::to_string(i),
+                               "expected MJPG, YUYV, NV12 or GREY, got \"" + formats[i] + "\"");
+            }
+        }
+        if (formats.empty())
+            c.errors().add(c.pointer() + "/formats", "expected at least one format");
+        out.capture.formats = std::move(formats);
+    }
+    c.integer("buffers", out.capture.buffers, {2, 32});
+    c.number("no_signal_s", out.capture.no_signal_s, {0.0, 3600.0, true, false});
+    c.finish();
 }
 
 void read_input_settings(ObjectReader& r, InputSettings& out) {

@@ -169,6 +169,25 @@ void ObjectReader::string(std::string_view key, std::string& out) {
     out = v->get<std::string>();
 }
 
+bool ObjectReader::strings(std::string_view key, std::vector<std::string>& out) {
+    if (!find(key)) return false;
+    const nlohmann::json* v = array_of(key, 0, 256);
+    if (!v) return false;
+    out.clear();
+    bool ok = true;
+    for (std::size_t i = 0; i < v->size(); ++i) {
+        const nlohmann::json& e = (*v)[i];
+        if (!e.is_string()) {
+            errors_.add(child(key) + "/" + std::to_string(i),
+                        "expected a string, got " + describe_json(e));
+            ok = false;
+            continue;
+        }
+        out.push_back(e.get<std::string>());
+    }
+    return ok;
+}
+
 int ObjectReader::read_choice(std::string_view key, const std::vector<std::string_view>& names) {
     const nlohmann::json* v = find(key);
     if (!v) return -1;

@@ -1,10 +1,9 @@
 #include "vvr/pipeline/source.hpp"
 
-#include <filesystem>
-
 #include <opencv2/imgproc.hpp>
 
 #include "vvr/pipeline/synthetic.hpp"
+#include "vvr/pipeline/v4l2.hpp"
 
 namespace vvr::pipeline {
 namespace {
@@ -56,19 +55,18 @@ class SyntheticSource final : public Source {
     std::int64_t seq_ = 0;
 };
 
-Result<std::unique_ptr<Source>> open_v4l2(std::string_view input) {
-    const std::string device(input.substr(kV4l2Prefix.size()));
-    if (device.empty()) {
-        return usage_error(std::string(input) + ": expected a device path, e.g. v4l2:/dev/video0");
-    }
-    std::error_code ec;
-    if (!std::filesystem::exists(device, ec)) {
-        return input_error(std::string(input) + ": no such device");
-    }
-    return input_error(std::string(input) + ": V4L2 capture is not supported yet");
-}
-
 }  // namespace
+
+bool is_device_input(std::string_view input) { return input.starts_with(kV4l2Prefix); }
+
+Status check_device_input(std::string_view input) {
+    const std::string_view device = input.substr(kV4l2Prefix.size());
+    if (device != "auto" && !device.starts_with("/")) {
+        return usage_error(std::string(input) +
+                           ": expected a device path or auto, e.g. v4l2:/dev/video0");
+    }
+    return {};
+}
 
 Status Source::seek(std::int64_t /*position*/) {
     return usage_error(info().name + ": this source cannot seek");
@@ -90,7 +88,10 @@ Result<std::unique_ptr<Source>> open_source(std::string_view input,
     if (input.starts_with(kSyntheticPrefix)) {
         return open_synthetic_source(input.substr(kSyntheticPrefix.size()), settings);
     }
-    if (input.starts_with(kV4l2Prefix)) return open_v4l2(input);
+    if (is_device_input(input)) {
+        if (Status s = check_device_input(input); !s) return s.error();
+        return open_v4l2_source(input.substr(kV4l2Prefix.size()), settings.capture);
+    }
     return open_file_source(std::string(input), settings);
 }
 

@@ -21,6 +21,16 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
     std::vector<std::optional<pipeline::SourceInfo>> infos;
     for (std::size_t i = 0; i < config.sources.size(); ++i) {
         const auto& src = config.sources[i];
+        if (pipeline::is_device_input(src.input)) {
+            // A camera is opened once, by its runner: opening it here too would
+            // stream it, close it and open it again.
+            if (Status s = pipeline::check_device_input(src.input); !s) {
+                return usage_error("/sources/" + std::to_string(i) +
+                                   "/input: " + s.error().message);
+            }
+            infos.push_back(std::nullopt);
+            continue;
+        }
         auto opened = pipeline::open_source(src.input, src.input_settings);
         if (!opened && opened.error().kind == ErrorKind::usage) {
             return usage_error("/sources/" + std::to_string(i) +

@@ -3,8 +3,12 @@ set(VVR_TEST_LIBS vvr::pipeline nlohmann_json::nlohmann_json)
 vvr_add_test(e2e_vvr_cli integration vvr_cli_test.cpp)
 target_compile_definitions(e2e_vvr_cli PRIVATE VVR_EXE="$<TARGET_FILE:vvr>")
 add_dependencies(e2e_vvr_cli vvr)
+# Cameras: the fake V4L2 driver, preloaded into the executables under test.
+target_compile_definitions(e2e_vvr_cli PRIVATE VVR_V4L2FAKE_LIB="$<TARGET_FILE:v4l2fake>")
+add_dependencies(e2e_vvr_cli v4l2fake)
 
 vvr_add_test(e2e_vvrd integration vvrd_test.cpp)
 target_link_libraries(e2e_vvrd PRIVATE ${OpenCV_LIBS})
 target_compile_definitions(e2e_vvrd PRIVATE VVRD_EXE="$<TARGET_FILE:vvrd>")
-add_dependencies(e2e_vvrd vvrd)
+add_dependencies(e2e_vvrd vvrd v4l2fake)
+target_compile_definitions(e2e_vvrd PRIVATE VVR_V4L2FAKE_LIB="$<TARGET_FILE:v4l2fake>")

@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -108,6 +109,53 @@ TEST_F(VvrCli, BadInputsExitOneAndNameTheFile) {
     const CommandResult camera = run("process v4l2:/dev/video-missing");
     EXPECT_EQ(camera.rc, 1);
     EXPECT_NE(camera.output.find("v4l2:/dev/video-missing: no such device"), std::string::npos);
+}
+
+// The fake camera preloaded, configured as given; ASan accepts a library
+// before its runtime in the preload order.
+std::string fake_camera(const std::string& config) {
+    const char* asan = std::getenv("ASAN_OPTIONS");
+    return std::string("LD_PRELOAD=") + VVR_V4L2FAKE_LIB + " VVR_V4L2FAKE='" + config +
+           "' ASAN_OPTIONS='" + (asan ? std::string(asan) + ":" : "") +
+           "verify_asan_link_order=0' ";
+}
+
+TEST_F(VvrCli, ProcessAndRenderFromACamera) {
+    const std::string camera = fake_camera("width=320;height=240;fps=100;formats=YUYV,MJPG");
+    const CommandResult r =
+        run("process v4l2:/dev/video-fake0 --max-frames 60 --no-progress --out " + dir_.string(),
+            camera);
+    ASSERT_EQ(r.rc, 0) << r.output;
+    EXPECT_NE(r.output.find("/dev/video-fake0: MJPG 320x240 at 100.0 fps"), std::string::npos)
+        << "MJPG preferred\n"
+        << r.output;
+    std::ifstream in(path("summary.json"));
+    const auto summary = nlohmann::json::parse(in);
+    EXPECT_EQ(summary["frames"], 60);
+    EXPECT_EQ(summary["input"], "v4l2:/dev/video-fake0");
+    EXPECT_EQ(summary["width"], 320);
+
+    std::ofstream(path("yuyv.json")) << R"({"input": {"capture": {"formats": ["YUYV"]}}})";
+    const CommandResult image =
+        run("render v4l2:/dev/video-fake0 --to 80 --size 320x240 "
+            "--config " +
+                path("yuyv.json") + " --out " + path("cam.png"),
+            camera);
+    ASSERT_EQ(image.rc, 0) << image.output;
+    EXPECT_NE(image.output.find("YUYV 320x240"), std::string::npos) << image.output;
+    EXPECT_EQ(cv::imread(path("cam.png")).size(), cv::Size(320, 240));
+
+    const CommandResult output = run("process v4l2:/dev/video-fake0", fake_camera("not_capture=1"));
+    EXPECT_EQ(output.rc, 1);
+    EXPECT_NE(output.output.find("v4l2:/dev/video-fake0: not a capture device"), std::string::npos)
+        << output.output;
+    const CommandResult denied = run("process v4l2:/dev/video-fake0", fake_camera("deny=1"));
+    EXPECT_EQ(denied.rc, 1);
+    EXPECT_NE(denied.output.find("permission denied"), std::string::npos) << denied.output;
+    std::ofstream(path("bad.json")) << R"({"input": {"capture": {"formats": ["RGB3"]}}})";
+    const CommandResult bad = run("process v4l2:/dev/video-fake0 --config " + path("bad.json"));
+    EXPECT_EQ(bad.rc, 2);
+    EXPECT_NE(bad.output.find("/input/capture/formats/0"), std::string::npos) << bad.output;
 }
 
 TEST_F(VvrCli, ProcessLeftBoxSeedsFollowTheStory) {

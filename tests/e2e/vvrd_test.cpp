@@ -693,6 +693,46 @@ TEST_F(Vvrd, RecordedFilesReplayAndSeek) {
     EXPECT_EQ(seeked->pixels.cols, kWidth);
 }
 
+// A camera (the fake V4L2 driver, preloaded into vvrd) streams; unplugged,
+// it shows as reconnecting with the reason, and streams again once it is back.
+TEST_F(Vvrd, ACameraStreamsAndComesBackAfterUnplug) {
+    const char* asan = std::getenv("ASAN_OPTIONS");
+    const int port = start(
+        {"--source", "cam=v4l2:/dev/video-fake0"},
+        {std::string("LD_PRELOAD=") + VVR_V4L2FAKE_LIB,
+         "VVR_V4L2FAKE=width=320;height=240;fps=25;unplug_after=75;replug_after_ms=1500",
+         "ASAN_OPTIONS=" + (asan ? std::string(asan) + ":" : "") + "verify_asan_link_order=0"});
+    ASSERT_GT(port, 0);
+    auto ws = WsClient::connect(port, "/ws?source=cam");
+    ASSERT_TRUE(ws);
+    auto first = next_image(*ws);
+    ASSERT_TRUE(first) << "images from the camera";
+    EXPECT_EQ(first->pixels.cols, kWidth);
+    const auto state = [&] {
+        return json::parse(http_get(port, "/api/status").body)["sources"][0];
+    };
+    const auto wait_for = [&](const std::string& want, std::chrono::milliseconds limit) {
+        const auto deadline = vvr::test::Clock::now() + limit;
+        json st = state();
+        while (st["state"] != want && vvr::test::Clock::now() < deadline) {
+            std::this_thread::sleep_for(50ms);
+            st = state();
+        }
+        return st;
+    };
+    const json lost = wait_for("reconnecting", scaled(8s));
+    ASSERT_EQ(lost["state"], "reconnecting") << lost.dump();
+    EXPECT_NE(lost["reason"].get<std::string>().find("v4l2:/dev/video-fake0: device lost"),
+              std::string::npos)
+        << lost.dump();
+    const json back = wait_for("streaming", scaled(15s));
+    ASSERT_EQ(back["state"], "streaming") << back.dump();
+    const std::int64_t since = first->meta["newest_frame"].get<std::int64_t>();
+    EXPECT_TRUE(next_image_where(*ws, [&](const json& m) {
+        return m["newest_frame"].get<std::int64_t>() != since;
+    })) << "images again after the camera came back";
+}
+
 TEST_F(Vvrd, ASourceThatCannotOpenIsRetriedAndReported) {
     const int port =
         start({"--source", "cam=v4l2:/dev/video-none", "--source", "synthetic:left-box"});

@@ -204,13 +204,14 @@ TEST_F(FileSourceTest, DirectoryAndEmptyPatternAreInputErrors) {
     EXPECT_NE(pattern.message.find("none_%04d.png"), std::string::npos);
 }
 
-TEST_F(FileSourceTest, V4l2IsReservedWithAClearError) {
+TEST_F(FileSourceTest, V4l2ErrorsNameTheDevice) {
     const Error missing = open_error("v4l2:/dev/video-does-not-exist");
     EXPECT_EQ(missing.kind, ErrorKind::input);
     EXPECT_EQ(missing.message, "v4l2:/dev/video-does-not-exist: no such device");
-    const Error present = open_error("v4l2:/dev/null");
-    EXPECT_EQ(present.kind, ErrorKind::input);
-    EXPECT_NE(present.message.find("not supported yet"), std::string::npos);
+    const Error not_v4l2 = open_error("v4l2:/dev/null");
+    EXPECT_EQ(not_v4l2.kind, ErrorKind::input);
+    EXPECT_NE(not_v4l2.message.find("v4l2:/dev/null: not a V4L2 device"), std::string::npos)
+        << not_v4l2.message;
     EXPECT_EQ(open_error("v4l2:").kind, ErrorKind::usage);
 }
 

@@ -99,6 +99,10 @@ class ObjectReader {
         return true;
     }
 
+    // An array of strings (each checked to be one); false if the key is
+    // missing or holds something else (reported).
+    bool strings(std::string_view key, std::vector<std::string>& out);
+
     // A nested object; a missing key gives a reader over an empty object.
     ObjectReader object(std::string_view key);
 

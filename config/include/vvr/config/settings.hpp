@@ -110,10 +110,24 @@ enum class Pacing {
     realtime,  // at the source's frame rate (live-like replay); drops oldest when behind
 };
 
+// V4L2 cameras: what to ask the driver for (it may set something else).
+struct CaptureSettings {
+    int width = 640;
+    int height = 480;
+    double fps = 30.0;
+    // Pixel formats in order of preference: MJPG, YUYV, NV12, GREY.
+    std::vector<std::string> formats = {"MJPG", "YUYV", "NV12", "GREY"};
+    int buffers = 4;           // mmap buffers
+    double no_signal_s = 3.0;  // no frame for this long: the camera is reopened
+
+    bool operator==(const CaptureSettings&) const = default;
+};
+
 struct InputSettings {
     bool loop = false;  // restart a file at its end
     Pacing pace = Pacing::fast;
     double fallback_fps = 25.0;  // when the container does not say
+    CaptureSettings capture;
 
     bool operator==(const InputSettings&) const = default;
 };

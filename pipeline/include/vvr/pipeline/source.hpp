@@ -53,6 +53,11 @@ class Source {
 Result<std::unique_ptr<Source>> open_source(std::string_view input,
                                             const config::InputSettings& settings);
 
+// v4l2:… inputs: devices, which callers should open once (opening streams them).
+bool is_device_input(std::string_view input);
+// Its syntax alone, without opening it.
+Status check_device_input(std::string_view input);
+
 // The pieces of open_source(), for tests and for callers that know the kind.
 Result<std::unique_ptr<Source>> open_file_source(const std::string& path,
                                                  const config::InputSettings& settings);

@@ -19,6 +19,8 @@
 #include <opencv2/core/mat.hpp>
 
 #include "vvr/config/result.hpp"
+#include "vvr/config/settings.hpp"
+#include "vvr/pipeline/source.hpp"
 
 namespace vvr::pipeline {
 
@@ -132,5 +134,14 @@ class V4l2Device {
 // format's bytes per line. A corrupt MJPEG image is an input error.
 Status convert_capture(const CaptureFormat& format, const std::uint8_t* data, std::size_t bytes,
                        cv::Mat& bgr);
+
+// A camera as a Source (live): opened, configured as `settings` ask (what
+// the driver sets is used) and streaming. next() waits for the next frame;
+// a corrupt MJPEG frame is skipped and counted; a device that is lost, or
+// that delivers nothing for settings.no_signal_s, is an input error naming
+// the device, so that the caller reopens it (the daemon retries with backoff).
+// `device` is a path, or "auto": the first capture device among /dev/video0..63.
+Result<std::unique_ptr<Source>> open_v4l2_source(std::string_view device,
+                                                 const config::CaptureSettings& settings);
 
 }  // namespace vvr::pipeline
