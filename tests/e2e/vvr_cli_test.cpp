@@ -131,7 +131,9 @@ TEST_F(VvrCli, ProcessAndRenderFromACamera) {
         << r.output;
     std::ifstream in(path("summary.json"));
     const auto summary = nlohmann::json::parse(in);
-    EXPECT_EQ(summary["frames"], 60);
+    // A camera is live: frames the pipeline has no room for are dropped, and counted.
+    EXPECT_GT(summary["frames"].get<int>(), 0);
+    EXPECT_EQ(summary["frames"].get<int>() + summary["dropped"].get<int>(), 60) << summary.dump();
     EXPECT_EQ(summary["input"], "v4l2:/dev/video-fake0");
     EXPECT_EQ(summary["width"], 320);
 
