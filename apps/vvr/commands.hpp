@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "vvr/config/result.hpp"
 #include "vvr/config/settings.hpp"
@@ -74,5 +75,11 @@ struct RenderArgs {
     std::string egl = "auto";
 };
 int run_render(const RenderArgs& args);
+
+struct DevicesArgs {
+    std::vector<std::string> devices;  // empty: /dev/video0..63
+    bool json = false;
+};
+int run_devices(const DevicesArgs& args);
 
 }  // namespace vvr::app

@@ -138,6 +138,13 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"auto", "device", "surfaceless"}))
         ->capture_default_str();
 
+    DevicesArgs devices;
+    auto* devices_cmd = app.add_subcommand(
+        "devices", "List V4L2 capture devices with their formats, sizes and rates");
+    devices_cmd->add_option("device", devices.devices,
+                            "Devices to describe (default: every /dev/videoN that captures)");
+    devices_cmd->add_flag("--json", devices.json, "Print the list as JSON on stdout");
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -157,5 +164,6 @@ int main(int argc, char** argv) {
         }
         return run_render(render);
     }
+    if (devices_cmd->parsed()) return run_devices(devices);
     return 2;
 }

@@ -160,6 +160,29 @@ TEST_F(VvrCli, ProcessAndRenderFromACamera) {
     EXPECT_NE(bad.output.find("/input/capture/formats/0"), std::string::npos) << bad.output;
 }
 
+TEST_F(VvrCli, DevicesListsFormatsSizesAndRates) {
+    const CommandResult r =
+        run("devices /dev/video-fake0 /dev/video-fake1 --json",
+            fake_camera("devices=2;formats=MJPG,GREY;width=352;height=288;fps=15"));
+    ASSERT_EQ(r.rc, 0) << r.output;
+    const auto list = nlohmann::json::parse(r.output.substr(r.output.find('[')));
+    ASSERT_EQ(list.size(), 2u);
+    EXPECT_EQ(list[1]["path"], "/dev/video-fake1");
+    EXPECT_EQ(list[0]["card"], "vvr fake camera");
+    ASSERT_EQ(list[0]["formats"].size(), 2u);
+    EXPECT_EQ(list[0]["formats"][0]["fourcc"], "MJPG");
+    EXPECT_EQ(list[0]["formats"][1]["fourcc"], "GREY");
+    EXPECT_EQ(list[0]["formats"][0]["sizes"][0]["width"], 352);
+    EXPECT_EQ(list[0]["formats"][0]["sizes"][0]["fps"][0], 15.0);
+    const CommandResult text = run("devices /dev/video-fake0", fake_camera("formats=YUYV"));
+    ASSERT_EQ(text.rc, 0) << text.output;
+    EXPECT_NE(text.output.find("  YUYV  YUYV 4:2:2\n    640x480  30 fps"), std::string::npos)
+        << text.output;
+    const CommandResult missing = run("devices /dev/video-fake7", fake_camera("devices=1"));
+    EXPECT_EQ(missing.rc, 1);
+    EXPECT_NE(missing.output.find("/dev/video-fake7: no such device"), std::string::npos);
+}
+
 TEST_F(VvrCli, ProcessLeftBoxSeedsFollowTheStory) {
     const CommandResult r = run("process synthetic:left-box --no-progress --out " + dir_.string());
     ASSERT_EQ(r.rc, 0) << r.output;
