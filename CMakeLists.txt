@@ -50,6 +50,8 @@ if(VVR_BUILD_TESTS)
     enable_testing()
     find_package(GTest REQUIRED)
     add_subdirectory(tests)
+elseif(VVR_BUILD_BENCH)
+    add_subdirectory(tests/v4l2fake)  # the fake camera alone, for the capture benchmark
 endif()
 
 if(VVR_BUILD_BENCH)

@@ -9,3 +9,11 @@ add_executable(vvrd_bench service/vvrd_bench.cpp)
 target_include_directories(vvrd_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/e2e)
 target_link_libraries(vvrd_bench PRIVATE nlohmann_json::nlohmann_json Threads::Threads vvr_warnings)
 add_dependencies(vvrd_bench vvrd)
+
+# capture_bench: camera capture latency and CPU per frame against the fake V4L2 driver (tests/).
+if(TARGET v4l2fake)
+    add_executable(capture_bench capture/capture_bench.cpp)
+    target_link_libraries(capture_bench PRIVATE vvr::pipeline benchmark::benchmark vvr_warnings)
+    target_compile_definitions(capture_bench PRIVATE VVR_V4L2FAKE_LIB="$<TARGET_FILE:v4l2fake>")
+    add_dependencies(capture_bench v4l2fake)
+endif()
