@@ -259,6 +259,49 @@ TEST(V4l2, StopAndStartAgainOnTheSameDevice) {
     EXPECT_TRUE(capture(d));
 }
 
+// The camera as a pipeline source: frames with the driver's size and
+// timestamps, corrupt frames skipped, silence an error that says so.
+TEST(V4l2Source, SkipsCorruptFramesAndReportsSilence) {
+    configure_fake("formats=MJPG;width=320;height=240;fps=50;corrupt_at=1;stall_after=4");
+    vvr::config::CaptureSettings settings;
+    settings.no_signal_s = 0.4;
+    auto source = vvr::pipeline::open_v4l2_source(kDevice, settings);
+    ASSERT_TRUE(source) << source.error().message;
+    const auto& info = (*source)->info();
+    EXPECT_EQ(info.name, "v4l2:/dev/video-fake0");
+    EXPECT_EQ(info.width, 320);
+    EXPECT_EQ(info.height, 240);
+    EXPECT_NEAR(info.fps, 50.0, 1e-9);
+    EXPECT_TRUE(info.live);
+    double last = 0.0;
+    for (int i = 0; i < 3; ++i) {  // frames 0, 2, 3 of the camera: 1 is corrupt
+        auto frame = (*source)->next();
+        ASSERT_TRUE(frame) << frame.error().message;
+        ASSERT_TRUE(*frame);
+        EXPECT_EQ((*frame)->seq, i);
+        EXPECT_EQ((*frame)->colour.size(), cv::Size(320, 240));
+        EXPECT_EQ((*frame)->grey.type(), CV_8UC1);
+        EXPECT_GT((*frame)->timestamp_s, last);
+        last = (*frame)->timestamp_s;
+    }
+    auto silent = (*source)->next();
+    ASSERT_FALSE(silent);
+    EXPECT_EQ(silent.error().message, "v4l2:/dev/video-fake0: no frame for 0.4 s (no signal)");
+}
+
+TEST(V4l2Source, ALostCameraIsAnInputErrorNamingIt) {
+    configure_fake("width=160;height=120;fps=100;unplug_after=2");
+    auto source = vvr::pipeline::open_v4l2_source(kDevice, {});
+    ASSERT_TRUE(source) << source.error().message;
+    EXPECT_TRUE((*source)->next());
+    EXPECT_TRUE((*source)->next());
+    auto lost = (*source)->next();
+    ASSERT_FALSE(lost);
+    EXPECT_EQ(lost.error().kind, vvr::ErrorKind::input);
+    EXPECT_NE(lost.error().message.find("v4l2:/dev/video-fake0: device lost"), std::string::npos)
+        << lost.error().message;
+}
+
 }  // namespace
 
 // Runs itself again with the fake camera preloaded, unless it already is.
