@@ -436,6 +436,7 @@
         paused: { text: 'paused', cls: 'paused' },
         starting: { text: 'starting', cls: 'notice' },
         reconnecting: { text: 'reconnecting', cls: 'alert' },
+        'no-signal': { text: 'no signal', cls: 'alert' },
         ended: { text: 'ended', cls: 'notice' },
         error: { text: 'no signal', cls: 'alert' },
     };
@@ -476,7 +477,7 @@
             detail = state.connectionDetail;
             cls = 'alert';
         } else if (state.connection === 'live' && status) {
-            if (status.state === 'error') {
+            if (status.state === 'error' || status.state === 'no-signal') {
                 title = 'No signal';
                 detail = status.reason || `${status.input || 'the source'} delivers no frames`;
                 cls = 'alert';

@@ -33,8 +33,8 @@ class V4l2Source final : public Source {
             const auto left =
                 std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
             if (left.count() <= 0) {
-                return input_error(info_.name + ": no frame for " + seconds(no_signal_s_) +
-                                   " s (no signal)");
+                return Error{ErrorKind::no_signal, info_.name + ": no frame for " +
+                                                       seconds(no_signal_s_) + " s (no signal)"};
             }
             auto buffer = device_.dequeue(std::min(left, std::chrono::milliseconds(500)));
             if (!buffer) return Error{buffer.error().kind, "v4l2:" + buffer.error().message};

@@ -26,6 +26,8 @@ std::string_view state_name(SourceState state) {
             return "paused";
         case SourceState::ended:
             return "ended";
+        case SourceState::no_signal:
+            return "no-signal";
         case SourceState::reconnecting:
             return "reconnecting";
         case SourceState::error:
@@ -160,7 +162,10 @@ void SourceRunner::run() {
         if (!s) {
             spdlog::warn("source {}: {}; retrying in {} ms", source_.id, s.error().message,
                          retry.count());
-            set_state(SourceState::reconnecting, s.error().message);
+            // A silent camera is reopened like a lost one, but says what it is.
+            set_state(s.error().kind == ErrorKind::no_signal ? SourceState::no_signal
+                                                             : SourceState::reconnecting,
+                      s.error().message);
             lock.unlock();
             if (!wait_or_stop(retry)) break;
             retry = std::min(retry * 2, kMaxRetry);

@@ -733,6 +733,37 @@ TEST_F(Vvrd, ACameraStreamsAndComesBackAfterUnplug) {
     })) << "images again after the camera came back";
 }
 
+// A camera that stops sending is "no-signal", not frozen: reopened with backoff.
+TEST_F(Vvrd, ASilentCameraIsNoSignal) {
+    std::ofstream(path("silent.json")) << R"({
+      "server": {"port": 0},
+      "sources": [{"id": "cam", "input": "v4l2:/dev/video-fake0",
+                   "capture": {"width": 320, "height": 240, "no_signal_s": 0.5}}],
+      "render": {"width": 480, "height": 360, "bricks": 4}
+    })";
+    const char* asan = std::getenv("ASAN_OPTIONS");
+    daemon_ = std::make_unique<DaemonProcess>(
+        VVRD_EXE, std::vector<std::string>{"--config", path("silent.json")},
+        std::vector<std::string>{
+            std::string("LD_PRELOAD=") + VVR_V4L2FAKE_LIB,
+            "VVR_V4L2FAKE=width=320;height=240;fps=25;stall_after=10",
+            "ASAN_OPTIONS=" + (asan ? std::string(asan) + ":" : "") + "verify_asan_link_order=0"},
+        path("vvrd.log"));
+    const auto url = daemon_->wait_for_url();
+    ASSERT_TRUE(url);
+    const int port = DaemonProcess::port_of(*url);
+    const auto deadline = vvr::test::Clock::now() + scaled(10s);
+    json st;
+    do {
+        std::this_thread::sleep_for(50ms);
+        st = json::parse(http_get(port, "/api/status").body)["sources"][0];
+    } while (st["state"] != "no-signal" && vvr::test::Clock::now() < deadline);
+    ASSERT_EQ(st["state"], "no-signal") << st.dump();
+    EXPECT_EQ(st["reason"], "v4l2:/dev/video-fake0: no frame for 0.5 s (no signal)");
+    EXPECT_NE(http_get(port, "/metrics").body.find("vvr_source_up{source=\"cam\"} 0\n"),
+              std::string::npos);
+}
+
 TEST_F(Vvrd, ASourceThatCannotOpenIsRetriedAndReported) {
     const int port =
         start({"--source", "cam=v4l2:/dev/video-none", "--source", "synthetic:left-box"});

@@ -13,9 +13,10 @@ namespace vvr {
 
 // What went wrong decides the exit code of the command-line tools.
 enum class ErrorKind {
-    usage,    // bad command line, bad config, bad input syntax: exit 2
-    input,    // a file, device or stream that cannot be read: exit 1
-    runtime,  // anything else that failed while running: exit 1
+    usage,      // bad command line, bad config, bad input syntax: exit 2
+    input,      // a file, device or stream that cannot be read: exit 1
+    runtime,    // anything else that failed while running: exit 1
+    no_signal,  // an input that is there but delivers nothing (a silent camera): exit 1
 };
 
 struct Error {

@@ -27,7 +27,7 @@
 
 namespace vvr::server {
 
-enum class SourceState { starting, streaming, paused, ended, reconnecting, error };
+enum class SourceState { starting, streaming, paused, ended, no_signal, reconnecting, error };
 std::string_view state_name(SourceState state);
 
 struct SourceStatus {
