@@ -24,11 +24,9 @@ std::string rates(const std::vector<double>& fps) {
 }  // namespace
 
 int run_devices(const DevicesArgs& args) {
-    std::vector<std::string> paths = args.devices;
-    const bool scan = paths.empty();
-    if (scan) {
-        for (int i = 0; i < 64; ++i) paths.push_back("/dev/video" + std::to_string(i));
-    }
+    const bool scan = args.devices.empty();
+    const std::vector<std::string> paths =
+        scan ? pipeline::capture_device_candidates() : args.devices;
     nlohmann::json list = nlohmann::json::array();
     int failed = 0;
     for (const std::string& path : paths) {

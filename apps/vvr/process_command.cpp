@@ -167,6 +167,7 @@ int run_process(const ProcessArgs& args) {
         {"fps", info.fps},
         {"frames", stats.frames_out},
         {"dropped", stats.dropped},
+        {"corrupt", stats.corrupt},
         {"bricks", bricks},
         {"timing",
          {{"flow_ms_per_frame", stats.flow_ms_per_frame},
@@ -186,10 +187,13 @@ int run_process(const ProcessArgs& args) {
         std::cout << summary.dump(2) << '\n';
         return 0;
     }
-    std::printf("%s: %lld frames (%llu dropped) in %zu bricks of %d frames, %dx%d at %.3g fps\n",
-                info.name.c_str(), static_cast<long long>(stats.frames_out),
-                static_cast<unsigned long long>(stats.dropped), bricks.size(),
-                pipe.frames_per_brick(), size.width, size.height, info.fps);
+    std::printf(
+        "%s: %lld frames (%llu dropped, %llu corrupt) in %zu bricks of %d frames, %dx%d at "
+        "%.3g fps\n",
+        info.name.c_str(), static_cast<long long>(stats.frames_out),
+        static_cast<unsigned long long>(stats.dropped),
+        static_cast<unsigned long long>(stats.corrupt), bricks.size(), pipe.frames_per_brick(),
+        size.width, size.height, info.fps);
     std::printf("%6s %12s %7s %8s %7s %10s\n", "brick", "first_frame", "frames", "partial", "seeds",
                 "mean_flow");
     for (const auto& b : bricks) {

@@ -95,6 +95,7 @@ Status Pipeline::status() const {
 PipelineStats Pipeline::stats() const {
     PipelineStats s;
     s.dropped = jobs_.dropped();
+    s.corrupt = source_->corrupt_frames();
     std::lock_guard lock(mu_);
     s.frames_in = frames_in_;
     s.frames_out = frames_out_;

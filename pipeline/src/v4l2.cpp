@@ -40,6 +40,15 @@ std::string text_of(const std::uint8_t (&s)[N]) {
 // Lost devices: a camera unplugged (ENODEV) or failing (EIO).
 bool device_lost(int e) { return e == ENODEV || e == EIO || e == ENXIO; }
 
+// A capture buffer of ours (memory-mapped) for QUERYBUF, QBUF and DQBUF.
+v4l2_buffer mmap_buffer(std::uint32_t index = 0) {
+    v4l2_buffer buf{};
+    buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    buf.memory = V4L2_MEMORY_MMAP;
+    buf.index = index;
+    return buf;
+}
+
 struct TjDeleter {
     void operator()(void* h) const { tjDestroy(h); }
 };
@@ -280,10 +289,7 @@ Status V4l2Device::start(int count) {
                            " buffer(s); streaming needs at least 2");
     }
     for (std::uint32_t i = 0; i < req.count; ++i) {
-        v4l2_buffer buf{};
-        buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-        buf.memory = V4L2_MEMORY_MMAP;
-        buf.index = i;
+        v4l2_buffer buf = mmap_buffer(i);
         if (Status s = ioctl_or_error(VIDIOC_QUERYBUF, &buf, "VIDIOC_QUERYBUF"); !s) {
             stop();
             return s;
@@ -299,11 +305,7 @@ Status V4l2Device::start(int count) {
         buffers_.push_back({p, buf.length});
     }
     for (std::uint32_t i = 0; i < buffers_.size(); ++i) {
-        v4l2_buffer buf{};
-        buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-        buf.memory = V4L2_MEMORY_MMAP;
-        buf.index = i;
-        if (Status s = ioctl_or_error(VIDIOC_QBUF, &buf, "VIDIOC_QBUF"); !s) {
+        if (Status s = queue(i); !s) {
             stop();
             return s;
         }
@@ -329,9 +331,7 @@ Result<std::optional<V4l2Buffer>> V4l2Device::dequeue(std::chrono::milliseconds 
     if (p.revents & (POLLERR | POLLHUP | POLLNVAL) && !(p.revents & POLLIN)) {
         return input_error(path_ + ": device lost (poll reports an error)");
     }
-    v4l2_buffer buf{};
-    buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    buf.memory = V4L2_MEMORY_MMAP;
+    v4l2_buffer buf = mmap_buffer();
     if (xioctl(fd_, VIDIOC_DQBUF, &buf) != 0) {
         const int e = errno;
         if (e == EAGAIN) return std::optional<V4l2Buffer>();
@@ -354,10 +354,11 @@ Result<std::optional<V4l2Buffer>> V4l2Device::dequeue(std::chrono::milliseconds 
 }
 
 Status V4l2Device::requeue(const V4l2Buffer& buffer) {
-    v4l2_buffer buf{};
-    buf.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-    buf.memory = V4L2_MEMORY_MMAP;
-    buf.index = static_cast<std::uint32_t>(buffer.index);
+    return queue(static_cast<std::uint32_t>(buffer.index));
+}
+
+Status V4l2Device::queue(std::uint32_t index) {
+    v4l2_buffer buf = mmap_buffer(index);
     return ioctl_or_error(VIDIOC_QBUF, &buf, "VIDIOC_QBUF");
 }
 
@@ -443,6 +444,12 @@ Status convert_capture(const CaptureFormat& f, const std::uint8_t* data, std::si
         default:
             return input_error("pixel format " + fourcc_name(f.fourcc) + " is not supported");
     }
+}
+
+std::vector<std::string> capture_device_candidates() {
+    std::vector<std::string> paths;
+    for (int i = 0; i < 64; ++i) paths.push_back("/dev/video" + std::to_string(i));
+    return paths;
 }
 
 }  // namespace vvr::pipeline

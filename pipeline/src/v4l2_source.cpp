@@ -1,5 +1,6 @@
 // A V4L2 camera as a pipeline Source (v4l2.hpp).
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 
@@ -48,9 +49,9 @@ class V4l2Source final : public Source {
             }
             if (!converted) {
                 // A bad frame (a corrupt MJPEG image, a short buffer) is skipped and counted.
-                ++corrupt_;
+                const std::uint64_t corrupt = ++corrupt_;
                 spdlog::warn("{}: frame {} skipped: {} ({} so far)", info_.name, b.sequence,
-                             converted.error().message, corrupt_);
+                             converted.error().message, corrupt);
                 continue;
             }
             cv::cvtColor(frame.colour, frame.grey, cv::COLOR_BGR2GRAY);
@@ -60,6 +61,8 @@ class V4l2Source final : public Source {
             return std::optional<Frame>(std::move(frame));
         }
     }
+
+    std::uint64_t corrupt_frames() const override { return corrupt_.load(); }
 
   private:
     static std::string seconds(double s) {
@@ -73,13 +76,12 @@ class V4l2Source final : public Source {
     double no_signal_s_;
     SourceInfo info_;
     std::int64_t seq_ = 0;
-    std::uint64_t corrupt_ = 0;
+    std::atomic<std::uint64_t> corrupt_{0};
 };
 
 Result<V4l2Device> open_auto() {
     std::string tried;
-    for (int i = 0; i < 64; ++i) {
-        const std::string path = "/dev/video" + std::to_string(i);
+    for (const std::string& path : capture_device_candidates()) {
         auto d = V4l2Device::open(path);
         if (d) return d;
         if (d.error().message.find("no such device") == std::string::npos) {

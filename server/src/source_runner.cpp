@@ -100,6 +100,7 @@ SourceStatus SourceRunner::status() const {
         const pipeline::PipelineStats p = pipeline_now_->stats();
         s.frames = frames_before_ + p.frames_in;
         s.dropped = dropped_before_ + p.dropped;
+        s.corrupt = corrupt_before_ + p.corrupt;
     }
     s.fps_in = frames_rate_.rate(pipeline::Clock::now());
     s.paused = control_->paused();
@@ -238,8 +239,10 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
     pipeline_now_ = nullptr;
     frames_before_ += stats.frames_in;
     dropped_before_ += stats.dropped;
+    corrupt_before_ += stats.corrupt;
     status_.frames = frames_before_;
     status_.dropped = dropped_before_;
+    status_.corrupt = corrupt_before_;
     return pipe.status();
 }
 

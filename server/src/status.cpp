@@ -43,6 +43,7 @@ nlohmann::json source_json(const SourceSnapshot& snap) {
         {"fps_out", r.fps},
         {"frames", s.frames},
         {"dropped", s.dropped},
+        {"corrupt", s.corrupt},
         {"bricks", s.bricks},
         {"images", r.images},
         {"previews", r.previews},
@@ -98,6 +99,9 @@ std::string prometheus_text(const DaemonSnapshot& d) {
     per_source(out, d, "vvr_frames_dropped_total", "counter",
                "Frames dropped because the pipeline fell behind.",
                [](const S& s) { return static_cast<double>(s.source.dropped); });
+    per_source(out, d, "vvr_frames_corrupt_total", "counter",
+               "Frames the source skipped as unusable (a corrupt camera image).",
+               [](const S& s) { return static_cast<double>(s.source.corrupt); });
     per_source(out, d, "vvr_bricks_total", "counter", "Bricks completed.",
                [](const S& s) { return static_cast<double>(s.source.bricks); });
     per_source(out, d, "vvr_images_total", "counter", "Images rendered and encoded.",

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "fake_camera.hpp"
 #include "vvr/pipeline/synthetic.hpp"
 
 namespace {
@@ -111,17 +112,11 @@ TEST_F(VvrCli, BadInputsExitOneAndNameTheFile) {
     EXPECT_NE(camera.output.find("v4l2:/dev/video-missing: no such device"), std::string::npos);
 }
 
-// The fake camera preloaded, configured as given; ASan accepts a library
-// before its runtime in the preload order.
-std::string fake_camera(const std::string& config) {
-    const char* asan = std::getenv("ASAN_OPTIONS");
-    return std::string("LD_PRELOAD=") + VVR_V4L2FAKE_LIB + " VVR_V4L2FAKE='" + config +
-           "' ASAN_OPTIONS='" + (asan ? std::string(asan) + ":" : "") +
-           "verify_asan_link_order=0' ";
-}
+std::string fake_camera(const std::string& config) { return vvr::test::fake_camera_prefix(config); }
 
 TEST_F(VvrCli, ProcessAndRenderFromACamera) {
-    const std::string camera = fake_camera("width=320;height=240;fps=100;formats=YUYV,MJPG");
+    const std::string camera =
+        fake_camera("width=320;height=240;fps=100;formats=YUYV,MJPG;corrupt_at=5");
     const CommandResult r =
         run("process v4l2:/dev/video-fake0 --max-frames 60 --no-progress --out " + dir_.string(),
             camera);
@@ -134,6 +129,7 @@ TEST_F(VvrCli, ProcessAndRenderFromACamera) {
     // A camera is live: frames the pipeline has no room for are dropped, and counted.
     EXPECT_GT(summary["frames"].get<int>(), 0);
     EXPECT_EQ(summary["frames"].get<int>() + summary["dropped"].get<int>(), 60) << summary.dump();
+    EXPECT_EQ(summary["corrupt"], 1) << "the corrupt MJPEG frame is skipped and counted";
     EXPECT_EQ(summary["input"], "v4l2:/dev/video-fake0");
     EXPECT_EQ(summary["width"], 320);
 
@@ -158,6 +154,33 @@ TEST_F(VvrCli, ProcessAndRenderFromACamera) {
     const CommandResult bad = run("process v4l2:/dev/video-fake0 --config " + path("bad.json"));
     EXPECT_EQ(bad.rc, 2);
     EXPECT_NE(bad.output.find("/input/capture/formats/0"), std::string::npos) << bad.output;
+}
+
+// v4l2:auto and a scan find the machine's cameras: the fake stands in for
+// /dev/video0 and /dev/video1.
+TEST_F(VvrCli, AutoTakesTheFirstCaptureDevice) {
+    const std::string cameras =
+        fake_camera("path=/dev/video;devices=2;width=160;height=120;fps=100");
+    const CommandResult r = run("process v4l2:auto --max-frames 20 --no-progress --json", cameras);
+    ASSERT_EQ(r.rc, 0) << r.output;
+    const auto summary = nlohmann::json::parse(r.output.substr(r.output.find("{\n")));
+    EXPECT_EQ(summary["input"], "v4l2:/dev/video0");
+    EXPECT_EQ(summary["width"], 160);
+
+    const CommandResult list = run("devices --json", cameras);
+    ASSERT_EQ(list.rc, 0) << list.output;
+    const auto devices = nlohmann::json::parse(list.output.substr(list.output.find('[')));
+    ASSERT_GE(devices.size(), 2u) << list.output;
+    EXPECT_EQ(devices[0]["path"], "/dev/video0");
+    EXPECT_EQ(devices[1]["path"], "/dev/video1");
+
+    const CommandResult none =
+        run("process v4l2:auto", fake_camera("path=/dev/video;devices=64;not_capture=1"));
+    EXPECT_EQ(none.rc, 1);
+    EXPECT_NE(none.output.find("v4l2:auto: no capture device among /dev/video0..63 "
+                               "(/dev/video0: not a capture device"),
+              std::string::npos)
+        << none.output;
 }
 
 TEST_F(VvrCli, DevicesListsFormatsSizesAndRates) {

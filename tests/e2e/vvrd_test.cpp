@@ -17,6 +17,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "daemon_process.hpp"
+#include "fake_camera.hpp"
 #include "net_client.hpp"
 
 namespace {
@@ -25,6 +26,7 @@ namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 using nlohmann::json;
 using vvr::test::DaemonProcess;
+using vvr::test::fake_camera_env;
 using vvr::test::http_get;
 using vvr::test::WsClient;
 
@@ -696,12 +698,9 @@ TEST_F(Vvrd, RecordedFilesReplayAndSeek) {
 // A camera (the fake V4L2 driver, preloaded into vvrd) streams; unplugged,
 // it shows as reconnecting with the reason, and streams again once it is back.
 TEST_F(Vvrd, ACameraStreamsAndComesBackAfterUnplug) {
-    const char* asan = std::getenv("ASAN_OPTIONS");
-    const int port = start(
-        {"--source", "cam=v4l2:/dev/video-fake0"},
-        {std::string("LD_PRELOAD=") + VVR_V4L2FAKE_LIB,
-         "VVR_V4L2FAKE=width=320;height=240;fps=25;unplug_after=75;replug_after_ms=1500",
-         "ASAN_OPTIONS=" + (asan ? std::string(asan) + ":" : "") + "verify_asan_link_order=0"});
+    const int port =
+        start({"--source", "cam=v4l2:/dev/video-fake0"},
+              fake_camera_env("width=320;height=240;fps=25;unplug_after=75;replug_after_ms=1500"));
     ASSERT_GT(port, 0);
     auto ws = WsClient::connect(port, "/ws?source=cam");
     ASSERT_TRUE(ws);
@@ -741,13 +740,9 @@ TEST_F(Vvrd, ASilentCameraIsNoSignal) {
                    "capture": {"width": 320, "height": 240, "no_signal_s": 0.5}}],
       "render": {"width": 480, "height": 360, "bricks": 4}
     })";
-    const char* asan = std::getenv("ASAN_OPTIONS");
     daemon_ = std::make_unique<DaemonProcess>(
         VVRD_EXE, std::vector<std::string>{"--config", path("silent.json")},
-        std::vector<std::string>{
-            std::string("LD_PRELOAD=") + VVR_V4L2FAKE_LIB,
-            "VVR_V4L2FAKE=width=320;height=240;fps=25;stall_after=10",
-            "ASAN_OPTIONS=" + (asan ? std::string(asan) + ":" : "") + "verify_asan_link_order=0"},
+        fake_camera_env("width=320;height=240;fps=25;formats=MJPG;corrupt_at=3;stall_after=10"),
         path("vvrd.log"));
     const auto url = daemon_->wait_for_url();
     ASSERT_TRUE(url);
@@ -760,8 +755,14 @@ TEST_F(Vvrd, ASilentCameraIsNoSignal) {
     } while (st["state"] != "no-signal" && vvr::test::Clock::now() < deadline);
     ASSERT_EQ(st["state"], "no-signal") << st.dump();
     EXPECT_EQ(st["reason"], "v4l2:/dev/video-fake0: no frame for 0.5 s (no signal)");
-    EXPECT_NE(http_get(port, "/metrics").body.find("vvr_source_up{source=\"cam\"} 0\n"),
-              std::string::npos);
+    const std::string metrics = http_get(port, "/metrics").body;
+    EXPECT_NE(metrics.find("vvr_source_up{source=\"cam\"} 0\n"), std::string::npos);
+    // The corrupt MJPEG frame before the silence was skipped and counted
+    // (once per opening: the fake delivers it again after each reopen).
+    EXPECT_GE(st["corrupt"].get<int>(), 1) << st.dump();
+    EXPECT_EQ(metrics.find("vvr_frames_corrupt_total{source=\"cam\"} 0\n"), std::string::npos)
+        << metrics;
+    EXPECT_NE(metrics.find("vvr_frames_corrupt_total{source=\"cam\"} "), std::string::npos);
 }
 
 TEST_F(Vvrd, ASourceThatCannotOpenIsRetriedAndReported) {

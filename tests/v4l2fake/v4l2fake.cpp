@@ -10,6 +10,8 @@
 // Configuration, read from VVR_V4L2FAKE at every open of a fake device (a
 // change resets the devices): "key=value;key=value", keys
 //   devices=N          fake devices (1)
+//   path=P             their paths are P0, P1, ... (/dev/video-fake); /dev/video
+//                      stands in for the machine's cameras (v4l2:auto)
 //   formats=A,B        pixel formats offered, in order (YUYV,MJPG,NV12,GREY)
 //   width=W;height=H   the one frame size offered (640x480)
 //   fps=F              frame rate (30)
@@ -45,6 +47,7 @@
 #include <memory>
 #include <mutex>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -286,12 +289,29 @@ Fake& fake() {
     return *f;
 }
 
+// The device path prefix, from the configuration's path=, without
+// allocating (every open of the process asks).
+std::string_view device_prefix() {
+    static constexpr std::string_view kDefault = "/dev/video-fake";
+    const char* env = std::getenv("VVR_V4L2FAKE");
+    if (env == nullptr) return kDefault;
+    const std::string_view text(env);
+    for (std::size_t at = 0; at < text.size();) {
+        std::size_t end = text.find(';', at);
+        if (end == std::string_view::npos) end = text.size();
+        const std::string_view item = text.substr(at, end - at);
+        if (item.starts_with("path=") && item.size() > 5) return item.substr(5);
+        at = end + 1;
+    }
+    return kDefault;
+}
+
 // The fake device a path names, or -1.
 int device_of(const char* path) {
     if (path == nullptr) return -1;
-    static constexpr char kPrefix[] = "/dev/video-fake";
-    if (std::strncmp(path, kPrefix, sizeof kPrefix - 1) != 0) return -1;
-    const char* digits = path + sizeof kPrefix - 1;
+    const std::string_view prefix = device_prefix();
+    if (std::strncmp(path, prefix.data(), prefix.size()) != 0) return -1;
+    const char* digits = path + prefix.size();
     if (*digits == 0) return -1;
     for (const char* p = digits; *p; ++p) {
         if (*p < '0' || *p > '9') return -1;
@@ -638,19 +658,6 @@ __attribute__((visibility("default"))) int open(const char* path, int flags, ...
     return real(path, flags, mode);
 }
 
-__attribute__((visibility("default"))) int open64(const char* path, int flags, ...) {
-    mode_t mode = 0;
-    if (flags & (O_CREAT | O_TMPFILE)) {
-        va_list ap;
-        va_start(ap, flags);
-        mode = va_arg(ap, mode_t);
-        va_end(ap);
-    }
-    if (const int device = device_of(path); device >= 0) return open_fake(device, flags);
-    static const auto real = next_symbol<OpenFn>("open64");
-    return real(path, flags, mode);
-}
-
 __attribute__((visibility("default"))) int __open_2(const char* path, int flags) {
     return open(path, flags);
 }
@@ -672,18 +679,13 @@ __attribute__((visibility("default"))) int openat(int dir, const char* path, int
     return real(dir, path, flags, mode);
 }
 
-__attribute__((visibility("default"))) int openat64(int dir, const char* path, int flags, ...) {
-    mode_t mode = 0;
-    if (flags & (O_CREAT | O_TMPFILE)) {
-        va_list ap;
-        va_start(ap, flags);
-        mode = va_arg(ap, mode_t);
-        va_end(ap);
-    }
-    if (const int device = device_of(path); device >= 0) return open_fake(device, flags);
-    static const auto real = next_symbol<OpenAtFn>("openat64");
-    return real(dir, path, flags, mode);
-}
+// With a 64-bit off_t the 64-bit forms are the same calls (glibc makes them
+// aliases); ours are aliases too, so one body serves each pair.
+static_assert(sizeof(off_t) == 8, "the fake assumes a 64-bit off_t");
+__attribute__((visibility("default"))) int open64(const char* path, int flags, ...)
+    __attribute__((alias("open")));
+__attribute__((visibility("default"))) int openat64(int dir, const char* path, int flags, ...)
+    __attribute__((alias("openat")));
 
 __attribute__((visibility("default"))) int close(int fd) {
     static const auto real = next_symbol<CloseFn>("close");

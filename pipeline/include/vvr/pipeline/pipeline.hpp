@@ -46,6 +46,7 @@ struct PipelineOptions {
 struct PipelineStats {
     std::uint64_t frames_in = 0;   // frames read from the source
     std::uint64_t dropped = 0;     // frames dropped because the workers lagged
+    std::uint64_t corrupt = 0;     // frames the source skipped as unusable (Source::corrupt_frames)
     std::uint64_t frames_out = 0;  // frames delivered in bricks
     std::uint64_t bricks = 0;
     std::uint64_t growing_bricks = 0;  // live-edge snapshots delivered

@@ -48,6 +48,11 @@ class Source {
     // pass, in [0, pass_frames)); seq goes on from `position`. Files re-read
     // from the nearest keyframe before it. Sources that cannot seek say so.
     virtual Status seek(std::int64_t position);
+
+    // Frames the source received but skipped as unusable (a corrupt MJPEG
+    // image from a camera). Thread-safe: the pipeline's stats read it while
+    // the source thread calls next().
+    virtual std::uint64_t corrupt_frames() const { return 0; }
 };
 
 Result<std::unique_ptr<Source>> open_source(std::string_view input,

@@ -116,6 +116,7 @@ class V4l2Device {
   private:
     V4l2Device(int fd, std::string path);
     Status ioctl_or_error(unsigned long request, void* arg, const char* what) const;
+    Status queue(std::uint32_t index);  // VIDIOC_QBUF
     void close_all();
 
     struct Mapping {
@@ -134,6 +135,9 @@ class V4l2Device {
 // format's bytes per line. A corrupt MJPEG image is an input error.
 Status convert_capture(const CaptureFormat& format, const std::uint8_t* data, std::size_t bytes,
                        cv::Mat& bgr);
+
+// Where capture devices are looked for (v4l2:auto, vvr devices): /dev/video0..63.
+std::vector<std::string> capture_device_candidates();
 
 // A camera as a Source (live): opened, configured as `settings` ask (what
 // the driver sets is used) and streaming. next() waits for the next frame;

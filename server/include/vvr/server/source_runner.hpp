@@ -41,6 +41,7 @@ struct SourceStatus {
     double fps_in = 0.0;                       // frames per second read lately
     std::uint64_t frames = 0;                  // read since the daemon started
     std::uint64_t dropped = 0;                 // dropped because the pipeline lagged
+    std::uint64_t corrupt = 0;                 // skipped by the source as unusable (camera)
     std::uint64_t bricks = 0;                  // completed
     std::optional<double> last_frame_unix_ms;  // ingest time of the newest frame
     // Replay (files and scenes).
@@ -104,6 +105,7 @@ class SourceRunner {
     std::uint64_t epoch_ = 0;                     // guarded by mu_
     std::uint64_t frames_before_ = 0;             // guarded by mu_: of earlier pipelines
     std::uint64_t dropped_before_ = 0;            // guarded by mu_
+    std::uint64_t corrupt_before_ = 0;            // guarded by mu_
     pipeline::Pipeline* pipeline_now_ = nullptr;  // guarded by mu_
     RateMeter frames_rate_;                       // guarded by mu_
     std::uint64_t frames_seen_ = 0;               // guarded by mu_: frames_rate_'s last reading
