@@ -4,6 +4,6 @@
 # NODE_PATH); NODE_PATH is for anything CommonJS it may load.
 add_test(NAME browser_viewer
          COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/viewer.test.mjs $<TARGET_FILE:vvrd>
-                 ${CMAKE_CURRENT_BINARY_DIR}/artifacts)
+                 ${CMAKE_CURRENT_BINARY_DIR}/artifacts $<TARGET_FILE:v4l2fake>)
 set_tests_properties(browser_viewer PROPERTIES LABELS browser TIMEOUT 120
                      ENVIRONMENT NODE_PATH=${CMAKE_CURRENT_SOURCE_DIR}/node_modules)

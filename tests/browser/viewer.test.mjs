@@ -3,9 +3,11 @@
 // playwright-core) and checks that images stream, that dragging orbits the
 // view, that a transfer function change reaches the server, that the "all"
 // render mode animates the trace lines, that the page
-// logs no errors (CSP violations included), and that vvrd stops cleanly.
+// logs no errors (CSP violations included), that a camera which stops
+// sending shows "No signal" (the fake V4L2 driver preloaded into vvrd) and
+// that vvrd stops cleanly.
 //
-//   node viewer.test.mjs <path-to-vvrd> <artifact-dir>
+//   node viewer.test.mjs <path-to-vvrd> <artifact-dir> <path-to-libv4l2fake.so>
 //
 // VVR_WEB_DIR=web serves the viewer from that folder instead of the copy
 // built into vvrd (for working on the viewer without rebuilding).
@@ -22,9 +24,9 @@ const STARTUP_MS = 20_000;
 const STEP_MS = 15_000;
 const EXIT_MS = 2_000;
 
-const [vvrdPath, artifactDir] = process.argv.slice(2);
-if (!vvrdPath || !artifactDir) {
-    console.error('usage: node viewer.test.mjs <path-to-vvrd> <artifact-dir>');
+const [vvrdPath, artifactDir, fakeCameraLib] = process.argv.slice(2);
+if (!vvrdPath || !artifactDir || !fakeCameraLib) {
+    console.error('usage: node viewer.test.mjs <path-to-vvrd> <artifact-dir> <path-to-libv4l2fake.so>');
     process.exit(2);
 }
 
@@ -72,9 +74,19 @@ const vvrdLog = [];
 let vvrdExit = null;  // resolves to {code, signal}
 
 function startVvrd() {
-    const args = ['--port', '0', '--source', 'synthetic:left-box'];
+    // A second source: a camera that sends 10 frames, then nothing (no signal
+    // after 3 s, reopened, 10 frames, ...).
+    const args = ['--port', '0', '--source', 'synthetic:left-box', '--source', 'cam=v4l2:/dev/video-fake0'];
     if (process.env.VVR_WEB_DIR) args.push('--web-dir', path.resolve(process.env.VVR_WEB_DIR));
-    vvrd = spawn(vvrdPath, args, { stdio: ['ignore', 'pipe', 'pipe'] });
+    const asan = process.env.ASAN_OPTIONS;
+    const env = {
+        ...process.env,
+        LD_PRELOAD: fakeCameraLib,
+        VVR_V4L2FAKE: 'width=320;height=240;fps=25;stall_after=10',
+        // ASan wants its runtime first in the preload order; the fake comes first here.
+        ASAN_OPTIONS: (asan ? asan + ':' : '') + 'verify_asan_link_order=0',
+    };
+    vvrd = spawn(vvrdPath, args, { stdio: ['ignore', 'pipe', 'pipe'], env });
     vvrdExit = new Promise((resolve) => {
         vvrd.on('exit', (code, signal) => resolve({ code, signal }));
         // A binary that cannot start gives no 'exit'.
@@ -275,6 +287,30 @@ async function main() {
             await page.screenshot({ path: file });
             noErrors('during the test');
             return file;
+        });
+
+        await step('a camera that stops sending shows "No signal"', async () => {
+            await page.selectOption('#source', 'cam');
+            await page.waitForFunction(() => {
+                const title = document.getElementById('overlay-title');
+                const badge = document.getElementById('source-state');
+                return !document.getElementById('overlay').hidden && title.textContent === 'No signal' &&
+                    !badge.hidden && badge.textContent === 'no signal';
+            }, null, { timeout: STEP_MS, polling: 100 }).catch(async () => {
+                const shown = await page.evaluate(() => ({
+                    overlay: document.getElementById('overlay-title').textContent,
+                    badge: document.getElementById('source-state').textContent,
+                    status: window.vvr && window.vvr.status,
+                }));
+                throw new Error(`no "No signal" within ${seconds(STEP_MS)}: ${JSON.stringify(shown)}`);
+            });
+            const detail = await page.$eval('#overlay-detail', (p) => p.textContent);
+            check(detail.includes('v4l2:/dev/video-fake0: no frame for 3.0 s'),
+                `the overlay does not give the reason: "${detail}"`);
+            const file = path.join(artifactDir, 'no-signal.png');
+            await page.screenshot({ path: file });
+            noErrors('showing no signal');
+            return `"${detail}"`;
         });
 
         await step('vvrd stops on SIGTERM with code 0 and the viewer notices', async () => {
