@@ -15,6 +15,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "vvr/pipeline/pipeline.hpp"
 #include "vvr/pipeline/synthetic.hpp"
 #include "vvr/pipeline/v4l2.hpp"
 
@@ -300,6 +301,45 @@ TEST(V4l2Source, ALostCameraIsAnInputErrorNamingIt) {
     EXPECT_EQ(lost.error().kind, vvr::ErrorKind::input);
     EXPECT_NE(lost.error().message.find("v4l2:/dev/video-fake0: device lost"), std::string::npos)
         << lost.error().message;
+}
+
+// A camera does not wait for us: when the pipeline falls behind (here its
+// bricks are not taken for a while) the oldest frames waiting for flow are
+// dropped and counted, and the camera keeps being read at its own rate.
+TEST(V4l2Source, APipelineThatFallsBehindDropsTheOldestFramesAndCountsThem) {
+    configure_fake("width=160;height=120;fps=200;formats=YUYV");
+    vvr::config::CaptureSettings capture;
+    capture.width = 160;
+    capture.height = 120;
+    capture.fps = 200.0;
+    auto source = vvr::pipeline::open_v4l2_source(kDevice, capture);
+    ASSERT_TRUE(source) << source.error().message;
+    vvr::pipeline::PipelineOptions options;
+    options.pipeline.brick_seconds = 0.1;  // 20 frames
+    options.pipeline.queue_capacity = 2;
+    auto pipe = vvr::pipeline::Pipeline::create(std::move(source).value(), options);
+    ASSERT_TRUE(pipe) << pipe.error().message;
+    EXPECT_TRUE((*pipe)->drops_when_behind());
+    (*pipe)->start();
+    std::this_thread::sleep_for(1500ms);  // 300 frames at 200 fps; nobody takes bricks
+    const vvr::pipeline::PipelineStats behind = (*pipe)->stats();
+    // Stalled stages hold a few bricks' frames at most; the rest were dropped.
+    EXPECT_GT(behind.frames_in, 150u) << "the camera is read at its own rate";
+    EXPECT_GT(behind.dropped, behind.frames_in / 2) << behind.frames_in << " read";
+    // What is delivered is in order, with the gaps the drops left.
+    std::int64_t last = -1;
+    bool gap = false;
+    for (int b = 0; b < 8; ++b) {
+        auto brick = (*pipe)->next_brick();
+        ASSERT_TRUE(brick);
+        for (const auto& f : (*brick)->frames) {
+            EXPECT_GT(f->frame->seq, last);
+            gap = gap || (last >= 0 && f->frame->seq > last + 1);
+            last = f->frame->seq;
+        }
+    }
+    EXPECT_TRUE(gap) << "frames were dropped between the delivered ones";
+    (*pipe)->stop();
 }
 
 }  // namespace
