@@ -246,8 +246,8 @@ std::vector<StrokePoint> trace_stroke(const CurvatureField& field, const cv::Vec
             const cv::Vec3f k5 =
                 D(y + h * (5.0f / 32 * k1 + 7.0f / 32 * k2 + 13.0f / 32 * k3 - 1.0f / 32 * k4));
             next = y + h * (k1 / 6 + k2 / 3 + k3 / 3 + k4 / 6);
-            const cv::Vec3f third =
-                y + h * (-0.5f * k1 + 7.0f / 3 * k2 + 7.0f / 3 * k3 + 13.0f / 6 * k4 - 16.0f / 3 * k5);
+            const cv::Vec3f third = y + h * (-0.5f * k1 + 7.0f / 3 * k2 + 7.0f / 3 * k3 +
+                                             13.0f / 6 * k4 - 16.0f / 3 * k5);
             err = static_cast<float>(cv::norm(next - third));
         } else {
             const cv::Vec3f k2 = D(y + 0.5f * h * k1);
@@ -310,8 +310,8 @@ Strokes trace_strokes(const CurvatureField& field, const std::vector<cv::Vec3f>&
                     stroke.cone_axis = normalised(sum);
                     stroke.cone_cos = 1.0f;
                     for (const StrokePoint& p : points) {
-                        stroke.cone_cos =
-                            std::min(stroke.cone_cos, -normalised(p.gradient).dot(stroke.cone_axis));
+                        stroke.cone_cos = std::min(stroke.cone_cos,
+                                                   -normalised(p.gradient).dot(stroke.cone_axis));
                     }
                     out.points.insert(out.points.end(), points.begin(), points.end());
                     out.strokes.push_back(stroke);

@@ -39,8 +39,8 @@ Volume Volume::from_function(std::array<int, 3> dims,
     for (int z = 0; z < dims[2]; ++z)
         for (int y = 0; y < dims[1]; ++y)
             for (int x = 0; x < dims[0]; ++x)
-                v.at(x, y, z) = f(static_cast<float>(x), static_cast<float>(y),
-                                  static_cast<float>(z));
+                v.at(x, y, z) =
+                    f(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z));
     return v;
 }
 
@@ -146,7 +146,8 @@ Result<Volume> open_volume(std::string_view spec, std::array<int, 3> dims, Voxel
         return synthetic_volume(spec.substr(kSynthetic.size()), synthetic_size);
     }
     if (dims[0] <= 0) {
-        return usage_error("volume " + std::string(spec) + ": a raw file needs its size (--dims XxYxZ)");
+        return usage_error("volume " + std::string(spec) +
+                           ": a raw file needs its size (--dims XxYxZ)");
     }
     return load_raw_volume(std::string(spec), dims, type);
 }

@@ -201,7 +201,7 @@ TEST(Curvature, DirectionsAreOrientedAgainstTheReference) {
     auto reference = vvr::pipeline::parse_reference_field("cylindrical", field.dims);
     ASSERT_TRUE(reference);
     for (const cv::Vec3f& p : {cv::Vec3f(23.5f, 15.5f, 10.2f), cv::Vec3f(15.5f, 7.1f, 20.0f),
-                              cv::Vec3f(8.0f, 15.5f, 16.0f)}) {
+                               cv::Vec3f(8.0f, 15.5f, 16.0f)}) {
         const cv::Vec3f r = reference->at(p);
         const cv::Vec3f d = field.direction_at(p, r);
         EXPECT_GT(d.dot(r), 0.95f) << p;

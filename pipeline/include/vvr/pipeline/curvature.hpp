@@ -73,7 +73,7 @@ PrincipalCurvature principal_curvature(const cv::Vec3f& gradient, const cv::Matx
 struct ReferenceField {
     enum class Kind { cylindrical, linear };
     Kind kind = Kind::cylindrical;
-    cv::Vec3f axis{0.0f, 0.0f, 1.0f};  // cylindrical: about this axis; linear: this direction
+    cv::Vec3f axis{0.0f, 0.0f, 1.0f};    // cylindrical: about this axis; linear: this direction
     cv::Vec3f centre{0.0f, 0.0f, 0.0f};  // a point on the cylinder's axis
 
     cv::Vec3f at(const cv::Vec3f& p) const;

@@ -35,8 +35,8 @@ struct PyramidLevel {
 struct Pyramid {
     float value_lo = 0.0f, value_hi = 1.0f;  // the value range quantised to 0..255
     float gradient_scale = 1.0f;             // |∇F| that quantises to 255 (the largest)
-    float curvature_scale = 1.0f;            // |mean κ| that quantises to 255 (its 99th percentile)
-    std::vector<PyramidLevel> levels;        // level 2, 3, ... up to one entry
+    float curvature_scale = 1.0f;      // |mean κ| that quantises to 255 (its 99th percentile)
+    std::vector<PyramidLevel> levels;  // level 2, 3, ... up to one entry
 
     std::uint8_t quantise_down(float v) const;
     std::uint8_t quantise_up(float v) const;
@@ -76,37 +76,39 @@ float seed_probability(float gradient, float curvature, float c0, float c1);
 // --- Strokes ---------------------------------------------------------------
 
 struct StrokeSettings {
-    float iso = 0.5f;               // a stroke ends where it would enter the surface
-    float max_length = 12.0f;       // voxels
-    float max_angle_deg = 40.0f;    // from the initial direction
-    float tolerance = 0.01f;        // RK4(3) local error per step, voxels
-    float initial_step = 1.0f;      // voxels
+    float iso = 0.5f;             // a stroke ends where it would enter the surface
+    float max_length = 12.0f;     // voxels
+    float max_angle_deg = 40.0f;  // from the initial direction
+    // RK4(3) local error per step, voxels, as the embedded third-order
+    // solution estimates it (the fourth-order one taken is more accurate).
+    float tolerance = 0.05f;
+    float initial_step = 2.0f;  // voxels
     float min_step = 0.05f;
-    float max_step = 4.0f;
+    float max_step = 4.0f;  // bounds a segment's chord error on the surface
     int max_points = 64;
-    bool cross_hatches = false;     // also a shorter stroke along the minimum direction
-    float cross_length = 0.5f;      // its length, as a fraction of max_length
-    bool adaptive = true;           // false: fixed-step classic RK4 at initial_step
-    ReferenceField reference;       // orients each stroke's start
+    bool cross_hatches = false;  // also a shorter stroke along the minimum direction
+    float cross_length = 0.5f;   // its length, as a fraction of max_length
+    bool adaptive = true;        // false: fixed-step classic RK4 at initial_step
+    ReferenceField reference;    // orients each stroke's start
 };
 
 struct StrokePoint {
-    cv::Vec3f position;  // voxel coordinates
-    cv::Vec3f gradient;  // ∇F there (the normal is −∇F/|∇F|)
+    cv::Vec3f position;     // voxel coordinates
+    cv::Vec3f gradient;     // ∇F there (the normal is −∇F/|∇F|)
     float texcoord = 0.0f;  // arc length / total length
 };
 
 struct Stroke {
     std::uint32_t first = 0;  // into Strokes::points
     std::uint32_t count = 0;
-    cv::Vec3f cone_axis;      // mean outward normal
-    float cone_cos = 1.0f;    // cosine of the cone's half-angle (all normals within it)
-    bool cross = false;       // a cross-hatch (minimum-curvature direction)
+    cv::Vec3f cone_axis;    // mean outward normal
+    float cone_cos = 1.0f;  // cosine of the cone's half-angle (all normals within it)
+    bool cross = false;     // a cross-hatch (minimum-curvature direction)
 };
 
 struct StrokeStats {
-    std::uint64_t steps = 0;     // accepted steps
-    std::uint64_t rejected = 0;  // steps the error control repeated smaller
+    std::uint64_t steps = 0;      // accepted steps
+    std::uint64_t rejected = 0;   // steps the error control repeated smaller
     std::uint64_t too_short = 0;  // seeds that gave no stroke
 };
 
