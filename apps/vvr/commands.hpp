@@ -8,12 +8,21 @@
 #include <string>
 #include <vector>
 
+#include <opencv2/core/mat.hpp>
+
 #include "vvr/config/result.hpp"
 #include "vvr/config/settings.hpp"
+#include "vvr/render/egl_context.hpp"
 
 namespace vvr::app {
 
 int exit_code(const Error& error);
+
+// Shared by the commands that render: --size WxH, the EGL context for
+// --egl, and writing the image (1 and a logged error when that fails).
+Result<cv::Size> parse_image_size(const std::string& text);
+Result<render::EglContext> make_context(const std::string& platform);
+int write_image(const std::string& path, const cv::Mat& image);
 
 // Reads --config FILE, or the built-in defaults (the same as config/vvr.json).
 Result<config::VvrConfig> load_config(const std::string& path);
@@ -81,5 +90,33 @@ struct DevicesArgs {
     bool json = false;
 };
 int run_devices(const DevicesArgs& args);
+
+struct IllustrateArgs {
+    std::string volume;  // synthetic:NAME or a raw file
+    std::string out;
+    std::optional<std::string> dims;  // XxYxZ, for a raw file
+    std::string type = "u8";
+    int synthetic_size = 96;
+    float iso = 0.5f;
+    std::string mode = "toon+silhouette";
+    std::string size = "600x600";
+    std::optional<float> azimuth;
+    std::optional<float> elevation;
+    std::optional<float> distance;
+    float smooth = 1.0f;  // presmoothing σ, voxels
+    float density = 1.0f;
+    float stroke_length = 12.0f;
+    float stroke_angle = 40.0f;
+    std::string reference = "cylindrical:z";
+    bool cross_hatch = false;
+    float cross_angle = 65.0f;
+    std::uint32_t seed = 1;
+    float stroke_width = 1.0f;
+    float toon_offset = 0.0f;
+    float silhouette = 0.12f;
+    bool json = false;
+    std::string egl = "auto";
+};
+int run_illustrate(const IllustrateArgs& args);
 
 }  // namespace vvr::app

@@ -145,6 +145,84 @@ int main(int argc, char** argv) {
                             "Devices to describe (default: every /dev/videoN that captures)");
     devices_cmd->add_flag("--json", devices.json, "Print the list as JSON on stdout");
 
+    IllustrateArgs illustrate;
+    auto* illustrate_cmd = app.add_subcommand(
+        "illustrate",
+        "Illustrate a volume's iso-surface: toon shading, silhouettes, curvature hatching");
+    illustrate_cmd
+        ->add_option("--volume", illustrate.volume,
+                     "synthetic:sphere|cylinder|torus|molecule, or a raw file (with --dims)")
+        ->required();
+    illustrate_cmd->add_option("--out", illustrate.out, "Output image (.png, .jpg)")->required();
+    illustrate_cmd->add_option("--dims", illustrate.dims, "A raw file's size XxYxZ, x fastest");
+    illustrate_cmd->add_option("--type", illustrate.type, "A raw file's voxels")
+        ->check(CLI::IsMember({"u8", "u16"}))
+        ->capture_default_str();
+    illustrate_cmd
+        ->add_option("--synthetic-size", illustrate.synthetic_size,
+                     "Voxels per side of a synthetic volume")
+        ->check(CLI::Range(8, 1024))
+        ->capture_default_str();
+    illustrate_cmd->add_option("--iso", illustrate.iso, "The iso-value (values scaled to 0..1)")
+        ->check(CLI::Range(0.0f, 1.0f))
+        ->capture_default_str();
+    illustrate_cmd->add_option("--mode", illustrate.mode, "What is drawn")
+        ->check(CLI::IsMember(
+            {"toon", "silhouette", "toon+silhouette", "hatching", "hatching+surface"}))
+        ->capture_default_str();
+    illustrate_cmd->add_option("--size", illustrate.size, "Image size WxH")->capture_default_str();
+    illustrate_cmd->add_option("--azimuth", illustrate.azimuth, "Camera azimuth, degrees")
+        ->check(CLI::Range(-360.0f, 360.0f));
+    illustrate_cmd->add_option("--elevation", illustrate.elevation, "Camera elevation, degrees")
+        ->check(CLI::Range(-90.0f, 90.0f));
+    illustrate_cmd->add_option("--distance", illustrate.distance, "Camera distance (0: fit)")
+        ->check(CLI::Range(0.0f, 10000.0f));
+    illustrate_cmd
+        ->add_option("--smooth", illustrate.smooth, "Presmoothing σ before curvature, voxels")
+        ->check(CLI::Range(0.0f, 8.0f))
+        ->capture_default_str();
+    illustrate_cmd->add_option("--density", illustrate.density, "Seed probability factor")
+        ->check(CLI::Range(0.0f, 100.0f))
+        ->capture_default_str();
+    illustrate_cmd
+        ->add_option("--stroke-length", illustrate.stroke_length, "Longest stroke, voxels")
+        ->check(CLI::Range(0.5f, 1000.0f))
+        ->capture_default_str();
+    illustrate_cmd
+        ->add_option("--stroke-angle", illustrate.stroke_angle,
+                     "A stroke ends where its direction turns this far from the start, degrees")
+        ->check(CLI::Range(1.0f, 180.0f))
+        ->capture_default_str();
+    illustrate_cmd
+        ->add_option("--reference", illustrate.reference,
+                     "Reference field orienting strokes: cylindrical[:x|y|z] or linear:x|y|z")
+        ->capture_default_str();
+    illustrate_cmd->add_flag(
+        "--cross-hatch", illustrate.cross_hatch,
+        "Cross-hatches along the minimum curvature where the surface is in shadow");
+    illustrate_cmd
+        ->add_option("--cross-angle", illustrate.cross_angle,
+                     "Cross-hatch where the angle between normal and light exceeds this, degrees")
+        ->check(CLI::Range(0.0f, 180.0f))
+        ->capture_default_str();
+    illustrate_cmd->add_option("--seed", illustrate.seed, "Random seed of the seed placement")
+        ->capture_default_str();
+    illustrate_cmd->add_option("--stroke-width", illustrate.stroke_width, "Stroke width, pixels")
+        ->check(CLI::Range(1.0f, 16.0f))
+        ->capture_default_str();
+    illustrate_cmd
+        ->add_option("--toon-offset", illustrate.toon_offset, "Offset of the toon threshold 0.5")
+        ->check(CLI::Range(-1.5f, 0.5f))
+        ->capture_default_str();
+    illustrate_cmd
+        ->add_option("--silhouette", illustrate.silhouette, "(N·V)² below this is outline")
+        ->check(CLI::Range(0.0f, 1.0f))
+        ->capture_default_str();
+    illustrate_cmd->add_flag("--json", illustrate.json, "Print counts and timings as JSON");
+    illustrate_cmd->add_option("--egl", illustrate.egl, "EGL platform")
+        ->check(CLI::IsMember({"auto", "device", "surfaceless"}))
+        ->capture_default_str();
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -165,5 +243,6 @@ int main(int argc, char** argv) {
         return run_render(render);
     }
     if (devices_cmd->parsed()) return run_devices(devices);
+    if (illustrate_cmd->parsed()) return run_illustrate(illustrate);
     return 2;
 }

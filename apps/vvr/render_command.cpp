@@ -25,15 +25,10 @@ Result<config::VvrConfig> effective_config(const RenderArgs& a) {
     if (!config) return config;
     config::RenderSettings& r = config->render;
     if (a.size) {
-        int w = 0;
-        int h = 0;
-        char tail = 0;
-        if (std::sscanf(a.size->c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w < 16 || h < 16 ||
-            w > 8192 || h > 8192) {
-            return usage_error("--size " + *a.size + ": expected WxH with 16 <= W, H <= 8192");
-        }
-        r.width = w;
-        r.height = h;
+        auto size = parse_image_size(*a.size);
+        if (!size) return size.error();
+        r.width = size->width;
+        r.height = size->height;
     }
     // main.cpp has checked the names; unknown ones keep the setting.
     if (a.layout) r.layout = config::value_of(config::kLayoutNames, *a.layout, r.layout);
@@ -77,6 +72,19 @@ Result<config::VvrConfig> effective_config(const RenderArgs& a) {
     return config;
 }
 
+}  // namespace
+
+Result<cv::Size> parse_image_size(const std::string& text) {
+    int w = 0;
+    int h = 0;
+    char tail = 0;
+    if (std::sscanf(text.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w < 16 || h < 16 || w > 8192 ||
+        h > 8192) {
+        return usage_error("--size " + text + ": expected WxH with 16 <= W, H <= 8192");
+    }
+    return cv::Size(w, h);
+}
+
 Result<render::EglContext> make_context(const std::string& platform) {
     auto p = render::parse_egl_platform(platform);
     if (!p) return p.error();
@@ -85,7 +93,18 @@ Result<render::EglContext> make_context(const std::string& platform) {
     return render::EglContext::create(options);
 }
 
-}  // namespace
+int write_image(const std::string& path, const cv::Mat& image) {
+    try {
+        if (!cv::imwrite(path, image)) {
+            spdlog::error("{}: cannot write image", path);
+            return 1;
+        }
+    } catch (const cv::Exception& e) {
+        spdlog::error("{}: {}", path, e.what());
+        return 1;
+    }
+    return 0;
+}
 
 int run_render(const RenderArgs& args) {
     auto config = effective_config(args);
@@ -212,15 +231,7 @@ int run_render(const RenderArgs& args) {
             return 1;
         }
     }
-    try {
-        if (!cv::imwrite(args.out, *image)) {
-            spdlog::error("{}: cannot write image", args.out);
-            return 1;
-        }
-    } catch (const cv::Exception& e) {
-        spdlog::error("{}: {}", args.out, e.what());
-        return 1;
-    }
+    if (int rc = write_image(args.out, *image); rc != 0) return rc;
     const auto& stats = renderer->last();
     spdlog::info("{}: frames [{}, {}) as a {}x{} {}, {:.1f} ms{}", args.out, window.first,
                  window.end, rs.width, rs.height,

@@ -185,10 +185,25 @@ cv::Vec3f CurvatureField::gradient_at(const cv::Vec3f& p) const {
 
 cv::Vec3f CurvatureField::direction_at(const cv::Vec3f& p, const cv::Vec3f& along,
                                        bool minimum) const {
+    // The corners agree with the heaviest one, which agrees with `along`: a
+    // reference across the field would otherwise flip neighbours apart.
+    const auto direction = [&](std::size_t i) {
+        return minimum ? min_direction(i) : max_direction[i];
+    };
+    cv::Vec3f pivot(0, 0, 0);
+    float heaviest = 0.0f;
+    for_corners(dims, p, [&](std::size_t i, float w) {
+        const cv::Vec3f v = direction(i);
+        if (w > heaviest && v != cv::Vec3f(0, 0, 0)) {
+            heaviest = w;
+            pivot = v;
+        }
+    });
+    if (pivot.dot(along) < 0.0f) pivot = -pivot;
     cv::Vec3f sum(0, 0, 0);
     for_corners(dims, p, [&](std::size_t i, float w) {
-        cv::Vec3f v = minimum ? min_direction(i) : max_direction[i];
-        if (v.dot(along) < 0.0f) v = -v;
+        cv::Vec3f v = direction(i);
+        if (v.dot(pivot) < 0.0f) v = -v;
         sum += w * v;
     });
     const double length = cv::norm(sum);

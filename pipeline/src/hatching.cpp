@@ -170,18 +170,19 @@ std::vector<cv::Vec3f> place_seeds(const CurvatureField& field, const Pyramid& p
                 if (p <= 0.0f || uniform_of(s.random_seed, cell) >= p) continue;
                 // From the cell's centre along the gradient to just below the iso-value.
                 cv::Vec3f q(cx + 0.5f, cy + 0.5f, cz + 0.5f);
-                const float target = s.iso - 1.5f * s.offset;
                 bool placed = false;
                 for (int it = 0; it < 16 && !placed; ++it) {
                     const float v = f.sample(q);
-                    if (v < s.iso && v >= s.iso - 2.0f * s.offset) {
-                        placed = true;
-                        break;
-                    }
                     const cv::Vec3f g = field.gradient_at(q);
                     const float g2 = g.dot(g);
                     if (g2 <= 0.0f) break;
-                    cv::Vec3f step = (target - v) / g2 * g;
+                    const float offset = s.offset * std::sqrt(g2);
+                    if (v < s.iso && v >= s.iso - 2.0f * offset) {
+                        placed = true;
+                        break;
+                    }
+                    // Newton's step to iso − 1.5·offset along the gradient, at most a voxel.
+                    cv::Vec3f step = (s.iso - 1.5f * offset - v) / g2 * g;
                     const float length = static_cast<float>(cv::norm(step));
                     if (length > 1.0f) step /= length;
                     q += step;

@@ -28,6 +28,21 @@ const std::vector<ProgramSpec>& registered_programs() {
         {"glyph_box", "glyph.vert.glsl", "glyph.frag.glsl", "", {{"LAYOUT_BOX", ""}}},
         {"trace", "trace.vert.glsl", "trace.frag.glsl", "", {}},
         {"trace_box", "trace.vert.glsl", "trace.frag.glsl", "", {{"LAYOUT_BOX", ""}}},
+        // Illustration of plain volumes (illustration_renderer.cpp): hatching strokes; the
+        // iso-surface plain, toon shaded, with silhouettes, or both.
+        {"stroke", "stroke.vert.glsl", "stroke.frag.glsl", "", {}},
+        {"iso_plain", "fullscreen.vert.glsl", "iso_surface.frag.glsl", "", {}},
+        {"iso_toon", "fullscreen.vert.glsl", "iso_surface.frag.glsl", "", {{"TOON", ""}}},
+        {"iso_silhouette",
+         "fullscreen.vert.glsl",
+         "iso_surface.frag.glsl",
+         "",
+         {{"SILHOUETTE", ""}}},
+        {"iso_toon_silhouette",
+         "fullscreen.vert.glsl",
+         "iso_surface.frag.glsl",
+         "",
+         {{"TOON", ""}, {"SILHOUETTE", ""}}},
     };
     return programs;
 }

@@ -96,9 +96,17 @@ TEST(Seeds, LieJustInFrontOfTheSurfaceAndNowhereElse) {
     EXPECT_EQ(stats.seeds, seeds.size());
     EXPECT_LE(seeds.size(), stats.cells_tried);
     for (const cv::Vec3f& p : seeds) {
+        // In front of the surface by (0, 2·offset] voxels as the gradient measures it ...
         const float v = s.field.smoothed.sample(p);
+        const float g = static_cast<float>(cv::norm(s.field.gradient_at(p)));
         ASSERT_LT(v, settings.iso);
-        ASSERT_GE(v, settings.iso - 2.0f * settings.offset);
+        ASSERT_LE((settings.iso - v) / g, 2.0f * settings.offset * 1.001f);
+        // ... and so by distance from the sphere: radius 0.3 n in the field,
+        // σ²/r less after presmoothing with σ = 1 (the Laplacian of r is 2/r).
+        const float surface = 0.3f * 48 - 1.0f / (0.3f * 48);
+        const float r = static_cast<float>(cv::norm(p - cv::Vec3f(23.5f, 23.5f, 23.5f)));
+        ASSERT_GT(r, surface - 0.02f);
+        ASSERT_LT(r, surface + 2.0f * settings.offset + 0.05f);
     }
     // Regions without the iso-value are not entered: far fewer visited than there are entries.
     std::uint64_t entries = 0;
@@ -296,6 +304,10 @@ TEST(Strokes, FromSeedsWithConesOfNormalsAndCrossHatches) {
     const Strokes strokes = trace_strokes(s.field, seeds, settings, &stats);
     ASSERT_GT(strokes.strokes.size(), seeds.size());  // most seeds give two
     std::size_t crosses = 0;
+    const float c = 23.5f, major = 0.28f * 48, minor = 0.12f * 48;
+    const auto from_surface = [&](const cv::Vec3f& p) {
+        return std::hypot(std::hypot(p[0] - c, p[1] - c) - major, p[2] - c) - minor;
+    };
     for (const Stroke& st : strokes.strokes) {
         ASSERT_GE(st.count, 2u);
         ASSERT_LE(st.first + st.count, strokes.points.size());
@@ -306,6 +318,9 @@ TEST(Strokes, FromSeedsWithConesOfNormalsAndCrossHatches) {
             ASSERT_GE(n.dot(st.cone_axis), st.cone_cos - 1e-5f) << "every normal in the cone";
             ASSERT_LT(s.field.smoothed.sample(p.position), seeding.iso)
                 << "in front of the surface";
+            // On it, also where the reference field is across the strokes (the
+            // equator, where it is perpendicular to the tube's circles).
+            ASSERT_LT(std::abs(from_surface(p.position)), 1.5f) << p.position;
         }
     }
     EXPECT_GT(crosses, 0u);

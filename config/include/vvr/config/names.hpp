@@ -32,6 +32,13 @@ inline constexpr std::pair<std::string_view, RenderMode> kRenderModeNames[] = {
     {"volume+span+geometry", RenderMode::volume_span_geometry},
     {"all", RenderMode::all}};
 
+inline constexpr std::pair<std::string_view, IllustrationMode> kIllustrationModeNames[] = {
+    {"toon", IllustrationMode::toon},
+    {"silhouette", IllustrationMode::silhouette},
+    {"toon+silhouette", IllustrationMode::toon_silhouette},
+    {"hatching", IllustrationMode::hatching},
+    {"hatching+surface", IllustrationMode::hatching_surface}};
+
 template <typename E, std::size_t N>
 constexpr std::string_view name_of(const std::pair<std::string_view, E> (&names)[N], E value) {
     for (const auto& n : names) {

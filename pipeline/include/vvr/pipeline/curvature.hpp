@@ -50,8 +50,8 @@ struct CurvatureField {
     // Trilinear gradient at a point (voxel coordinates).
     cv::Vec3f gradient_at(const cv::Vec3f& p) const;
     // The max- (or min-) curvature direction at a point: the eight voxels'
-    // directions, each turned to agree with `along`, trilinearly weighted;
-    // zero where they are undefined.
+    // directions, turned to agree with the heaviest one, itself turned to
+    // agree with `along`, trilinearly weighted; zero where they are undefined.
     cv::Vec3f direction_at(const cv::Vec3f& p, const cv::Vec3f& along, bool minimum = false) const;
 };
 

@@ -53,7 +53,9 @@ struct SeedingSettings {
     float c0 = 0.05f;             // p = 0 where ĝ < C₀
     float c1 = 0.02f;             // p = 0 where κ̂ < C₁
     float density = 1.0f;         // p is multiplied by this (at most 1)
-    float offset = 0.02f;         // a seed ends this far below the iso-value (value units)
+    // A seed ends this far in front of the surface, voxels, as the gradient
+    // there measures it: its value is iso − offset·|∇F| (within a factor 2).
+    float offset = 0.5f;
     std::uint32_t random_seed = 1;
 };
 
@@ -65,8 +67,8 @@ struct SeedingStats {
 };
 
 // Seed positions (voxel coordinates), each just in front of the surface
-// (value in [iso − 2·offset, iso)); at most one per cell; the same for the
-// same settings. Depth-first from the coarsest level.
+// (value in [iso − 2·offset·|∇F|, iso)); at most one per cell; the same for
+// the same settings. Depth-first from the coarsest level.
 std::vector<cv::Vec3f> place_seeds(const CurvatureField& field, const Pyramid& pyramid,
                                    const SeedingSettings& settings, SeedingStats* stats = nullptr);
 

@@ -1,0 +1,70 @@
+#pragma once
+
+// Draws a plain volume's iso-surface as an illustration (SPEC §4): hatching
+// strokes as lit line strips with depth first, then a ray per pixel that
+// finds the surface and shades it with two tones and silhouettes (or as plain
+// paper under the strokes), or shows the strokes alone. The volume sits in a
+// box, one voxel u_voxel long, seen by the orbit camera of the box layout.
+//
+// Thread: the render thread (the EglContext's).
+
+#include <cstdint>
+#include <map>
+#include <string>
+
+#include <opencv2/core/mat.hpp>
+
+#include "vvr/config/result.hpp"
+#include "vvr/config/settings.hpp"
+#include "vvr/pipeline/hatching.hpp"
+#include "vvr/pipeline/volume.hpp"
+#include "vvr/render/geometry.hpp"
+#include "vvr/render/gl.hpp"
+
+namespace vvr::render {
+
+class IllustrationRenderer {
+  public:
+    static Result<IllustrationRenderer> create();
+
+    // The field (uploaded as a float 3D texture) and its strokes.
+    Status set_volume(const pipeline::Volume& volume);
+    Status set_strokes(const pipeline::Strokes& strokes);
+
+    // BGR CV_8UC3, top row first, width × height.
+    Result<cv::Mat> render(const config::IllustrationSettings& settings,
+                           const config::CameraSettings& camera, int width, int height);
+
+    struct Stats {
+        int strokes = 0;  // drawn (before culling)
+        int points = 0;
+        double render_ms = 0.0;
+    };
+    const Stats& last() const { return stats_; }
+    const Camera& camera() const { return camera_; }
+    // Where a voxel is drawn (P-space): the box from voxel 0 to voxel n − 1.
+    glm::vec3 voxel_to_p(const glm::vec3& voxel) const { return voxel * voxel_; }
+    // Towards the light for a camera: from the upper left, over the viewer's shoulder.
+    static glm::vec3 light_direction(const Camera& camera);
+
+  private:
+    IllustrationRenderer() = default;
+    Status ensure_targets(int width, int height);
+
+    std::map<std::string, Program, std::less<>> programs_;
+    VertexArray vao_;
+    Texture volume_;
+    glm::ivec3 dims_{0};
+    float voxel_ = 1.0f;
+    Buffer vertices_;
+    Buffer strokes_;
+    std::vector<GLint> firsts_;
+    std::vector<GLsizei> counts_;
+    Texture stroke_colour_, stroke_depth_, out_colour_;
+    Framebuffer stroke_fb_, out_fb_;
+    int width_ = 0, height_ = 0;
+    Camera camera_;
+    Stats stats_;
+};
+
+}  // namespace vvr::render

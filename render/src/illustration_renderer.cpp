@@ -1,0 +1,214 @@
+#include "vvr/render/illustration_renderer.hpp"
+
+#include <algorithm>
+#include <chrono>
+
+#include <glm/gtc/matrix_transform.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "vvr/render/program.hpp"
+
+namespace vvr::render {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// render/shaders/stroke.vert.glsl's StrokeVertex and StrokeInfo.
+struct GpuStrokeVertex {
+    glm::vec4 position;  // voxel, texture coordinate
+    glm::vec4 gradient;  // ∇F, stroke index
+};
+struct GpuStrokeInfo {
+    glm::vec4 cone;
+    glm::ivec4 range;
+};
+
+glm::vec3 rgb(const std::array<float, 3>& c) { return {c[0], c[1], c[2]}; }
+
+}  // namespace
+
+Result<IllustrationRenderer> IllustrationRenderer::create() {
+    IllustrationRenderer r;
+    r.vao_ = VertexArray::create();
+    for (const char* name :
+         {"stroke", "iso_plain", "iso_toon", "iso_silhouette", "iso_toon_silhouette"}) {
+        auto p = build_registered_program(name);
+        if (!p) return p.error();
+        r.programs_.emplace(name, std::move(p).value());
+    }
+    return r;
+}
+
+Status IllustrationRenderer::set_volume(const pipeline::Volume& volume) {
+    const glm::ivec3 dims(volume.dims[0], volume.dims[1], volume.dims[2]);
+    auto t = Texture::create(TextureTarget::tex_3d, GL_R32F, dims);
+    if (!t) return t.error();
+    volume_ = std::move(t).value();
+    volume_.upload({0, 0, 0}, dims, GL_RED, GL_FLOAT, volume.values.data());
+    dims_ = dims;
+    // The longest side two units long.
+    voxel_ = 2.0f / static_cast<float>(std::max({dims.x, dims.y, dims.z}) - 1);
+    return check_gl_errors("illustration volume upload");
+}
+
+Status IllustrationRenderer::set_strokes(const pipeline::Strokes& strokes) {
+    firsts_.clear();
+    counts_.clear();
+    if (strokes.strokes.empty()) return {};
+    std::vector<GpuStrokeVertex> vertices(strokes.points.size());
+    std::vector<GpuStrokeInfo> infos(strokes.strokes.size());
+    for (std::size_t s = 0; s < strokes.strokes.size(); ++s) {
+        const pipeline::Stroke& st = strokes.strokes[s];
+        infos[s] = {{st.cone_axis[0], st.cone_axis[1], st.cone_axis[2], st.cone_cos},
+                    {static_cast<int>(st.first), static_cast<int>(st.count), st.cross ? 1 : 0, 0}};
+        for (std::uint32_t i = st.first; i < st.first + st.count; ++i) {
+            const pipeline::StrokePoint& p = strokes.points[i];
+            vertices[i] = {{p.position[0], p.position[1], p.position[2], p.texcoord},
+                           {p.gradient[0], p.gradient[1], p.gradient[2], static_cast<float>(s)}};
+        }
+        firsts_.push_back(static_cast<GLint>(st.first));
+        counts_.push_back(static_cast<GLsizei>(st.count));
+    }
+    auto v = Buffer::create(vertices.size() * sizeof(GpuStrokeVertex), vertices.data(), 0);
+    if (!v) return v.error();
+    auto i = Buffer::create(infos.size() * sizeof(GpuStrokeInfo), infos.data(), 0);
+    if (!i) return i.error();
+    vertices_ = std::move(v).value();
+    strokes_ = std::move(i).value();
+    return check_gl_errors("stroke upload");
+}
+
+Status IllustrationRenderer::ensure_targets(int width, int height) {
+    if (width == width_ && height == height_) return {};
+    const auto make = [&](GLenum format) {
+        return Texture::create(TextureTarget::tex_2d, format, {width, height, 1});
+    };
+    auto sc = make(GL_RGBA8);
+    auto sd = make(GL_DEPTH_COMPONENT24);
+    auto oc = make(GL_RGBA8);
+    for (const auto* t : {&sc, &sd, &oc}) {
+        if (!*t) return t->error();
+    }
+    stroke_colour_ = std::move(sc).value();
+    stroke_depth_ = std::move(sd).value();
+    out_colour_ = std::move(oc).value();
+    stroke_colour_.set_filter(GL_NEAREST, GL_NEAREST);
+    stroke_depth_.set_filter(GL_NEAREST, GL_NEAREST);
+    stroke_fb_ = Framebuffer::create();
+    stroke_fb_.attach_colour(0, stroke_colour_);
+    stroke_fb_.attach_depth(stroke_depth_);
+    out_fb_ = Framebuffer::create();
+    out_fb_.attach_colour(0, out_colour_);
+    for (const auto* fb : {&stroke_fb_, &out_fb_}) {
+        if (Status s = fb->check_complete(); !s) return s;
+    }
+    width_ = width;
+    height_ = height;
+    return {};
+}
+
+glm::vec3 IllustrationRenderer::light_direction(const Camera& camera) {
+    // View space: x right, y up, z towards the viewer.
+    const glm::mat3 to_world = glm::transpose(glm::mat3(camera.view));
+    return glm::normalize(to_world * glm::vec3(-0.45f, 0.55f, 0.70f));
+}
+
+Result<cv::Mat> IllustrationRenderer::render(const config::IllustrationSettings& s,
+                                             const config::CameraSettings& camera, int width,
+                                             int height) {
+    if (volume_.empty()) return usage_error("illustration: no volume to render");
+    const auto t0 = Clock::now();
+    if (Status st = ensure_targets(width, height); !st) return st.error();
+    VolumeGeometry box;
+    box.layout = config::Layout::box;
+    const glm::vec3 extent = glm::vec3(dims_ - 1) * voxel_;
+    box.width = extent.x;
+    box.y_s = extent.y;
+    box.depth = extent.z;
+    camera_ = orbit_camera(camera, box, static_cast<float>(width) / static_cast<float>(height));
+    const glm::mat4 view_proj = camera_.projection * camera_.view;
+    const glm::vec3 light = light_direction(camera_);
+    const bool strokes = s.mode == config::IllustrationMode::hatching ||
+                         s.mode == config::IllustrationMode::hatching_surface;
+
+    // Pass 1: the strokes, with depth, over the paper.
+    stroke_fb_.bind();
+    glViewport(0, 0, width, height);
+    const glm::vec3 paper = rgb(s.paper);
+    glClearColor(paper.r, paper.g, paper.b, 1.0f);
+    glClearDepth(1.0);
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    stats_ = {};
+    if (strokes && !counts_.empty()) {
+        const Program& p = programs_.at("stroke");
+        p.use();
+        p.set("u_view_proj", view_proj);
+        p.set("u_voxel", voxel_);
+        p.set("u_eye", camera_.eye);
+        p.set("u_cull", s.mode == config::IllustrationMode::hatching ? 1 : 0);
+        p.set("u_light", light);
+        p.set("u_ink_front", rgb(s.ink_front));
+        p.set("u_ink_back", rgb(s.ink_back));
+        p.set("u_paper", paper);
+        p.set("u_cross_cos", std::cos(glm::radians(s.cross_hatch_deg)));
+        vertices_.bind_base(GL_SHADER_STORAGE_BUFFER, 0);
+        strokes_.bind_base(GL_SHADER_STORAGE_BUFFER, 1);
+        glEnable(GL_DEPTH_TEST);
+        glDepthFunc(GL_LESS);
+        glLineWidth(std::max(1.0f, s.stroke_width));
+        glBindVertexArray(vao_.id());
+        glMultiDrawArrays(GL_LINE_STRIP, firsts_.data(), counts_.data(),
+                          static_cast<GLsizei>(counts_.size()));
+        glDisable(GL_DEPTH_TEST);
+        glLineWidth(1.0f);
+        stats_.strokes = static_cast<int>(counts_.size());
+        stats_.points = static_cast<int>(firsts_.empty() ? 0 : firsts_.back() + counts_.back());
+    }
+
+    // Pass 2: the surface (not for strokes alone).
+    const Framebuffer* result = &stroke_fb_;
+    if (s.mode != config::IllustrationMode::hatching) {
+        const char* name = s.mode == config::IllustrationMode::toon         ? "iso_toon"
+                           : s.mode == config::IllustrationMode::silhouette ? "iso_silhouette"
+                           : s.mode == config::IllustrationMode::toon_silhouette
+                               ? "iso_toon_silhouette"
+                               : "iso_plain";
+        const Program& p = programs_.at(name);
+        out_fb_.bind();
+        glViewport(0, 0, width, height);
+        p.use();
+        p.set("u_inv_view_proj", glm::inverse(view_proj));
+        p.set("u_eye", camera_.eye);
+        p.set("u_viewport", glm::vec4(0.0f, 0.0f, width, height));
+        p.set("u_dims", glm::vec3(dims_));
+        p.set("u_voxel", voxel_);
+        p.set("u_iso", s.iso);
+        p.set("u_step", 0.5f * voxel_);
+        p.set("u_light", light);
+        p.set("u_tone_light", s.mode == config::IllustrationMode::hatching_surface ||
+                                      s.mode == config::IllustrationMode::silhouette
+                                  ? paper
+                                  : rgb(s.tone_light));
+        p.set("u_tone_dark", rgb(s.tone_dark));
+        p.set("u_toon_offset", s.toon_offset);
+        p.set("u_silhouette", s.silhouette);
+        p.set("u_volume", 0);
+        p.set("u_stroke_colour", 1);
+        p.set("u_stroke_depth", 2);
+        volume_.bind(0);
+        stroke_colour_.bind(1);
+        stroke_depth_.bind(2);
+        draw_fullscreen_triangle(vao_);
+        result = &out_fb_;
+    }
+    if (Status st = check_gl_errors("illustration render"); !st) return st.error();
+    glFinish();
+    auto rgba = read_rgba8_image(*result);
+    if (!rgba) return rgba.error();
+    cv::Mat bgr;
+    cv::cvtColor(*rgba, bgr, cv::COLOR_RGBA2BGR);
+    stats_.render_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    return bgr;
+}
+
+}  // namespace vvr::render

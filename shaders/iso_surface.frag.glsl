@@ -1,0 +1,88 @@
+// The iso-surface of a plain volume, ray cast in its box (SPEC §4 "Toon
+// shading", "Silhouettes"): the first sample at or above the iso-value,
+// refined by bisection; the normal is the negated gradient of the field
+// (central differences). TOON: L·N above 0.5 + offset takes the light tone,
+// else the dark one; without it the surface is plain paper. SILHOUETTE:
+// (N·V)² below the threshold is black. Strokes drawn before (colour and
+// depth) show where they are in front of the surface, or where no surface is.
+
+uniform mat4 u_inv_view_proj;
+uniform vec3 u_eye;
+uniform vec4 u_viewport;  // x, y, width, height of the pass, pixels
+
+uniform sampler3D u_volume;
+uniform vec3 u_dims;    // voxels per axis
+uniform float u_voxel;  // P-space length of a voxel
+uniform float u_iso;
+uniform float u_step;   // along the ray, P-space
+
+uniform vec3 u_light;  // towards the light, unit
+uniform vec3 u_tone_light;
+uniform vec3 u_tone_dark;
+uniform float u_toon_offset;
+uniform float u_silhouette;
+
+uniform sampler2D u_stroke_colour;  // background where no stroke
+uniform sampler2D u_stroke_depth;   // 1: no stroke
+
+out vec4 frag_colour;
+
+// P-space → texture coordinates: voxel centres at (i + 0.5) / n.
+vec3 to_texture(vec3 p) { return (p / u_voxel + 0.5) / u_dims; }
+float value_at(vec3 p) { return texture(u_volume, to_texture(p)).r; }
+
+void main() {
+    vec2 uv = (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw;
+    vec2 ndc = uv * 2.0 - 1.0;
+    vec4 far_point = u_inv_view_proj * vec4(ndc, 1.0, 1.0);
+    vec3 dir = normalize(far_point.xyz / far_point.w - u_eye);
+
+    vec3 stroke = texture(u_stroke_colour, uv).rgb;
+    float depth = texture(u_stroke_depth, uv).r;
+    vec4 at_stroke = u_inv_view_proj * vec4(ndc, depth * 2.0 - 1.0, 1.0);
+    float t_stroke = depth < 1.0 ? dot(at_stroke.xyz / at_stroke.w - u_eye, dir) : 1e30;
+
+    // The box from voxel 0 to voxel n − 1.
+    vec3 box = (u_dims - 1.0) * u_voxel;
+    vec3 inv = 1.0 / dir;
+    vec3 t0 = (vec3(0.0) - u_eye) * inv;
+    vec3 t1 = (box - u_eye) * inv;
+    vec3 near_t = min(t0, t1);
+    vec3 far_t = max(t0, t1);
+    float t_in = max(max(max(near_t.x, near_t.y), near_t.z), 0.0);
+    float t_out = min(min(min(far_t.x, far_t.y), far_t.z), t_stroke);
+
+    float hit = -1.0;
+    float t_prev = t_in;
+    for (float t = t_in; t <= t_out; t += u_step) {
+        if (value_at(u_eye + t * dir) >= u_iso) {
+            // Bisection between the last sample below and this one.
+            float lo = t_prev, hi = t;
+            for (int i = 0; i < 6; ++i) {
+                float mid = 0.5 * (lo + hi);
+                if (value_at(u_eye + mid * dir) >= u_iso) hi = mid; else lo = mid;
+            }
+            hit = hi;
+            break;
+        }
+        t_prev = t;
+    }
+    if (hit < 0.0) {
+        frag_colour = vec4(stroke, 1.0);
+        return;
+    }
+    vec3 p = u_eye + hit * dir;
+    vec3 e = vec3(u_voxel, 0.0, 0.0);
+    vec3 g = vec3(value_at(p + e.xyy) - value_at(p - e.xyy), value_at(p + e.yxy) - value_at(p - e.yxy),
+                  value_at(p + e.yyx) - value_at(p - e.yyx));
+    vec3 n = length(g) > 0.0 ? -normalize(g) : -dir;
+    vec3 colour = u_tone_light;
+#ifdef TOON
+    colour = dot(u_light, n) > 0.5 + u_toon_offset ? u_tone_light : u_tone_dark;
+#endif
+#ifdef SILHOUETTE
+    float nv = dot(n, -dir);
+    if (nv * nv < u_silhouette) colour = vec3(0.0);
+#endif
+    frag_colour = vec4(colour, 1.0);
+}
