@@ -1,7 +1,8 @@
 # render tests: every tests/render/*_test.cpp is one executable, labelled unit unless it needs
 # a GL context (listed below: label gpu; on a machine without a GPU they run on Mesa's llvmpipe).
 set(VVR_TEST_LIBS vvr::render spdlog::spdlog)
-set(gpu_tests egl_context_test gl_test program_test brick_ring_test volume_renderer_test)
+set(gpu_tests egl_context_test gl_test program_test brick_ring_test volume_renderer_test
+    illustration_renderer_test)
 file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${tests})
     get_filename_component(name ${src} NAME_WE)
