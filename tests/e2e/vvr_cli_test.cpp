@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -12,6 +14,7 @@
 
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "fake_camera.hpp"
 #include "vvr/pipeline/synthetic.hpp"
@@ -461,4 +464,86 @@ TEST_F(VvrCli, RenderWithoutEglExitsOneAndSaysWhy) {
     const CommandResult missing = run("render " + path("missing.avi") + " --out " + path("x.png"));
     EXPECT_EQ(missing.rc, 1);
     EXPECT_NE(missing.output.find(path("missing.avi") + ": no such file"), std::string::npos);
+}
+
+// vvr illustrate: every mode on a synthetic volume; a raw file; errors.
+TEST_F(VvrCli, IllustrateDrawsEveryModeOfSyntheticAndRawVolumes) {
+    for (const char* mode :
+         {"toon", "silhouette", "toon+silhouette", "hatching", "hatching+surface"}) {
+        const std::string out = path(std::string("torus_") + mode + ".png");
+        const CommandResult r =
+            run("illustrate --volume synthetic:torus --synthetic-size 48 "
+                "--size 200x150 --mode " +
+                std::string(mode) + " --out " + out);
+        ASSERT_EQ(r.rc, 0) << mode << "\n" << r.output;
+        const cv::Mat image = cv::imread(out);
+        ASSERT_EQ(image.size(), cv::Size(200, 150)) << mode;
+        cv::Mat grey;
+        cv::cvtColor(image, grey, cv::COLOR_BGR2GRAY);
+        EXPECT_GT(cv::countNonZero(grey < 250), 100) << mode << ": something drawn on the paper";
+    }
+    const CommandResult hatched =
+        run("illustrate --volume synthetic:molecule --synthetic-size 48 --iso 0.25 --mode hatching "
+            "--cross-hatch --json --size 64x64 --out " +
+            path("m.png"));
+    ASSERT_EQ(hatched.rc, 0) << hatched.output;
+    const auto summary = nlohmann::json::parse(hatched.output.substr(hatched.output.find("{\n")));
+    EXPECT_GT(summary["strokes"].get<int>(), 100);
+    EXPECT_GT(summary["points"].get<int>(), summary["strokes"].get<int>());
+    EXPECT_LE(summary["strokes"].get<int>(), 2 * summary["seeds"].get<int>());
+    EXPECT_TRUE(summary["timing"].contains("preprocess_ms"));
+
+    // A u8 raw file: a ball of 200 in 32³ zeros.
+    std::vector<unsigned char> voxels(32 * 32 * 32, 0);
+    for (int z = 0; z < 32; ++z)
+        for (int y = 0; y < 32; ++y)
+            for (int x = 0; x < 32; ++x) {
+                const double d = std::hypot(std::hypot(x - 15.5, y - 15.5), z - 15.5);
+                voxels[static_cast<std::size_t>((z * 32 + y) * 32 + x)] =
+                    static_cast<unsigned char>(std::clamp(200.0 - 40.0 * (d - 10.0), 0.0, 200.0));
+            }
+    std::ofstream(path("ball.raw"), std::ios::binary)
+        .write(reinterpret_cast<const char*>(voxels.data()),
+               static_cast<std::streamsize>(voxels.size()));
+    const CommandResult raw =
+        run("illustrate --volume " + path("ball.raw") +
+            " --dims 32x32x32 --iso 0.4 --mode toon --size 64x64 --out " + path("ball.png"));
+    ASSERT_EQ(raw.rc, 0) << raw.output;
+    EXPECT_EQ(cv::imread(path("ball.png")).size(), cv::Size(64, 64));
+
+    const CommandResult wrong = run("illustrate --volume " + path("ball.raw") +
+                                    " --dims 32x32x8 --type u16 --out " + path("x.png"));
+    EXPECT_EQ(wrong.rc, 1);
+    EXPECT_NE(wrong.output.find(path("ball.raw") + ": 32768 bytes, but 32x32x8 u16 voxels need "
+                                                   "16384"),
+              std::string::npos)
+        << wrong.output;
+    const CommandResult short_file =
+        run("illustrate --volume " + path("ball.raw") + " --dims 32x32x33 --out " + path("x.png"));
+    EXPECT_EQ(short_file.rc, 1);
+    EXPECT_NE(short_file.output.find("32x32x33 u8 voxels need 33792"), std::string::npos)
+        << short_file.output;
+    const CommandResult no_dims =
+        run("illustrate --volume " + path("ball.raw") + " --out " + path("x.png"));
+    EXPECT_EQ(no_dims.rc, 2);
+    EXPECT_NE(no_dims.output.find("needs its size (--dims XxYxZ)"), std::string::npos);
+    const CommandResult bad_dims =
+        run("illustrate --volume " + path("ball.raw") + " --dims 32x32 --out " + path("x.png"));
+    EXPECT_EQ(bad_dims.rc, 2);
+    EXPECT_NE(bad_dims.output.find("volume size '32x32'"), std::string::npos);
+    const CommandResult unknown = run("illustrate --volume synthetic:cube --out " + path("x.png"));
+    EXPECT_EQ(unknown.rc, 2);
+    EXPECT_NE(unknown.output.find("synthetic volume 'cube': expected one of sphere, cylinder, "
+                                  "torus, molecule"),
+              std::string::npos)
+        << unknown.output;
+    const CommandResult reference =
+        run("illustrate --volume synthetic:torus --mode hatching "
+            "--reference spiral --out " +
+            path("x.png"));
+    EXPECT_EQ(reference.rc, 2);
+    EXPECT_NE(reference.output.find("reference field 'spiral'"), std::string::npos);
+    EXPECT_EQ(run("illustrate --volume synthetic:torus --mode sketch --out " + path("x.png")).rc,
+              2);
+    EXPECT_FALSE(fs::exists(path("x.png")));
 }
