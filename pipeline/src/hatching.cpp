@@ -232,7 +232,8 @@ std::vector<StrokePoint> trace_stroke(const CurvatureField& field, const cv::Vec
         if (v == cv::Vec3f(0, 0, 0)) undefined = true;
         return v;
     };
-    while (length < limit && static_cast<int>(points.size()) < s.max_points) {
+    // Arc length adds up in floats: the last step's remainder is not a step.
+    while (limit - length > 0.5f * s.min_step && static_cast<int>(points.size()) < s.max_points) {
         h = std::min(h, limit - length);
         undefined = false;
         const cv::Vec3f k1 = D(y);

@@ -314,6 +314,11 @@ TEST(Strokes, FromSeedsWithConesOfNormalsAndCrossHatches) {
         crosses += st.cross;
         for (std::uint32_t i = st.first; i < st.first + st.count; ++i) {
             const StrokePoint& p = strokes.points[i];
+            if (i > st.first) {
+                ASSERT_GE(cv::norm(p.position - strokes.points[i - 1].position),
+                          0.5 * settings.min_step)
+                    << "no empty segments";
+            }
             const cv::Vec3f n = -p.gradient / static_cast<float>(cv::norm(p.gradient));
             ASSERT_GE(n.dot(st.cone_axis), st.cone_cos - 1e-5f) << "every normal in the cone";
             ASSERT_LT(s.field.smoothed.sample(p.position), seeding.iso)
