@@ -39,9 +39,10 @@ tsan: deps
 
 bench: deps
 	cmake --preset release -DVVR_BUILD_BENCH=ON
-	cmake --build --preset release -j $(JOBS) --target vvr_bench vvrd_bench capture_bench vvr vvrd
+	cmake --build --preset release -j $(JOBS) --target vvr_bench vvrd_bench capture_bench illustration_bench vvr vvrd
 	./build/release/bench/vvr_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 	./build/release/bench/capture_bench
+	./build/release/bench/illustration_bench
 	./build/release/bench/vvrd_bench ./build/release/apps/vvrd/vvrd
 
 format:

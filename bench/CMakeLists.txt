@@ -10,6 +10,11 @@ target_include_directories(vvrd_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/e2e)
 target_link_libraries(vvrd_bench PRIVATE nlohmann_json::nlohmann_json Threads::Threads vvr_warnings)
 add_dependencies(vvrd_bench vvrd)
 
+# illustration_bench: SPEC §4 on a 256³ volume (preprocessing, strokes, rendering on EGL).
+add_executable(illustration_bench illustration/illustration_bench.cpp)
+target_link_libraries(illustration_bench PRIVATE vvr::pipeline vvr::render benchmark::benchmark
+                                                 vvr_warnings)
+
 # capture_bench: camera capture latency and CPU per frame against the fake V4L2 driver (tests/).
 if(TARGET v4l2fake)
     add_executable(capture_bench capture/capture_bench.cpp)

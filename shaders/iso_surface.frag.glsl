@@ -22,6 +22,14 @@ uniform vec3 u_tone_dark;
 uniform float u_toon_offset;
 uniform float u_silhouette;
 
+// Empty-space skipping with the pyramid (SPEC §4): per region of
+// u_skip_cells³ cells its quantised min and max; a region whose max is below
+// the iso-value holds no surface, and the ray jumps to where it leaves it.
+uniform sampler3D u_skip;
+uniform vec3 u_skip_dims;
+uniform float u_skip_cells;
+uniform vec2 u_skip_range;  // the values 0 and 255 stand for
+
 uniform sampler2D u_stroke_colour;  // background where no stroke
 uniform sampler2D u_stroke_depth;   // 1: no stroke
 
@@ -54,22 +62,38 @@ void main() {
 
     float hit = -1.0;
     float t_prev = t_in;
-    for (float t = t_in; t <= t_out; t += u_step) {
-        if (value_at(u_eye + t * dir) >= u_iso) {
-            // Bisection between the last sample below and this one.
-            float lo = t_prev, hi = t;
-            for (int i = 0; i < 6; ++i) {
-                float mid = 0.5 * (lo + hi);
-                if (value_at(u_eye + mid * dir) >= u_iso) hi = mid; else lo = mid;
-            }
-            hit = hi;
+    float region = u_skip_cells * u_voxel;  // P-space side of a region
+    for (float t = t_in; t <= t_out;) {
+        vec3 p = u_eye + t * dir;
+        vec3 cell = floor(p / region);
+        float vmax = mix(u_skip_range.x, u_skip_range.y,
+                         texture(u_skip, (cell + 0.5) / u_skip_dims).g);
+        if (vmax < u_iso) {
+            // To the region's far side along the ray (a step length, no
+            // branch around the sampling for llvmpipe to take both of).
+            vec3 bound = (cell + step(0.0, dir)) * region;
+            vec3 leave = (bound - u_eye) * inv;
+            t_prev = t;
+            t = max(t + u_step, min(min(leave.x, leave.y), leave.z) + 1e-4 * u_voxel);
+            continue;
+        }
+        if (value_at(p) >= u_iso) {
+            hit = t;
             break;
         }
         t_prev = t;
+        t += u_step;
     }
     if (hit < 0.0) {
         frag_colour = vec4(stroke, 1.0);
         return;
+    }
+    // Bisection between the last sample below and the first at or above
+    // (after the loop: llvmpipe would run it for every lane of every step).
+    float lo = t_prev;
+    for (int i = 0; i < 6; ++i) {
+        float mid = 0.5 * (lo + hit);
+        if (value_at(u_eye + mid * dir) >= u_iso) hit = mid; else lo = mid;
     }
     vec3 p = u_eye + hit * dir;
     vec3 e = vec3(u_voxel, 0.0, 0.0);

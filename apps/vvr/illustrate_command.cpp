@@ -62,6 +62,11 @@ int run_illustrate(const IllustrateArgs& a) {
     auto reference = pipeline::parse_reference_field(a.reference, volume->dims);
     if (!reference) return fail(reference.error());
 
+    // The presmoothed field is what is drawn and hatched: strokes lie in front
+    // of the very surface the rays find.
+    const auto t_smooth = Clock::now();
+    const pipeline::Volume shown = pipeline::gaussian_smooth(*volume, a.smooth);
+    const double smooth_ms = ms_since(t_smooth);
     const bool hatching = s.mode == config::IllustrationMode::hatching ||
                           s.mode == config::IllustrationMode::hatching_surface;
     nlohmann::json summary = {
@@ -69,17 +74,17 @@ int run_illustrate(const IllustrateArgs& a) {
         {"dims", volume->dims},
         {"iso", a.iso},
         {"mode", a.mode},
-        {"timing", {{"load_ms", load_ms}}},
+        {"timing", {{"load_ms", load_ms}, {"smooth_ms", smooth_ms}}},
     };
     pipeline::Strokes strokes;
     if (hatching) {
         // Preprocessing (gradients, curvature, pyramid), then seeds and strokes.
         const auto t_pre = Clock::now();
         pipeline::CurvatureSettings cs;
-        cs.presmooth_sigma = a.smooth;
-        const pipeline::CurvatureField field = pipeline::compute_curvature(*volume, cs);
+        cs.presmooth_sigma = 0.0f;  // done above
+        const pipeline::CurvatureField field = pipeline::compute_curvature(shown, cs);
         const pipeline::Pyramid pyramid = pipeline::build_pyramid(field);
-        const double pre_ms = ms_since(t_pre);
+        const double pre_ms = smooth_ms + ms_since(t_pre);
         const auto t_strokes = Clock::now();
         pipeline::SeedingSettings seeding;
         seeding.iso = a.iso;
@@ -119,7 +124,7 @@ int run_illustrate(const IllustrateArgs& a) {
     if (!context) return fail(context.error());
     auto renderer = render::IllustrationRenderer::create();
     if (!renderer) return fail(renderer.error());
-    if (Status st = renderer->set_volume(*volume); !st) return fail(st.error());
+    if (Status st = renderer->set_volume(shown); !st) return fail(st.error());
     if (Status st = renderer->set_strokes(strokes); !st) return fail(st.error());
     config::CameraSettings camera;
     if (a.azimuth) camera.azimuth_deg = *a.azimuth;

@@ -9,43 +9,6 @@
 namespace vvr::pipeline {
 namespace {
 
-// Separable Gaussian, border values repeated; one pass along `axis`.
-void smooth_axis(const Volume& in, Volume& out, int axis, const std::vector<float>& kernel) {
-    const int radius = static_cast<int>(kernel.size() / 2);
-    const auto& d = in.dims;
-    cv::parallel_for_(cv::Range(0, d[2]), [&](const cv::Range& zs) {
-        for (int z = zs.start; z < zs.end; ++z)
-            for (int y = 0; y < d[1]; ++y)
-                for (int x = 0; x < d[0]; ++x) {
-                    float sum = 0.0f;
-                    for (int k = -radius; k <= radius; ++k) {
-                        const float w = kernel[static_cast<std::size_t>(k + radius)];
-                        sum += w * in.clamped(x + (axis == 0 ? k : 0), y + (axis == 1 ? k : 0),
-                                              z + (axis == 2 ? k : 0));
-                    }
-                    out.at(x, y, z) = sum;
-                }
-    });
-}
-
-Volume gaussian_smooth(const Volume& v, float sigma) {
-    if (sigma <= 0.0f) return v;
-    const int radius = std::max(1, static_cast<int>(std::ceil(3.0f * sigma)));
-    std::vector<float> kernel(static_cast<std::size_t>(2 * radius + 1));
-    float total = 0.0f;
-    for (int k = -radius; k <= radius; ++k) {
-        const float w = std::exp(-0.5f * static_cast<float>(k * k) / (sigma * sigma));
-        kernel[static_cast<std::size_t>(k + radius)] = w;
-        total += w;
-    }
-    for (float& w : kernel) w /= total;
-    Volume a(v.dims), b(v.dims);
-    smooth_axis(v, a, 0, kernel);
-    smooth_axis(a, b, 1, kernel);
-    smooth_axis(b, a, 2, kernel);
-    return a;
-}
-
 cv::Vec3f gradient_of(const Volume& f, int x, int y, int z) {
     return {0.5f * (f.clamped(x + 1, y, z) - f.clamped(x - 1, y, z)),
             0.5f * (f.clamped(x, y + 1, z) - f.clamped(x, y - 1, z)),

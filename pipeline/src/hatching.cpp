@@ -37,17 +37,18 @@ std::uint8_t Pyramid::quantise_up(float v) const {
     return static_cast<std::uint8_t>(std::clamp(std::ceil(t), 0.0f, 255.0f));
 }
 
-Pyramid build_pyramid(const CurvatureField& field) {
+Pyramid build_pyramid(const CurvatureField& field) { return build_pyramid(field.smoothed, &field); }
+
+Pyramid build_pyramid(const Volume& f, const CurvatureField* field) {
     Pyramid p;
-    const Volume& f = field.smoothed;
     const auto [lo, hi] = std::minmax_element(f.values.begin(), f.values.end());
     p.value_lo = *lo;
     p.value_hi = *hi;
     float gmax = 0.0f;
     std::vector<float> curvatures;
-    for (std::size_t i = 0; i < f.voxels(); ++i) {
-        gmax = std::max(gmax, static_cast<float>(cv::norm(field.gradient[i])));
-        const float k = std::abs(field.mean_curvature(i));
+    for (std::size_t i = 0; field && i < f.voxels(); ++i) {
+        gmax = std::max(gmax, static_cast<float>(cv::norm(field->gradient[i])));
+        const float k = std::abs(field->mean_curvature(i));
         if (k > 0.0f && i % 7 == 0) curvatures.push_back(k);
     }
     p.gradient_scale = gmax > 0.0f ? gmax : 1.0f;
@@ -61,7 +62,7 @@ Pyramid build_pyramid(const CurvatureField& field) {
     };
 
     // Level 2 over the cells (voxels 2i .. 2i+2 on each axis).
-    const auto& d = field.dims;
+    const auto& d = f.dims;
     PyramidLevel l2;
     for (int a = 0; a < 3; ++a) l2.dims[a] = half_up(std::max(d[a] - 1, 1));
     const std::size_t n2 = static_cast<std::size_t>(l2.dims[0]) * l2.dims[1] * l2.dims[2];
@@ -80,8 +81,9 @@ Pyramid build_pyramid(const CurvatureField& field) {
                                 const std::size_t i = f.index(vx, vy, vz);
                                 vmin = std::min(vmin, f.values[i]);
                                 vmax = std::max(vmax, f.values[i]);
-                                g = std::max(g, static_cast<float>(cv::norm(field.gradient[i])));
-                                k = std::max(k, std::abs(field.mean_curvature(i)));
+                                if (!field) continue;
+                                g = std::max(g, static_cast<float>(cv::norm(field->gradient[i])));
+                                k = std::max(k, std::abs(field->mean_curvature(i)));
                             }
                     const std::size_t e = l2.index(x, y, z);
                     l2.min[e] = p.quantise_down(vmin);

@@ -46,6 +46,23 @@ Status IllustrationRenderer::set_volume(const pipeline::Volume& volume) {
     volume_ = std::move(t).value();
     volume_.upload({0, 0, 0}, dims, GL_RED, GL_FLOAT, volume.values.data());
     dims_ = dims;
+    // The regions of the pyramid level that skipping uses (SPEC §4 "Pyramid").
+    const pipeline::Pyramid pyramid = pipeline::build_pyramid(volume);
+    const std::size_t level = std::min<std::size_t>(kSkipLevel, pyramid.levels.size() - 1);
+    const pipeline::PyramidLevel& l = pyramid.levels[level];
+    const glm::ivec3 skip_dims(l.dims[0], l.dims[1], l.dims[2]);
+    std::vector<std::uint8_t> minmax(2 * l.min.size());
+    for (std::size_t i = 0; i < l.min.size(); ++i) {
+        minmax[2 * i] = l.min[i];
+        minmax[2 * i + 1] = l.max[i];
+    }
+    auto skip = Texture::create(TextureTarget::tex_3d, GL_RG8, skip_dims);
+    if (!skip) return skip.error();
+    skip_ = std::move(skip).value();
+    skip_.upload({0, 0, 0}, skip_dims, GL_RG, GL_UNSIGNED_BYTE, minmax.data());
+    skip_.set_filter(GL_NEAREST, GL_NEAREST);
+    skip_cells_ = 2 << level;
+    skip_range_ = {pyramid.value_lo, pyramid.value_hi};
     // The longest side two units long.
     voxel_ = 2.0f / static_cast<float>(std::max({dims.x, dims.y, dims.z}) - 1);
     return check_gl_errors("illustration volume upload");
@@ -145,7 +162,8 @@ Result<cv::Mat> IllustrationRenderer::render(const config::IllustrationSettings&
         p.set("u_view_proj", view_proj);
         p.set("u_voxel", voxel_);
         p.set("u_eye", camera_.eye);
-        p.set("u_cull", s.mode == config::IllustrationMode::hatching ? 1 : 0);
+        // Strokes facing wholly away are behind the (closed) surface: not drawn in either mode.
+        p.set("u_cull", 1);
         p.set("u_light", light);
         p.set("u_ink_front", rgb(s.ink_front));
         p.set("u_ink_back", rgb(s.ink_back));
@@ -183,7 +201,7 @@ Result<cv::Mat> IllustrationRenderer::render(const config::IllustrationSettings&
         p.set("u_dims", glm::vec3(dims_));
         p.set("u_voxel", voxel_);
         p.set("u_iso", s.iso);
-        p.set("u_step", 0.5f * voxel_);
+        p.set("u_step", 0.75f * voxel_);  // bisection refines the crossing
         p.set("u_light", light);
         p.set("u_tone_light", s.mode == config::IllustrationMode::hatching_surface ||
                                       s.mode == config::IllustrationMode::silhouette
@@ -195,9 +213,14 @@ Result<cv::Mat> IllustrationRenderer::render(const config::IllustrationSettings&
         p.set("u_volume", 0);
         p.set("u_stroke_colour", 1);
         p.set("u_stroke_depth", 2);
+        p.set("u_skip", 3);
+        p.set("u_skip_dims", glm::vec3(skip_.size()));
+        p.set("u_skip_cells", static_cast<float>(skip_cells_));
+        p.set("u_skip_range", skip_range_);
         volume_.bind(0);
         stroke_colour_.bind(1);
         stroke_depth_.bind(2);
+        skip_.bind(3);
         draw_fullscreen_triangle(vao_);
         result = &out_fb_;
     }

@@ -79,26 +79,29 @@ TEST_F(Illustration, ToonGivesTwoTonesSplitWhereLightMeetsTheNormalAtHalf) {
     const float radius = renderer_->voxel_to_p(glm::vec3(0.3f * kN)).x;
     const glm::vec3 to_light = IllustrationRenderer::light_direction(cam);
     const glm::mat4 inv = glm::inverse(cam.projection * cam.view);
-    int lights = 0, darks = 0, agree = 0, other = 0;
+    int lights = 0, darks = 0, agree = 0, other = 0, missed = 0;
     for (int y = 0; y < kSize; ++y)
         for (int x = 0; x < kSize; ++x) {
             const cv::Vec3b px = image.at<cv::Vec3b>(y, x);
             const bool is_light = near(px, light), is_dark = near(px, dark);
-            if (!is_light && !is_dark) {
-                other += !near(px, paper);
-                continue;
-            }
-            (is_light ? lights : darks)++;
             const glm::vec2 ndc((x + 0.5f) / kSize * 2 - 1, 1 - (y + 0.5f) / kSize * 2);
             const glm::vec4 far = inv * glm::vec4(ndc, 1.0f, 1.0f);
             const glm::vec3 dir = glm::normalize(glm::vec3(far) / far.w - cam.eye);
             const glm::vec3 oc = cam.eye - centre;
             const float b = glm::dot(oc, dir), c = glm::dot(oc, oc) - radius * radius;
             const float disc = b * b - c;
+            if (!is_light && !is_dark) {
+                other += !near(px, paper);
+                // A ray well inside the rim that found no surface: skipping went wrong.
+                missed += disc > 0.05f * radius * radius;
+                continue;
+            }
+            (is_light ? lights : darks)++;
             if (disc < 0.0f) continue;  // the rim, within a pixel
             const glm::vec3 n = glm::normalize(cam.eye + (-b - std::sqrt(disc)) * dir - centre);
             agree += (glm::dot(to_light, n) > 0.5f) == is_light;
         }
+    EXPECT_EQ(missed, 0) << "every ray that meets the sphere finds it (empty-space skipping)";
     EXPECT_EQ(other, 0) << "only paper and the two tones";
     EXPECT_GT(lights, 2000);
     EXPECT_GT(darks, 2000);

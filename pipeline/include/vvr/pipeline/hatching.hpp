@@ -43,7 +43,11 @@ struct Pyramid {
     float value_of(std::uint8_t q) const { return value_lo + (value_hi - value_lo) * q / 255.0f; }
 };
 
+// Over the field's presmoothed values, with its gradients and curvatures.
 Pyramid build_pyramid(const CurvatureField& field);
+// Over any values; without a field, min and max only (gradient and curvature
+// 0): what the ray caster needs to skip regions without the iso-value.
+Pyramid build_pyramid(const Volume& values, const CurvatureField* field = nullptr);
 
 // --- Seeds -----------------------------------------------------------------
 

@@ -46,6 +46,10 @@ struct Volume {
                                 const std::function<float(float, float, float)>& f);
 };
 
+// A separable Gaussian of σ voxels (3σ each side), border values repeated;
+// σ ≤ 0 gives the volume as it is.
+Volume gaussian_smooth(const Volume& v, float sigma);
+
 enum class VoxelType { u8, u16 };
 Result<VoxelType> parse_voxel_type(std::string_view text);
 // "XxYxZ", each 1..4096.

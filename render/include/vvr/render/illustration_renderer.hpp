@@ -27,8 +27,12 @@ class IllustrationRenderer {
   public:
     static Result<IllustrationRenderer> create();
 
-    // The field (uploaded as a float 3D texture) and its strokes.
+    // The field (uploaded as a float 3D texture, with the min and max of
+    // its pyramid's regions of kSkipCells³ cells for skipping those without
+    // the iso-value) and its strokes.
     Status set_volume(const pipeline::Volume& volume);
+    static constexpr int kSkipLevel = 2;  // pipeline::Pyramid::levels index: level 4
+    static constexpr int kSkipCells = 2 << kSkipLevel;
     Status set_strokes(const pipeline::Strokes& strokes);
 
     // BGR CV_8UC3, top row first, width × height.
@@ -54,6 +58,9 @@ class IllustrationRenderer {
     std::map<std::string, Program, std::less<>> programs_;
     VertexArray vao_;
     Texture volume_;
+    Texture skip_;          // RG8: the regions' quantised min and max
+    glm::vec2 skip_range_;  // the values 0 and 255 stand for
+    int skip_cells_ = kSkipCells;
     glm::ivec3 dims_{0};
     float voxel_ = 1.0f;
     Buffer vertices_;
