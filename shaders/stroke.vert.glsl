@@ -4,17 +4,24 @@
 // normals faces wholly away from the eye is culled at once: its vertices go
 // outside the clip volume.
 
-// pipeline/hatching.hpp's strokes, as the renderer uploads them.
-struct StrokeVertex {
-    vec4 position;  // voxel coordinates, texture coordinate along the stroke
-    vec4 gradient;  // ∇F (the outward normal is −∇F), w: the stroke's index
-};
-struct StrokeInfo {
-    vec4 cone;    // mean outward normal, cosine of the cone's half-angle
-    ivec4 range;  // first point, point count, cross-hatch (1), 0
-};
-layout(std430, binding = 0) readonly buffer Vertices { StrokeVertex u_vertices[]; };
-layout(std430, binding = 1) readonly buffer Strokes { StrokeInfo u_strokes[]; };
+// pipeline/hatching.hpp's PackedStrokes: a point is 4 words (x | y, z |
+// texcoord as unorm16 over the volume; the outward normal, octahedral
+// snorm16 × 2; the stroke's index), a stroke 3 (first point; count | cross
+// << 31; the cone's axis, octahedral snorm8 × 2, and cosine, snorm16).
+layout(std430, binding = 0) readonly buffer Points { uint u_points[]; };
+layout(std430, binding = 1) readonly buffer Strokes { uint u_strokes[]; };
+
+uniform vec3 u_span;  // dims − 1: unorm positions → voxels
+
+vec3 from_octahedral(vec2 e) {
+    vec3 n = vec3(e, 1.0 - abs(e.x) - abs(e.y));
+    if (n.z < 0.0) n.xy = (1.0 - abs(e.yx)) * vec2(e.x >= 0.0 ? 1.0 : -1.0, e.y >= 0.0 ? 1.0 : -1.0);
+    return normalize(n);
+}
+
+vec3 point_voxel(int i) {
+    return vec3(unpackUnorm2x16(u_points[4 * i]), unpackUnorm2x16(u_points[4 * i + 1]).x) * u_span;
+}
 
 uniform mat4 u_view_proj;
 uniform float u_voxel;  // P-space length of a voxel (the box is voxels × u_voxel)
@@ -28,25 +35,27 @@ out float v_s;
 flat out int v_cross;
 
 void main() {
-    StrokeVertex sv = u_vertices[gl_VertexID];
-    StrokeInfo info = u_strokes[int(sv.gradient.w)];
-    int first = info.range.x;
-    int last = info.range.x + info.range.y - 1;
-    vec3 before = u_vertices[max(gl_VertexID - 1, first)].position.xyz;
-    vec3 after = u_vertices[min(gl_VertexID + 1, last)].position.xyz;
-    v_position = sv.position.xyz * u_voxel;
-    v_tangent = after - before;
-    float g = length(sv.gradient.xyz);
-    v_normal = g > 0.0 ? -sv.gradient.xyz / g : vec3(0.0);
-    v_s = sv.position.w;
-    v_cross = info.range.z;
+    int i = gl_VertexID;
+    int stroke = int(u_points[4 * i + 3]);
+    int first = int(u_strokes[3 * stroke]);
+    uint counted = u_strokes[3 * stroke + 1];
+    int last = first + int(counted & 0x7FFFFFFFu) - 1;
+    vec3 voxel = point_voxel(i);
+    v_position = voxel * u_voxel;
+    v_tangent = point_voxel(min(i + 1, last)) - point_voxel(max(i - 1, first));
+    v_normal = from_octahedral(unpackSnorm2x16(u_points[4 * i + 2]));
+    v_s = unpackUnorm2x16(u_points[4 * i + 1]).y;
+    v_cross = int(counted >> 31);
     gl_Position = u_view_proj * vec4(v_position, 1.0);
     if (u_cull) {
         // Every normal within the cone faces away when the angle between its
         // axis and the view exceeds 90° plus the cone's half-angle.
-        vec3 to_eye = normalize(u_eye - u_vertices[first].position.xyz * u_voxel);
-        float sin_half = sqrt(max(0.0, 1.0 - info.cone.w * info.cone.w));
-        if (info.cone.w > -1.0 && dot(info.cone.xyz, to_eye) < -sin_half) {
+        uint cone = u_strokes[3 * stroke + 2];
+        vec3 axis = from_octahedral(unpackSnorm4x8(cone).xy);
+        float cos_half = unpackSnorm2x16(cone).y;
+        vec3 to_eye = normalize(u_eye - point_voxel(first) * u_voxel);
+        float sin_half = sqrt(max(0.0, 1.0 - cos_half * cos_half));
+        if (cos_half > -1.0 && dot(axis, to_eye) < -sin_half) {
             gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
         }
     }

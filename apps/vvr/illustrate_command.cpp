@@ -100,12 +100,13 @@ int run_illustrate(const IllustrateArgs& a) {
         ss.reference = *reference;
         pipeline::StrokeStats stroke_stats;
         strokes = pipeline::trace_strokes(field, seeds, ss, &stroke_stats);
+        const std::size_t packed = pipeline::pack_strokes(strokes, volume->dims).bytes();
         const double stroke_ms = ms_since(t_strokes);
         spdlog::info(
-            "{}: {} seeds, {} strokes of {} points ({:.1f} KiB; the volume {:.1f} KiB) in "
-            "{:.0f} ms after {:.0f} ms of preprocessing",
-            a.volume, seeds.size(), strokes.strokes.size(), strokes.points.size(),
-            strokes.bytes() / 1024.0, volume->voxels() * sizeof(float) / 1024.0, stroke_ms, pre_ms);
+            "{}: {} seeds, {} strokes of {} points ({:.1f} KiB packed; the volume {:.1f} "
+            "KiB) in {:.0f} ms after {:.0f} ms of preprocessing",
+            a.volume, seeds.size(), strokes.strokes.size(), strokes.points.size(), packed / 1024.0,
+            volume->voxels() * sizeof(float) / 1024.0, stroke_ms, pre_ms);
         if (strokes.strokes.empty()) {
             spdlog::warn("{}: no strokes at iso {} (is the value inside the volume's range?)",
                          a.volume, a.iso);
@@ -113,7 +114,7 @@ int run_illustrate(const IllustrateArgs& a) {
         summary["seeds"] = seeds.size();
         summary["strokes"] = strokes.strokes.size();
         summary["points"] = strokes.points.size();
-        summary["stroke_bytes"] = strokes.bytes();
+        summary["stroke_bytes"] = packed;
         summary["volume_bytes"] = volume->voxels() * sizeof(float);
         summary["umbilics"] = field.umbilics;
         summary["timing"]["preprocess_ms"] = pre_ms;

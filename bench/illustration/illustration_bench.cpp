@@ -9,8 +9,9 @@
 //   illustration/strokes/<thousands>k/256       (seed density picked for about that many)
 //   illustration/render/<mode>/600x600
 //
-// Counters: strokes, points, bytes of the strokes and their fraction of the
-// volume's bytes (as 8-bit data and as the floats held), frames per second.
+// Counters: strokes, points, bytes of the strokes as kept (packed, 16 a point)
+// and their fraction of the volume's bytes (as 8-bit data and as the floats
+// held), frames per second.
 
 #include <benchmark/benchmark.h>
 
@@ -94,17 +95,20 @@ void BM_Strokes(benchmark::State& state) {
     seeding.iso = kIso;
     seeding.density = density_for(thousands);
     pipeline::Strokes strokes;
+    pipeline::PackedStrokes packed;
     for (auto _ : state) {
         const auto seeds = pipeline::place_seeds(*d.field, *d.pyramid, seeding);
         strokes = pipeline::trace_strokes(*d.field, seeds, stroke_settings(d.volume));
-        benchmark::DoNotOptimize(strokes.points.data());
+        packed = pipeline::pack_strokes(strokes, d.volume.dims);  // what is kept
+        benchmark::DoNotOptimize(packed.points.data());
     }
+    const auto bytes = static_cast<double>(packed.bytes());
     state.counters["strokes"] = static_cast<double>(strokes.strokes.size());
     state.counters["points"] = static_cast<double>(strokes.points.size());
-    state.counters["bytes"] = static_cast<double>(strokes.bytes());
-    state.counters["of_u8_volume"] = static_cast<double>(strokes.bytes()) / d.volume.voxels();
+    state.counters["bytes"] = bytes;
+    state.counters["of_u8_volume"] = bytes / static_cast<double>(d.volume.voxels());
     state.counters["of_float_volume"] =
-        static_cast<double>(strokes.bytes()) / (d.volume.voxels() * sizeof(float));
+        bytes / static_cast<double>(d.volume.voxels() * sizeof(float));
 }
 BENCHMARK(BM_Strokes)
     ->Name("illustration/strokes")

@@ -340,4 +340,108 @@ Strokes trace_strokes(const CurvatureField& field, const std::vector<cv::Vec3f>&
     return all;
 }
 
+namespace {
+
+std::uint32_t unorm16(float v) {
+    return static_cast<std::uint32_t>(std::lround(std::clamp(v, 0.0f, 1.0f) * 65535.0f));
+}
+std::uint32_t snorm16(float v) {
+    return static_cast<std::uint32_t>(
+               static_cast<std::int32_t>(std::lround(std::clamp(v, -1.0f, 1.0f) * 32767.0f))) &
+           0xFFFFu;
+}
+std::uint32_t snorm8(float v) {
+    return static_cast<std::uint32_t>(
+               static_cast<std::int32_t>(std::lround(std::clamp(v, -1.0f, 1.0f) * 127.0f))) &
+           0xFFu;
+}
+float from_unorm16(std::uint32_t q) { return static_cast<float>(q & 0xFFFFu) / 65535.0f; }
+float from_snorm16(std::uint32_t q) {
+    return std::max(static_cast<float>(static_cast<std::int16_t>(q & 0xFFFFu)) / 32767.0f, -1.0f);
+}
+float from_snorm8(std::uint32_t q) {
+    return std::max(static_cast<float>(static_cast<std::int8_t>(q & 0xFFu)) / 127.0f, -1.0f);
+}
+
+// Octahedral mapping of a unit vector to [-1, 1]² (and back).
+cv::Vec2f octahedral(const cv::Vec3f& n) {
+    const float l1 = std::abs(n[0]) + std::abs(n[1]) + std::abs(n[2]);
+    if (l1 <= 0.0f) return {0.0f, 0.0f};
+    cv::Vec2f p(n[0] / l1, n[1] / l1);
+    if (n[2] < 0.0f) {
+        p = {(1.0f - std::abs(p[1])) * (p[0] >= 0.0f ? 1.0f : -1.0f),
+             (1.0f - std::abs(p[0])) * (p[1] >= 0.0f ? 1.0f : -1.0f)};
+    }
+    return p;
+}
+cv::Vec3f from_octahedral(const cv::Vec2f& e) {
+    cv::Vec3f n(e[0], e[1], 1.0f - std::abs(e[0]) - std::abs(e[1]));
+    if (n[2] < 0.0f) {
+        n[0] = (1.0f - std::abs(e[1])) * (e[0] >= 0.0f ? 1.0f : -1.0f);
+        n[1] = (1.0f - std::abs(e[0])) * (e[1] >= 0.0f ? 1.0f : -1.0f);
+    }
+    return normalised(n);
+}
+
+}  // namespace
+
+PackedStrokes pack_strokes(const Strokes& strokes, std::array<int, 3> dims) {
+    PackedStrokes out;
+    out.points.reserve(strokes.points.size() * 4);
+    out.strokes.reserve(strokes.strokes.size() * 3);
+    const cv::Vec3f span(std::max(dims[0] - 1, 1), std::max(dims[1] - 1, 1),
+                         std::max(dims[2] - 1, 1));
+    for (std::size_t s = 0; s < strokes.strokes.size(); ++s) {
+        const Stroke& st = strokes.strokes[s];
+        for (std::uint32_t i = st.first; i < st.first + st.count; ++i) {
+            const StrokePoint& p = strokes.points[i];
+            const cv::Vec2f n = octahedral(-normalised(p.gradient));
+            out.points.push_back(unorm16(p.position[0] / span[0]) | unorm16(p.position[1] / span[1])
+                                                                        << 16);
+            out.points.push_back(unorm16(p.position[2] / span[2]) | unorm16(p.texcoord) << 16);
+            out.points.push_back(snorm16(n[0]) | snorm16(n[1]) << 16);
+            out.points.push_back(static_cast<std::uint32_t>(s));
+        }
+        // The axis in 8 bits moves it a little: the cone widens by as much, so
+        // that culling by it stays conservative.
+        const cv::Vec2f axis = octahedral(st.cone_axis);
+        const std::uint32_t axis_bits = snorm8(axis[0]) | snorm8(axis[1]) << 8;
+        const cv::Vec3f decoded =
+            from_octahedral({from_snorm8(axis_bits), from_snorm8(axis_bits >> 8)});
+        const float moved = std::acos(std::clamp(decoded.dot(st.cone_axis), -1.0f, 1.0f));
+        const float half = std::acos(std::clamp(st.cone_cos, -1.0f, 1.0f));
+        const float widened = std::cos(std::min(half + moved + 1e-3f, static_cast<float>(CV_PI)));
+        out.strokes.push_back(st.first);
+        out.strokes.push_back(st.count | (st.cross ? 1u << 31 : 0u));
+        out.strokes.push_back(axis_bits | snorm16(widened - 1.0f / 32767.0f) << 16);
+    }
+    return out;
+}
+
+Strokes unpack_strokes(const PackedStrokes& packed, std::array<int, 3> dims) {
+    Strokes out;
+    const cv::Vec3f span(std::max(dims[0] - 1, 1), std::max(dims[1] - 1, 1),
+                         std::max(dims[2] - 1, 1));
+    for (std::size_t i = 0; i < packed.point_count(); ++i) {
+        const std::uint32_t* w = &packed.points[4 * i];
+        StrokePoint p;
+        p.position = {from_unorm16(w[0]) * span[0], from_unorm16(w[0] >> 16) * span[1],
+                      from_unorm16(w[1]) * span[2]};
+        p.texcoord = from_unorm16(w[1] >> 16);
+        p.gradient = -from_octahedral({from_snorm16(w[2]), from_snorm16(w[2] >> 16)});
+        out.points.push_back(p);
+    }
+    for (std::size_t s = 0; s < packed.stroke_count(); ++s) {
+        const std::uint32_t* w = &packed.strokes[3 * s];
+        Stroke st;
+        st.first = w[0];
+        st.count = w[1] & 0x7FFFFFFFu;
+        st.cross = (w[1] >> 31) != 0;
+        st.cone_axis = from_octahedral({from_snorm8(w[2]), from_snorm8(w[2] >> 8)});
+        st.cone_cos = from_snorm16(w[2] >> 16);
+        out.strokes.push_back(st);
+    }
+    return out;
+}
+
 }  // namespace vvr::pipeline

@@ -13,16 +13,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// render/shaders/stroke.vert.glsl's StrokeVertex and StrokeInfo.
-struct GpuStrokeVertex {
-    glm::vec4 position;  // voxel, texture coordinate
-    glm::vec4 gradient;  // ∇F, stroke index
-};
-struct GpuStrokeInfo {
-    glm::vec4 cone;
-    glm::ivec4 range;
-};
-
 glm::vec3 rgb(const std::array<float, 3>& c) { return {c[0], c[1], c[2]}; }
 
 }  // namespace
@@ -72,26 +62,21 @@ Status IllustrationRenderer::set_strokes(const pipeline::Strokes& strokes) {
     firsts_.clear();
     counts_.clear();
     if (strokes.strokes.empty()) return {};
-    std::vector<GpuStrokeVertex> vertices(strokes.points.size());
-    std::vector<GpuStrokeInfo> infos(strokes.strokes.size());
-    for (std::size_t s = 0; s < strokes.strokes.size(); ++s) {
-        const pipeline::Stroke& st = strokes.strokes[s];
-        infos[s] = {{st.cone_axis[0], st.cone_axis[1], st.cone_axis[2], st.cone_cos},
-                    {static_cast<int>(st.first), static_cast<int>(st.count), st.cross ? 1 : 0, 0}};
-        for (std::uint32_t i = st.first; i < st.first + st.count; ++i) {
-            const pipeline::StrokePoint& p = strokes.points[i];
-            vertices[i] = {{p.position[0], p.position[1], p.position[2], p.texcoord},
-                           {p.gradient[0], p.gradient[1], p.gradient[2], static_cast<float>(s)}};
-        }
+    const pipeline::PackedStrokes packed = pipeline::pack_strokes(
+        strokes, {std::max(dims_.x, 1), std::max(dims_.y, 1), std::max(dims_.z, 1)});
+    for (const pipeline::Stroke& st : strokes.strokes) {
         firsts_.push_back(static_cast<GLint>(st.first));
         counts_.push_back(static_cast<GLsizei>(st.count));
     }
-    auto v = Buffer::create(vertices.size() * sizeof(GpuStrokeVertex), vertices.data(), 0);
-    if (!v) return v.error();
-    auto i = Buffer::create(infos.size() * sizeof(GpuStrokeInfo), infos.data(), 0);
-    if (!i) return i.error();
-    vertices_ = std::move(v).value();
-    strokes_ = std::move(i).value();
+    auto points =
+        Buffer::create(packed.points.size() * sizeof(std::uint32_t), packed.points.data(), 0);
+    if (!points) return points.error();
+    auto infos =
+        Buffer::create(packed.strokes.size() * sizeof(std::uint32_t), packed.strokes.data(), 0);
+    if (!infos) return infos.error();
+    vertices_ = std::move(points).value();
+    strokes_ = std::move(infos).value();
+    stroke_bytes_ = packed.bytes();
     return check_gl_errors("stroke upload");
 }
 
@@ -161,6 +146,7 @@ Result<cv::Mat> IllustrationRenderer::render(const config::IllustrationSettings&
         p.use();
         p.set("u_view_proj", view_proj);
         p.set("u_voxel", voxel_);
+        p.set("u_span", glm::vec3(dims_ - 1));
         p.set("u_eye", camera_.eye);
         // Strokes facing wholly away are behind the (closed) surface: not drawn in either mode.
         p.set("u_cull", 1);

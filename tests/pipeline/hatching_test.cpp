@@ -15,6 +15,8 @@ namespace {
 
 using namespace vvr::pipeline;
 
+cv::Vec3f normalised(const cv::Vec3f& v) { return v / static_cast<float>(cv::norm(v)); }
+
 // Brute-force over the voxels an entry at `level` (0 = level 2) covers.
 struct Truth {
     float min = INFINITY, max = -INFINITY, gradient = 0.0f, curvature = 0.0f;
@@ -334,6 +336,47 @@ TEST(Strokes, FromSeedsWithConesOfNormalsAndCrossHatches) {
     const Strokes again = trace_strokes(s.field, seeds, settings);
     ASSERT_EQ(again.points.size(), strokes.points.size());
     EXPECT_EQ(again.points.back().position, strokes.points.back().position);
+}
+
+TEST(Strokes, PackInSixteenBytesAPointWithinTheirPrecision) {
+    const Scene s = scene("torus", 48);
+    StrokeSettings settings;
+    settings.reference = *parse_reference_field("cylindrical", s.field.dims);
+    settings.cross_hatches = true;
+    const Strokes strokes = trace_strokes(s.field, place_seeds(s.field, s.pyramid, {}), settings);
+    ASSERT_GT(strokes.strokes.size(), 100u);
+    const PackedStrokes packed = pack_strokes(strokes, s.field.dims);
+    EXPECT_EQ(packed.point_count(), strokes.points.size());
+    EXPECT_EQ(packed.bytes(), 16 * strokes.points.size() + 12 * strokes.strokes.size());
+    const Strokes back = unpack_strokes(packed, s.field.dims);
+    ASSERT_EQ(back.points.size(), strokes.points.size());
+    ASSERT_EQ(back.strokes.size(), strokes.strokes.size());
+    const float position_step = 47.0f / 65535.0f;
+    for (std::size_t i = 0; i < strokes.points.size(); ++i) {
+        const StrokePoint& a = strokes.points[i];
+        const StrokePoint& b = back.points[i];
+        for (int k = 0; k < 3; ++k) ASSERT_NEAR(a.position[k], b.position[k], position_step);
+        ASSERT_NEAR(a.texcoord, b.texcoord, 1.0f / 65535.0f);
+        const double angle =
+            std::acos(std::min(1.0, b.gradient.dot(a.gradient) / cv::norm(a.gradient)));
+        ASSERT_LT(angle * 180 / CV_PI, 0.05) << "normals to a twentieth of a degree";
+    }
+    for (std::size_t i = 0; i < strokes.strokes.size(); ++i) {
+        const Stroke& a = strokes.strokes[i];
+        const Stroke& b = back.strokes[i];
+        ASSERT_EQ(a.first, b.first);
+        ASSERT_EQ(a.count, b.count);
+        ASSERT_EQ(a.cross, b.cross);
+        // The decoded cone still holds every normal of the stroke (culling stays safe).
+        for (std::uint32_t k = a.first; k < a.first + a.count; ++k) {
+            const cv::Vec3f n = -normalised(strokes.points[k].gradient);
+            ASSERT_GE(n.dot(b.cone_axis), b.cone_cos) << "stroke " << i;
+        }
+        ASSERT_LT(std::acos(std::clamp(b.cone_cos, -1.0f, 1.0f)) -
+                      std::acos(std::clamp(a.cone_cos, -1.0f, 1.0f)),
+                  0.05f)
+            << "and is not much wider";
+    }
 }
 
 }  // namespace

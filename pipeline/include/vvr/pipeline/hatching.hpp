@@ -127,6 +127,26 @@ struct Strokes {
     }
 };
 
+// Strokes as they are kept for drawing (SPEC §4: the paper kept 20K–50K
+// strokes in at most 1/8 of the volume's memory): 16 bytes a point, 12 a
+// stroke. A point is four words: x | y << 16 and z | texcoord << 16 (unorm16,
+// positions over 0..dims−1), the outward normal in octahedral snorm16 × 2,
+// and its stroke's index. A stroke is three: first point, count | cross <<
+// 31, and the cone: its axis in octahedral snorm8 × 2 (low half), the
+// cosine of its half-angle in snorm16 (high half).
+struct PackedStrokes {
+    std::vector<std::uint32_t> points;   // 4 words each
+    std::vector<std::uint32_t> strokes;  // 3 words each
+
+    std::size_t point_count() const { return points.size() / 4; }
+    std::size_t stroke_count() const { return strokes.size() / 3; }
+    std::size_t bytes() const { return (points.size() + strokes.size()) * sizeof(std::uint32_t); }
+};
+PackedStrokes pack_strokes(const Strokes& strokes, std::array<int, 3> dims);
+// The inverse, for tests: gradients come back as unit outward normals negated
+// (−n, so that they point up the field as gradients do).
+Strokes unpack_strokes(const PackedStrokes& packed, std::array<int, 3> dims);
+
 // One stroke from `seed` (not stored: points only), for tests and callers.
 std::vector<StrokePoint> trace_stroke(const CurvatureField& field, const cv::Vec3f& seed,
                                       const StrokeSettings& settings, bool minimum,

@@ -27,6 +27,7 @@ class IllustrationRenderer {
   public:
     static Result<IllustrationRenderer> create();
 
+    // Strokes are kept packed (pipeline::PackedStrokes); set the volume first.
     // The field (uploaded as a float 3D texture, with the min and max of
     // its pyramid's regions of kSkipCells³ cells for skipping those without
     // the iso-value) and its strokes.
@@ -45,6 +46,7 @@ class IllustrationRenderer {
         double render_ms = 0.0;
     };
     const Stats& last() const { return stats_; }
+    std::size_t stroke_bytes() const { return stroke_bytes_; }  // on the GPU
     const Camera& camera() const { return camera_; }
     // Where a voxel is drawn (P-space): the box from voxel 0 to voxel n − 1.
     glm::vec3 voxel_to_p(const glm::vec3& voxel) const { return voxel * voxel_; }
@@ -65,6 +67,7 @@ class IllustrationRenderer {
     float voxel_ = 1.0f;
     Buffer vertices_;
     Buffer strokes_;
+    std::size_t stroke_bytes_ = 0;
     std::vector<GLint> firsts_;
     std::vector<GLsizei> counts_;
     Texture stroke_colour_, stroke_depth_, out_colour_;
