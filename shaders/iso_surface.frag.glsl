@@ -1,10 +1,11 @@
 // The iso-surface of a plain volume, ray cast in its box (SPEC §4 "Toon
 // shading", "Silhouettes"): the first sample at or above the iso-value,
 // refined by bisection; the normal is the negated gradient of the field
-// (central differences). TOON: L·N above 0.5 + offset takes the light tone,
-// else the dark one; without it the surface is plain paper. SILHOUETTE:
-// (N·V)² below the threshold is black. Strokes drawn before (colour and
-// depth) show where they are in front of the surface, or where no surface is.
+// (central differences), shaded by illustration.glsl. Strokes drawn before
+// (colour and depth) show where they are in front of the surface, or where
+// no surface is.
+
+#include "illustration.glsl"
 
 uniform mat4 u_inv_view_proj;
 uniform vec3 u_eye;
@@ -15,12 +16,6 @@ uniform vec3 u_dims;    // voxels per axis
 uniform float u_voxel;  // P-space length of a voxel
 uniform float u_iso;
 uniform float u_step;   // along the ray, P-space
-
-uniform vec3 u_light;  // towards the light, unit
-uniform vec3 u_tone_light;
-uniform vec3 u_tone_dark;
-uniform float u_toon_offset;
-uniform float u_silhouette;
 
 // Empty-space skipping with the pyramid (SPEC §4): per region of
 // u_skip_cells³ cells its quantised min and max; a region whose max is below
@@ -100,13 +95,5 @@ void main() {
     vec3 g = vec3(value_at(p + e.xyy) - value_at(p - e.xyy), value_at(p + e.yxy) - value_at(p - e.yxy),
                   value_at(p + e.yyx) - value_at(p - e.yyx));
     vec3 n = length(g) > 0.0 ? -normalize(g) : -dir;
-    vec3 colour = u_tone_light;
-#ifdef TOON
-    colour = dot(u_light, n) > 0.5 + u_toon_offset ? u_tone_light : u_tone_dark;
-#endif
-#ifdef SILHOUETTE
-    float nv = dot(n, -dir);
-    if (nv * nv < u_silhouette) colour = vec3(0.0);
-#endif
-    frag_colour = vec4(colour, 1.0);
+    frag_colour = vec4(illustrate(n, -dir), 1.0);
 }

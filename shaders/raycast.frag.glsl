@@ -3,11 +3,20 @@
 // shell, front-to-back with early termination, stopping at the opaque
 // geometry drawn before (video span), which it is composited over.
 //
-// Defines: LAYOUT_BOX (else horseshoe), SKIP_EMPTY (macro-cell distance field).
+// Defines: LAYOUT_BOX (else horseshoe), SKIP_EMPTY (macro-cell distance field),
+// ISO_SURFACE (with TOON and/or SILHOUETTE): instead of the transfer
+// function's volume, the field's iso-surface (SPEC §4) — the first sample at
+// or above u_iso, refined by bisection, its normal the negated P-space
+// gradient (central differences through p_to_c), shaded by illustration.glsl.
 // llvmpipe evaluates both sides of an if, so skipping is a step length, not a
 // branch around the sampling.
 
 #include "volume_space.glsl"
+#ifdef ISO_SURFACE
+#include "illustration.glsl"
+uniform float u_iso;
+uniform float u_voxel;  // P-space length of a voxel, for the gradient
+#endif
 
 uniform mat4 u_inv_view_proj;
 uniform vec3 u_eye;
@@ -41,6 +50,8 @@ vec3 to_texture(vec3 c) {
     return vec3(c.x, 1.0 - c.y, u_z0 - clamp(c.z, u_t_range.x, u_t_range.y) * u_z_per_t);
 }
 
+float value_at(vec3 p) { return texture(u_volume, to_texture(p_to_c(p))).r; }
+
 void main() {
     vec2 uv = (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw;
     vec2 ndc = uv * 2.0 - 1.0;
@@ -54,6 +65,40 @@ void main() {
 
     vec2 parts[2];
     shell_intervals(u_eye, dir, parts[0], parts[1]);
+
+#ifdef ISO_SURFACE
+    float t_hit = -1.0;
+    float t_prev = 0.0;
+    for (int i = 0; i < 2 && t_hit < 0.0; ++i) {
+        float t_end = min(parts[i].y, t_geometry);
+        t_prev = parts[i].x;
+        for (float t = parts[i].x + 0.5 * u_step; t < t_end; t += u_step) {
+            if (value_at(u_eye + t * dir) >= u_iso) {
+                t_hit = t;
+                break;
+            }
+            t_prev = t;
+        }
+    }
+    if (t_hit < 0.0) {
+        frag_colour = vec4(behind, 1.0);
+        return;
+    }
+    // After the march: llvmpipe would run the refinement for every lane of every step.
+    float lo = t_prev;
+    for (int k = 0; k < 6; ++k) {
+        float mid = 0.5 * (lo + t_hit);
+        if (value_at(u_eye + mid * dir) >= u_iso) t_hit = mid;
+        else lo = mid;
+    }
+    vec3 p = u_eye + t_hit * dir;
+    vec3 e = vec3(u_voxel, 0.0, 0.0);
+    vec3 g = vec3(value_at(p + e.xyy) - value_at(p - e.xyy), value_at(p + e.yxy) - value_at(p - e.yxy),
+                  value_at(p + e.yyx) - value_at(p - e.yyx));
+    vec3 n = length(g) > 0.0 ? -normalize(g) : -dir;
+    frag_colour = vec4(illustrate(n, -dir), 1.0);
+    return;
+#endif
 
     vec4 sum = vec4(0.0);
     for (int i = 0; i < 2; ++i) {

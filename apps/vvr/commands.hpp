@@ -70,6 +70,7 @@ struct RenderArgs {
     std::optional<float> distance;
     std::optional<int> bricks;
     std::optional<std::string> mode;
+    std::optional<float> iso;
     bool glyphs = false;
     std::optional<float> glyph_scale;
     std::optional<int> streamlines;  // steps

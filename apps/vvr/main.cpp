@@ -109,8 +109,12 @@ int main(int argc, char** argv) {
     render_cmd->add_option("--bricks", render.bricks, "Visible bricks k")->check(CLI::Range(1, 64));
     render_cmd
         ->add_option("--mode", render.mode,
-                     "Render mode: span and flow geometry together (the options below refine it)")
-        ->check(CLI::IsMember({"volume", "volume+span", "volume+span+geometry", "all"}));
+                     "Render mode: span and flow geometry together (the options below refine "
+                     "it), or the field's iso-surface toon shaded and outlined")
+        ->check(CLI::IsMember({"volume", "volume+span", "volume+span+geometry", "all", "toon",
+                               "silhouette", "toon+silhouette", "hatching", "hatching+surface"}));
+    render_cmd->add_option("--iso", render.iso, "Iso-value of the illustration modes (0..1)")
+        ->check(CLI::Range(0.0f, 1.0f));
     render_cmd->add_flag("--glyphs", render.glyphs, "Arrow glyphs at the seeds, along the flow");
     render_cmd->add_option("--glyph-scale", render.glyph_scale, "Glyph length scale")
         ->check(CLI::Range(0.01f, 100.0f));

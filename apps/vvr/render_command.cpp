@@ -40,11 +40,24 @@ Result<config::VvrConfig> effective_config(const RenderArgs& a) {
         // A field without a function: the one made for it.
         r.transfer_function.preset = config::default_preset(r.field);
     }
-    // A mode first: the options below refine it.
+    // A mode first: the options below refine it. The illustration modes
+    // draw the field's iso-surface instead of the volume, span and geometry kept.
     if (a.mode) {
-        config::apply_render_mode(r, config::value_of(config::kRenderModeNames, *a.mode,
-                                                      config::RenderMode::volume_span));
+        const auto unknown = static_cast<config::IllustrationMode>(-1);
+        const auto ill = config::value_of(config::kIllustrationModeNames, *a.mode, unknown);
+        if (ill == unknown) {
+            config::apply_render_mode(r, config::value_of(config::kRenderModeNames, *a.mode,
+                                                          config::RenderMode::volume_span));
+            r.illustration.mode = config::IllustrationMode::none;
+        } else if (!config::video_illustration(ill)) {
+            return usage_error("--mode " + *a.mode +
+                               ": hatching is for plain volumes (vvr illustrate); the video "
+                               "volume takes toon, silhouette or toon+silhouette");
+        } else {
+            r.illustration.mode = ill;
+        }
     }
+    if (a.iso) r.illustration.iso = *a.iso;
     if (a.span) r.span = config::value_of(config::kSpanNames, *a.span, r.span);
     if (a.azimuth) r.camera.azimuth_deg = *a.azimuth;
     if (a.elevation) r.camera.elevation_deg = *a.elevation;

@@ -171,6 +171,32 @@ void read_render_settings(ObjectReader& r, RenderSettings& out) {
     seeds.unsigned64("random_seed", out.seeds.random_seed);
     seeds.finish();
     r.number("vt", out.vt, {-100.0, 100.0});
+    auto ill = r.object("illustration");
+    read_illustration_settings(ill, out.illustration);
+    if (!video_illustration(out.illustration.mode)) {
+        ill.error("mode", "hatching of the video volume is not available; expected none, toon, "
+                          "silhouette or toon+silhouette");
+    }
+    r.finish();
+}
+
+bool video_illustration(IllustrationMode mode) {
+    return mode != IllustrationMode::hatching && mode != IllustrationMode::hatching_surface;
+}
+
+void read_illustration_settings(ObjectReader& r, IllustrationSettings& out) {
+    const Range unit{0.0, 1.0};
+    r.choice("mode", out.mode, kIllustrationModeNames);
+    r.number("iso", out.iso, unit);
+    r.numbers("tone_light", out.tone_light, unit);
+    r.numbers("tone_dark", out.tone_dark, unit);
+    r.number("toon_offset", out.toon_offset, {-1.5, 0.5});
+    r.number("silhouette", out.silhouette, unit);
+    r.numbers("ink_front", out.ink_front, unit);
+    r.numbers("ink_back", out.ink_back, unit);
+    r.numbers("paper", out.paper, unit);
+    r.number("cross_hatch_deg", out.cross_hatch_deg, {0.0, 180.0});
+    r.number("stroke_width", out.stroke_width, {1.0, 16.0});
     r.finish();
 }
 

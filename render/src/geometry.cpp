@@ -137,4 +137,10 @@ Camera orbit_camera(const config::CameraSettings& s, const VolumeGeometry& g, fl
     return cam;
 }
 
+glm::vec3 headlight(const Camera& camera) {
+    // View space: x right, y up, z towards the viewer.
+    const glm::mat3 to_world = glm::transpose(glm::mat3(camera.view));
+    return glm::normalize(to_world * glm::vec3(-0.45f, 0.55f, 0.70f));
+}
+
 }  // namespace vvr::render

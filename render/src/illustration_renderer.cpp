@@ -109,10 +109,15 @@ Status IllustrationRenderer::ensure_targets(int width, int height) {
     return {};
 }
 
-glm::vec3 IllustrationRenderer::light_direction(const Camera& camera) {
-    // View space: x right, y up, z towards the viewer.
-    const glm::mat3 to_world = glm::transpose(glm::mat3(camera.view));
-    return glm::normalize(to_world * glm::vec3(-0.45f, 0.55f, 0.70f));
+void set_illustration_uniforms(const Program& p, const config::IllustrationSettings& s,
+                               const glm::vec3& light) {
+    const bool plain = s.mode == config::IllustrationMode::hatching_surface ||
+                       s.mode == config::IllustrationMode::silhouette;
+    p.set("u_light", light);
+    p.set("u_tone_light", plain ? rgb(s.paper) : rgb(s.tone_light));
+    p.set("u_tone_dark", rgb(s.tone_dark));
+    p.set("u_toon_offset", s.toon_offset);
+    p.set("u_silhouette", s.silhouette);
 }
 
 Result<cv::Mat> IllustrationRenderer::render(const config::IllustrationSettings& s,
@@ -129,7 +134,7 @@ Result<cv::Mat> IllustrationRenderer::render(const config::IllustrationSettings&
     box.depth = extent.z;
     camera_ = orbit_camera(camera, box, static_cast<float>(width) / static_cast<float>(height));
     const glm::mat4 view_proj = camera_.projection * camera_.view;
-    const glm::vec3 light = light_direction(camera_);
+    const glm::vec3 light = headlight(camera_);
     const bool strokes = s.mode == config::IllustrationMode::hatching ||
                          s.mode == config::IllustrationMode::hatching_surface;
 
@@ -188,14 +193,7 @@ Result<cv::Mat> IllustrationRenderer::render(const config::IllustrationSettings&
         p.set("u_voxel", voxel_);
         p.set("u_iso", s.iso);
         p.set("u_step", 0.75f * voxel_);  // bisection refines the crossing
-        p.set("u_light", light);
-        p.set("u_tone_light", s.mode == config::IllustrationMode::hatching_surface ||
-                                      s.mode == config::IllustrationMode::silhouette
-                                  ? paper
-                                  : rgb(s.tone_light));
-        p.set("u_tone_dark", rgb(s.tone_dark));
-        p.set("u_toon_offset", s.toon_offset);
-        p.set("u_silhouette", s.silhouette);
+        set_illustration_uniforms(p, s, light);
         p.set("u_volume", 0);
         p.set("u_stroke_colour", 1);
         p.set("u_stroke_depth", 2);

@@ -1,5 +1,7 @@
 #include "vvr/render/volume_renderer.hpp"
 
+#include "vvr/render/illustration_renderer.hpp"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -108,8 +110,11 @@ Result<VolumeRenderer> VolumeRenderer::create() {
     r.tf_texture_ = std::move(tf).value();
     r.tf_texture_.set_filter(GL_NEAREST, GL_NEAREST);  // 14% faster than filtered on llvmpipe
     // Build every variant now, so a shader problem shows at start-up, not mid-stream.
-    for (const char* name : {"raycast", "raycast_skip", "raycast_box", "raycast_box_skip", "span",
-                             "span_box", "glyph", "glyph_box", "trace", "trace_box"}) {
+    for (const char* name :
+         {"raycast", "raycast_skip", "raycast_box", "raycast_box_skip", "raycast_iso_toon",
+          "raycast_iso_silhouette", "raycast_iso_toon_silhouette", "raycast_box_iso_toon",
+          "raycast_box_iso_silhouette", "raycast_box_iso_toon_silhouette", "span", "span_box",
+          "glyph", "glyph_box", "trace", "trace_box"}) {
         auto p = build_registered_program(name);
         if (!p) return p.error();
         r.programs_.emplace(name, std::move(p).value());
@@ -362,8 +367,19 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::Rend
 
     // Pass 2: rays through the shell, over the span's colour and depth.
     if (Status st = update_skip(ring, *tf); !st) return st.error();
-    const bool skip = s.empty_space_skipping && distances_.empty_fraction >= 0.5;
-    const Program& ray = program("raycast" + layout_key + (skip ? "_skip" : ""));
+    // The iso-surface (SPEC §4) instead of the transfer function's volume:
+    // no macro-cell skipping there (its cells are empty by the function).
+    const config::IllustrationMode ill = s.illustration.mode;
+    const bool iso = ill == config::IllustrationMode::toon ||
+                     ill == config::IllustrationMode::silhouette ||
+                     ill == config::IllustrationMode::toon_silhouette;
+    const bool skip = !iso && s.empty_space_skipping && distances_.empty_fraction >= 0.5;
+    const std::string variant = !iso                                    ? (skip ? "_skip" : "")
+                                : ill == config::IllustrationMode::toon ? "_iso_toon"
+                                : ill == config::IllustrationMode::silhouette
+                                    ? "_iso_silhouette"
+                                    : "_iso_toon_silhouette";
+    const Program& ray = program("raycast" + layout_key + variant);
 
     const std::vector<std::uint8_t> texels = tf_texels(*tf, s.samples_per_voxel);
     tf_texture_.upload({0, 0, 0}, {TransferFunction::kSize, 1, 1}, GL_RGBA, GL_UNSIGNED_BYTE,
@@ -389,6 +405,11 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::Rend
     const float voxel = std::min(geometry_.width / frame.width, geometry_.y_s / frame.height);
     const float step = voxel / s.samples_per_voxel;
     ray.set("u_step", step);
+    if (iso) {
+        ray.set("u_iso", s.illustration.iso);
+        ray.set("u_voxel", voxel);
+        set_illustration_uniforms(ray, s.illustration, headlight(camera_));
+    }
     ray.set("u_early", s.early_termination);
     ray.set("u_volume", 0);
     ray.set("u_tf", 1);

@@ -77,7 +77,7 @@ TEST_F(Illustration, ToonGivesTwoTonesSplitWhereLightMeetsTheNormalAtHalf) {
     const Camera& cam = renderer_->camera();
     const glm::vec3 centre = renderer_->voxel_to_p(glm::vec3((kN - 1) / 2.0f));
     const float radius = renderer_->voxel_to_p(glm::vec3(0.3f * kN)).x;
-    const glm::vec3 to_light = IllustrationRenderer::light_direction(cam);
+    const glm::vec3 to_light = headlight(cam);
     const glm::mat4 inv = glm::inverse(cam.projection * cam.view);
     int lights = 0, darks = 0, agree = 0, other = 0, missed = 0;
     for (int y = 0; y < kSize; ++y)

@@ -452,6 +452,73 @@ TEST_F(VolumeRendererTest, TraceTextureStripesMoveAlongTheFlowAsThePhaseGrows) {
     EXPECT_NEAR(edges, 7, 1);
 }
 
+// An object standing still is a tube along time; drawn as its iso-surface
+// (SPEC §4) it takes exactly the two toon tones and the black outline over
+// the background, and the iso-value sets its width.
+TEST_F(VolumeRendererTest, AnObjectsTubeIsToonShadedAndOutlined) {
+    // A disc of radius 8 px at the centre, distance-like: 128 on its edge.
+    const BrickRing r = ring(2, 10, {48, 48}, [](std::int64_t, int x, int y) {
+        const double d = std::hypot(x - 23.5, y - 23.5) - 8.0;
+        return static_cast<std::uint8_t>(std::clamp(128.0 - 12.0 * d, 0.0, 255.0));
+    });
+    config::RenderSettings s = base_settings();
+    s.layout = config::Layout::box;
+    s.illustration.mode = config::IllustrationMode::toon_silhouette;
+    s.illustration.iso = 0.5f;
+    const cv::Mat image = render(r, s);
+    ASSERT_FALSE(image.empty());
+    const auto bgr = [](const std::array<float, 3>& c) {
+        return cv::Vec3b(static_cast<std::uint8_t>(std::lround(c[2] * 255)),
+                         static_cast<std::uint8_t>(std::lround(c[1] * 255)),
+                         static_cast<std::uint8_t>(std::lround(c[0] * 255)));
+    };
+    const cv::Vec3b light = bgr(s.illustration.tone_light), dark = bgr(s.illustration.tone_dark);
+    int lights = 0, darks = 0, other = 0;
+    for (int y = 0; y < image.rows; ++y)
+        for (int x = 0; x < image.cols; ++x) {
+            const cv::Vec3b px = image.at<cv::Vec3b>(y, x);
+            const auto near = [&](const cv::Vec3b& c) {
+                return std::abs(px[0] - c[0]) <= 1 && std::abs(px[1] - c[1]) <= 1 &&
+                       std::abs(px[2] - c[2]) <= 1;
+            };
+            if (near(light)) {
+                ++lights;
+            } else if (near(dark)) {
+                ++darks;
+            } else if (px != cv::Vec3b(0, 0, 0)) {  // outline and background are black
+                ++other;
+            }
+        }
+    EXPECT_EQ(other, 0) << "two tones and black only";
+    EXPECT_GT(lights, 500);
+    EXPECT_GT(darks, 500);
+    save_on_failure(image, "toon_tube");
+
+    // The outline alone, over a grey background: black pixels around the tube.
+    s.background = {0.5f, 0.5f, 0.5f};
+    s.illustration.mode = config::IllustrationMode::silhouette;
+    const cv::Mat outline = render(r, s);
+    int outlined = 0;
+    for (int y = 0; y < outline.rows; ++y)
+        for (int x = 0; x < outline.cols; ++x)
+            outlined += outline.at<cv::Vec3b>(y, x) == cv::Vec3b(0, 0, 0);
+    EXPECT_GT(outlined, 200) << "an outline along the tube's sides";
+    save_on_failure(outline, "silhouette_tube");
+
+    // A lower iso-value: a wider tube; above its values: nothing.
+    const auto surface_pixels = [&](float iso) {
+        s.illustration.mode = config::IllustrationMode::toon;
+        s.illustration.iso = iso;
+        const cv::Mat im = render(r, s);
+        cv::Mat grey;
+        cv::cvtColor(im, grey, cv::COLOR_BGR2GRAY);
+        return cv::countNonZero(cv::abs(grey - 128) > 2);
+    };
+    const int narrow = surface_pixels(0.5f);
+    EXPECT_GT(surface_pixels(0.3f), narrow + 500);
+    EXPECT_EQ(surface_pixels(0.99f), 0);
+}
+
 TEST_F(VolumeRendererTest, PreviewScaleKeepsTheOutputSize) {
     const BrickRing r = ring(
         2, 8, {32, 24}, [](std::int64_t f, int, int) { return static_cast<std::uint8_t>(f * 16); });

@@ -33,6 +33,7 @@ inline constexpr std::pair<std::string_view, RenderMode> kRenderModeNames[] = {
     {"all", RenderMode::all}};
 
 inline constexpr std::pair<std::string_view, IllustrationMode> kIllustrationModeNames[] = {
+    {"none", IllustrationMode::none},
     {"toon", IllustrationMode::toon},
     {"silhouette", IllustrationMode::silhouette},
     {"toon+silhouette", IllustrationMode::toon_silhouette},

@@ -227,6 +227,29 @@ struct SeedSelectionSettings {
     bool operator==(const SeedSelectionSettings&) const = default;
 };
 
+// Illustration of an iso-surface (SPEC §4): two-tone (toon) shading,
+// silhouettes, hatching strokes along the principal curvature directions,
+// alone or over the surface; none: the transfer function's volume.
+enum class IllustrationMode { none, toon, silhouette, toon_silhouette, hatching, hatching_surface };
+
+struct IllustrationSettings {
+    IllustrationMode mode = IllustrationMode::none;
+    float iso = 0.5f;  // the surface: where the field reaches this value
+    // Toon: L·N above 0.5 + offset takes the light tone, else the dark one.
+    std::array<float, 3> tone_light = {0.96f, 0.86f, 0.62f};
+    std::array<float, 3> tone_dark = {0.62f, 0.42f, 0.30f};
+    float toon_offset = 0.0f;
+    float silhouette = 0.12f;  // (N·V)² below this is outline (black)
+    // Strokes: ink for the parts facing the eye and facing away, blended by N·V.
+    std::array<float, 3> ink_front = {0.08f, 0.08f, 0.12f};
+    std::array<float, 3> ink_back = {0.55f, 0.55f, 0.62f};
+    std::array<float, 3> paper = {1.0f, 1.0f, 1.0f};  // the background and the plain surface
+    float cross_hatch_deg = 65.0f;  // a cross-hatch shows where angle(N, L) exceeds this
+    float stroke_width = 1.0f;      // pixels
+
+    bool operator==(const IllustrationSettings&) const = default;
+};
+
 // The paper's render modes (Table 1): a shorthand for span and flow geometry.
 enum class RenderMode { volume, volume_span, volume_span_geometry, all };
 
@@ -250,31 +273,11 @@ struct RenderSettings {
     StreamlineSettings streamlines;
     SeedSelectionSettings seeds;
     float vt = 0.0f;  // v_t of space-time flow, frames per frame (SPEC §3)
+    // The field's iso-surface toon shaded and outlined instead of the
+    // transfer function's volume (toon, silhouette, toon+silhouette).
+    IllustrationSettings illustration;
 
     bool operator==(const RenderSettings&) const = default;
-};
-
-// Illustration of an iso-surface (SPEC §4): two-tone (toon) shading,
-// silhouettes, hatching strokes along the principal curvature directions,
-// alone or over the surface.
-enum class IllustrationMode { toon, silhouette, toon_silhouette, hatching, hatching_surface };
-
-struct IllustrationSettings {
-    IllustrationMode mode = IllustrationMode::toon_silhouette;
-    float iso = 0.5f;  // the surface: where the field reaches this value
-    // Toon: L·N above 0.5 + offset takes the light tone, else the dark one.
-    std::array<float, 3> tone_light = {0.96f, 0.86f, 0.62f};
-    std::array<float, 3> tone_dark = {0.62f, 0.42f, 0.30f};
-    float toon_offset = 0.0f;
-    float silhouette = 0.12f;  // (N·V)² below this is outline (black)
-    // Strokes: ink for the parts facing the eye and facing away, blended by N·V.
-    std::array<float, 3> ink_front = {0.08f, 0.08f, 0.12f};
-    std::array<float, 3> ink_back = {0.55f, 0.55f, 0.62f};
-    std::array<float, 3> paper = {1.0f, 1.0f, 1.0f};  // the background and the plain surface
-    float cross_hatch_deg = 65.0f;  // a cross-hatch shows where angle(N, L) exceeds this
-    float stroke_width = 1.0f;      // pixels
-
-    bool operator==(const IllustrationSettings&) const = default;
 };
 
 struct VvrConfig {

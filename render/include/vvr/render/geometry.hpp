@@ -81,4 +81,8 @@ struct Camera {
 inline constexpr float kBoxAzimuthDeg = 50.0f;
 Camera orbit_camera(const config::CameraSettings& settings, const VolumeGeometry& g, float aspect);
 
+// Towards the light that illustrations are shaded by: from the upper left,
+// over the viewer's shoulder, so it moves with the camera. Unit.
+glm::vec3 headlight(const Camera& camera);
+
 }  // namespace vvr::render

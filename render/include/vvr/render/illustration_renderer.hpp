@@ -23,6 +23,12 @@
 
 namespace vvr::render {
 
+// The uniforms of shaders/illustration.glsl: tones, silhouette threshold and
+// the light (silhouette alone and hatching over the surface: paper instead
+// of the light tone).
+void set_illustration_uniforms(const Program& p, const config::IllustrationSettings& s,
+                               const glm::vec3& light);
+
 class IllustrationRenderer {
   public:
     static Result<IllustrationRenderer> create();
@@ -50,8 +56,6 @@ class IllustrationRenderer {
     const Camera& camera() const { return camera_; }
     // Where a voxel is drawn (P-space): the box from voxel 0 to voxel n − 1.
     glm::vec3 voxel_to_p(const glm::vec3& voxel) const { return voxel * voxel_; }
-    // Towards the light for a camera: from the upper left, over the viewer's shoulder.
-    static glm::vec3 light_direction(const Camera& camera);
 
   private:
     IllustrationRenderer() = default;
