@@ -51,6 +51,7 @@
         field: $('field'),
         tf: $('tf'),
         span: $('span'),
+        illustration: $('illustration'),
         glyphs: $('glyphs'),
         streamlines: $('streamlines'),
         animate: $('animate'),
@@ -688,6 +689,8 @@
         if (tf) reflect('tf', tf, (v) => setSelect(el.tf, v));
         const g = view.geometry;
         if (view.span) reflect('span', renderMode(view), (v) => setSelect(el.span, v));
+        const ill = view.illustration && view.illustration.mode;
+        if (ill) reflect('illustration', ill, (v) => setSelect(el.illustration, v));
         if (g) {
             if (typeof g.glyphs === 'boolean') {
                 reflect('glyphs', g.glyphs, (v) => { el.glyphs.checked = v; });
@@ -727,6 +730,10 @@
     });
     el.tf.addEventListener('change', () => {
         sendRender('tf', el.tf.value, { transfer_function: { preset: el.tf.value } });
+    });
+    el.illustration.addEventListener('change', () => {
+        const v = el.illustration.value;
+        sendRender('illustration', v, { illustration: v });
     });
     el.span.addEventListener('change', () => {
         const v = el.span.value;

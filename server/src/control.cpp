@@ -77,6 +77,14 @@ RenderChange read_render(const nlohmann::json& msg, ObjectReader& r) {
     });
     optional_field(msg, "vt", c.vt, [&](float& x) { r.number("vt", x, {-100.0, 100.0}); });
     optional_field(msg, "animate", c.animate, [&](bool& x) { r.boolean("animate", x); });
+    optional_field(msg, "illustration", c.illustration, [&](config::IllustrationMode& x) {
+        r.choice("illustration", x, config::kIllustrationModeNames);
+        if (!config::video_illustration(x)) {
+            r.error("illustration", "hatching is for plain volumes; expected none, toon, "
+                                    "silhouette or toon+silhouette");
+        }
+    });
+    optional_field(msg, "iso", c.iso, [&](float& x) { r.number("iso", x, {0.0, 1.0}); });
     return c;
 }
 
@@ -124,6 +132,8 @@ void RenderChange::apply(config::RenderSettings& render, bool& animate_lines) co
     if (seeds) render.seeds = *seeds;
     if (vt) render.vt = *vt;
     if (animate) animate_lines = *animate;
+    if (illustration) render.illustration.mode = *illustration;
+    if (iso) render.illustration.iso = *iso;
 }
 
 std::variant<ControlMessage, ControlError> parse_control(std::string_view text) {

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vvr/config/config.hpp"
+#include "vvr/config/names.hpp"
 #include "vvr/render/brick_ring.hpp"
 #include "vvr/render/volume_renderer.hpp"
 #include "vvr/server/jpeg.hpp"
@@ -44,7 +45,10 @@ nlohmann::json view_json(const ViewState& v) {
               {"trace_texture", r.streamlines.texture},
               {"seeds", config::seed_selection_name(r.seeds)},
               {"vt", r.vt},
-              {"animate", v.animate}}}};
+              {"animate", v.animate}}},
+            {"illustration",
+             {{"mode", config::name_of(config::kIllustrationModeNames, r.illustration.mode)},
+              {"iso", r.illustration.iso}}}};
 }
 
 struct RenderService::Slot {

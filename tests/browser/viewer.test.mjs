@@ -158,6 +158,10 @@ async function waitForImage(page, afterSeq, want, what) {
             if (w.animated !== undefined && !(img.view.geometry && img.view.geometry.animate === w.animated)) {
                 return false;
             }
+            if (w.illustration !== undefined &&
+                !(img.view.illustration && img.view.illustration.mode === w.illustration)) {
+                return false;
+            }
             return true;
         }, [afterSeq, want], { timeout: STEP_MS, polling: 100 });
     } catch {
@@ -276,6 +280,19 @@ async function main() {
             check(shown === 'all', `the menu shows "${shown}" after the change`);
             check(await page.$eval('#animate', (c) => c.checked), 'the Animate box is not ticked');
             return `${later.seq - first.seq} images since the first animated one`;
+        });
+
+        await step('the Surface menu draws the iso-surface toon shaded and outlined', async () => {
+            const before = await waitForImage(page, 0, {}, 'full quality');
+            const pixels = await canvasPixels(page);
+            await page.selectOption('#illustration', 'toon+silhouette');
+            const after = await waitForImage(page, before.seq, { illustration: 'toon+silhouette' },
+                'illustration "toon+silhouette"');
+            const diff = differingFraction(pixels, await canvasPixels(page));
+            check(diff > 0.01, `the canvas barely changed (${(diff * 100).toFixed(1)}% of pixels)`);
+            const shown = await page.$eval('#illustration', (s) => s.value);
+            check(shown === 'toon+silhouette', `the menu shows "${shown}" after the change`);
+            return `iso ${after.view.illustration.iso}, ${(diff * 100).toFixed(0)}% of pixels changed`;
         });
 
         await step('screenshot and no page errors', async () => {

@@ -87,6 +87,27 @@ TEST(Control, RenderModesSetSpanAndGeometry) {
     EXPECT_EQ(error_of(R"({"type":"render","trace_texture":1})").field, "/trace_texture");
 }
 
+// The iso-surface modes (SPEC §4) and their iso-value; hatching is not for video.
+TEST(Control, IllustrationModesAndIso) {
+    bool animate = false;
+    vvr::config::RenderSettings render;
+    std::get<RenderChange>(
+        message_of(R"({"type":"render","illustration":"toon+silhouette","iso":0.3})").change)
+        .apply(render, animate);
+    EXPECT_EQ(render.illustration.mode, vvr::config::IllustrationMode::toon_silhouette);
+    EXPECT_FLOAT_EQ(render.illustration.iso, 0.3f);
+    EXPECT_EQ(render.span, vvr::config::SpanMode::fixed) << "the span stays";
+    std::get<RenderChange>(message_of(R"({"type":"render","illustration":"none"})").change)
+        .apply(render, animate);
+    EXPECT_EQ(render.illustration.mode, vvr::config::IllustrationMode::none);
+    const ControlError hatching = error_of(R"({"type":"render","illustration":"hatching"})");
+    EXPECT_EQ(hatching.field, "/illustration");
+    EXPECT_NE(hatching.message.find("hatching is for plain volumes"), std::string::npos)
+        << hatching.message;
+    EXPECT_EQ(error_of(R"({"type":"render","illustration":"sketch"})").field, "/illustration");
+    EXPECT_EQ(error_of(R"({"type":"render","iso":1.5})").field, "/iso");
+}
+
 TEST(Control, ControlPointsReplaceThePreset) {
     const auto m = message_of(
         R"({"type":"render","transfer_function":{"points":[)"

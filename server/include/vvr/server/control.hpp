@@ -8,7 +8,8 @@
 //   {"type":"view", "azimuth":deg, "elevation":deg, "distance":d, "interactive":bool}
 //   {"type":"render", "mode":..., "layout":..., "field":..., "transfer_function":{...},
 //    "span":..., "glyphs":bool, "glyph_scale":s, "streamline_steps":n, "streamline_dt":dt,
-//    "trace_texture":bool, "seeds":"all|first:N|random:N", "vt":v, "animate":bool}
+//    "trace_texture":bool, "seeds":"all|first:N|random:N", "vt":v, "animate":bool,
+//    "illustration":"none|toon|silhouette|toon+silhouette", "iso":v}
 //   {"type":"playback", "action":"pause|resume|seek|speed", "position_s":t, "speed":s}
 //
 // An optional "id" (number or string) is echoed in the reply.
@@ -45,6 +46,8 @@ struct RenderChange {
     std::optional<config::SeedSelectionSettings> seeds;
     std::optional<float> vt;
     std::optional<bool> animate;
+    std::optional<config::IllustrationMode> illustration;  // the iso-surface instead of the volume
+    std::optional<float> iso;
 
     // Applies the change; a field without a transfer function gets the
     // function made for it (as `vvr render --field` does). `animate` is the
