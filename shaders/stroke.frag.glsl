@@ -11,6 +11,9 @@ in vec3 v_tangent;
 in vec3 v_normal;
 in float v_s;
 flat in int v_cross;
+#ifdef VIDEO
+in float v_t;
+#endif
 
 uniform vec3 u_eye;
 uniform vec3 u_light;  // towards the light, unit
@@ -22,6 +25,9 @@ uniform float u_cross_cos;  // cross-hatches where N·L is below this
 out vec4 frag_colour;
 
 void main() {
+#ifdef VIDEO
+    if (v_t < 0.0 || v_t > 1.0) discard;  // a frame outside the window
+#endif
     vec3 n = normalize(v_normal);
     float nl = dot(n, u_light);
     if (v_cross == 1 && nl > u_cross_cos) discard;

@@ -3,6 +3,12 @@
 // multi-draw), each vertex pulled by gl_VertexID. A stroke whose cone of
 // normals faces wholly away from the eye is culled at once: its vertices go
 // outside the clip volume.
+//
+// VIDEO (with LAYOUT_BOX or not): the strokes of one brick of the video
+// volume, in its voxels (x, y: pixels / downsample, z: the brick's frame);
+// they go to C-space with the window (flow_space.glsl's frame_to_c) and on
+// to P-space by Eq. 1, normals by the inverse transpose of its Jacobian.
+// Their cones are in voxel space, so they are not culled.
 
 // pipeline/hatching.hpp's PackedStrokes: a point is 4 words (x | y, z |
 // texcoord as unorm16 over the volume; the outward normal, octahedral
@@ -24,9 +30,35 @@ vec3 point_voxel(int i) {
 }
 
 uniform mat4 u_view_proj;
-uniform float u_voxel;  // P-space length of a voxel (the box is voxels × u_voxel)
 uniform vec3 u_eye;
-uniform bool u_cull;    // back-face culling by the cone of normals
+uniform bool u_cull;  // back-face culling by the cone of normals
+
+#ifdef VIDEO
+#include "volume_space.glsl"
+#include "flow_space.glsl"
+uniform vec2 u_cell;  // a voxel's size in x_C, y_C
+
+out float v_t;  // t_C: outside [0, 1] the frame is not in the window
+
+// u_end is the window's end relative to the brick's first frame.
+vec3 voxel_to_c(vec3 v) {
+    return frame_to_c(vec2((v.x + 0.5) * u_cell.x, 1.0 - (v.y + 0.5) * u_cell.y), v.z);
+}
+vec3 place(vec3 v) { return c_to_p(voxel_to_c(v)); }
+// ∇F by the chain rule: voxel → C (x_C = (x + ½)·cell, y_C = 1 − (y + ½)·cell,
+// t_C = (end − z − ½)/n), then C → P: ∇_P = J⁻ᵀ ∇_C.
+vec3 normal_to_p(vec3 v, vec3 n) {
+    vec3 c = voxel_to_c(v);
+    mat3 jacobian = mat3(vector_to_p(c, vec3(1.0, 0.0, 0.0)), vector_to_p(c, vec3(0.0, 1.0, 0.0)),
+                         vector_to_p(c, vec3(0.0, 0.0, 1.0)));
+    vec3 gradient_c = -n * vec3(1.0 / u_cell.x, -1.0 / u_cell.y, -u_frames);
+    return -normalize(transpose(inverse(jacobian)) * gradient_c);
+}
+#else
+uniform float u_voxel;  // P-space length of a voxel (the box is voxels × u_voxel)
+vec3 place(vec3 v) { return v * u_voxel; }
+vec3 normal_to_p(vec3 v, vec3 n) { return n; }
+#endif
 
 out vec3 v_position;  // P-space
 out vec3 v_tangent;
@@ -41,9 +73,12 @@ void main() {
     uint counted = u_strokes[3 * stroke + 1];
     int last = first + int(counted & 0x7FFFFFFFu) - 1;
     vec3 voxel = point_voxel(i);
-    v_position = voxel * u_voxel;
-    v_tangent = point_voxel(min(i + 1, last)) - point_voxel(max(i - 1, first));
-    v_normal = from_octahedral(unpackSnorm2x16(u_points[4 * i + 2]));
+    v_position = place(voxel);
+    v_tangent = place(point_voxel(min(i + 1, last))) - place(point_voxel(max(i - 1, first)));
+    v_normal = normal_to_p(voxel, from_octahedral(unpackSnorm2x16(u_points[4 * i + 2])));
+#ifdef VIDEO
+    v_t = voxel_to_c(voxel).z;
+#endif
     v_s = unpackUnorm2x16(u_points[4 * i + 1]).y;
     v_cross = int(counted >> 31);
     gl_Position = u_view_proj * vec4(v_position, 1.0);
@@ -53,7 +88,7 @@ void main() {
         uint cone = u_strokes[3 * stroke + 2];
         vec3 axis = from_octahedral(unpackSnorm4x8(cone).xy);
         float cos_half = unpackSnorm2x16(cone).y;
-        vec3 to_eye = normalize(u_eye - point_voxel(first) * u_voxel);
+        vec3 to_eye = normalize(u_eye - place(point_voxel(first)));
         float sin_half = sqrt(max(0.0, 1.0 - cos_half * cos_half));
         if (cos_half > -1.0 && dot(axis, to_eye) < -sin_half) {
             gl_Position = vec4(2.0, 2.0, 2.0, 1.0);

@@ -49,10 +49,6 @@ Result<config::VvrConfig> effective_config(const RenderArgs& a) {
             config::apply_render_mode(r, config::value_of(config::kRenderModeNames, *a.mode,
                                                           config::RenderMode::volume_span));
             r.illustration.mode = config::IllustrationMode::none;
-        } else if (!config::video_illustration(ill)) {
-            return usage_error("--mode " + *a.mode +
-                               ": hatching is for plain volumes (vvr illustrate); the video "
-                               "volume takes toon, silhouette or toon+silhouette");
         } else {
             r.illustration.mode = ill;
         }

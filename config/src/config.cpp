@@ -173,15 +173,7 @@ void read_render_settings(ObjectReader& r, RenderSettings& out) {
     r.number("vt", out.vt, {-100.0, 100.0});
     auto ill = r.object("illustration");
     read_illustration_settings(ill, out.illustration);
-    if (!video_illustration(out.illustration.mode)) {
-        ill.error("mode", "hatching of the video volume is not available; expected none, toon, "
-                          "silhouette or toon+silhouette");
-    }
     r.finish();
-}
-
-bool video_illustration(IllustrationMode mode) {
-    return mode != IllustrationMode::hatching && mode != IllustrationMode::hatching_surface;
 }
 
 void read_illustration_settings(ObjectReader& r, IllustrationSettings& out) {

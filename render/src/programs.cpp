@@ -59,6 +59,23 @@ const std::vector<ProgramSpec>& registered_programs() {
          "raycast.frag.glsl",
          "",
          {{"LAYOUT_BOX", ""}, {"ISO_SURFACE", ""}, {"TOON", ""}, {"SILHOUETTE", ""}}},
+        // ... plain (under hatching strokes), and the video volume's strokes.
+        {"raycast_iso_plain",
+         "fullscreen.vert.glsl",
+         "raycast.frag.glsl",
+         "",
+         {{"ISO_SURFACE", ""}}},
+        {"raycast_box_iso_plain",
+         "fullscreen.vert.glsl",
+         "raycast.frag.glsl",
+         "",
+         {{"LAYOUT_BOX", ""}, {"ISO_SURFACE", ""}}},
+        {"stroke_video", "stroke.vert.glsl", "stroke.frag.glsl", "", {{"VIDEO", ""}}},
+        {"stroke_video_box",
+         "stroke.vert.glsl",
+         "stroke.frag.glsl",
+         "",
+         {{"VIDEO", ""}, {"LAYOUT_BOX", ""}}},
         // Illustration of plain volumes (illustration_renderer.cpp): hatching strokes; the
         // iso-surface plain, toon shaded, with silhouettes, or both.
         {"stroke", "stroke.vert.glsl", "stroke.frag.glsl", "", {}},

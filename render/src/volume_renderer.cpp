@@ -110,11 +110,26 @@ Result<VolumeRenderer> VolumeRenderer::create() {
     r.tf_texture_ = std::move(tf).value();
     r.tf_texture_.set_filter(GL_NEAREST, GL_NEAREST);  // 14% faster than filtered on llvmpipe
     // Build every variant now, so a shader problem shows at start-up, not mid-stream.
-    for (const char* name :
-         {"raycast", "raycast_skip", "raycast_box", "raycast_box_skip", "raycast_iso_toon",
-          "raycast_iso_silhouette", "raycast_iso_toon_silhouette", "raycast_box_iso_toon",
-          "raycast_box_iso_silhouette", "raycast_box_iso_toon_silhouette", "span", "span_box",
-          "glyph", "glyph_box", "trace", "trace_box"}) {
+    for (const char* name : {"raycast",
+                             "raycast_skip",
+                             "raycast_box",
+                             "raycast_box_skip",
+                             "raycast_iso_toon",
+                             "raycast_iso_silhouette",
+                             "raycast_iso_toon_silhouette",
+                             "raycast_box_iso_toon",
+                             "raycast_box_iso_silhouette",
+                             "raycast_box_iso_toon_silhouette",
+                             "raycast_iso_plain",
+                             "raycast_box_iso_plain",
+                             "stroke_video",
+                             "stroke_video_box",
+                             "span",
+                             "span_box",
+                             "glyph",
+                             "glyph_box",
+                             "trace",
+                             "trace_box"}) {
         auto p = build_registered_program(name);
         if (!p) return p.error();
         r.programs_.emplace(name, std::move(p).value());
@@ -178,6 +193,73 @@ Status VolumeRenderer::upload_geometry(const FlowGeometry& g) {
         if (!st) return st;
     }
     return check_gl_errors("flow geometry upload");
+}
+
+Status VolumeRenderer::draw_strokes(const BrickRing& ring, const config::RenderSettings& s,
+                                    const FrameWindow& window, const glm::mat4& view_proj) {
+    const auto t0 = Clock::now();
+    const auto& bricks = stroke_cache_.update(ring.resident(), StrokeParams::from(s));
+    // Upload what is new; forget what departed.
+    std::map<std::uint64_t, UploadedStrokes> kept;
+    for (const auto& b : bricks) {
+        if (b->packed.points.empty()) continue;
+        auto it = uploaded_strokes_.find(b->version);
+        if (it != uploaded_strokes_.end()) {
+            kept.emplace(b->version, std::move(it->second));
+            continue;
+        }
+        auto points = Buffer::create(b->packed.points.size() * sizeof(std::uint32_t),
+                                     b->packed.points.data(), 0);
+        if (!points) return points.error();
+        auto infos = Buffer::create(b->packed.strokes.size() * sizeof(std::uint32_t),
+                                    b->packed.strokes.data(), 0);
+        if (!infos) return infos.error();
+        kept.emplace(b->version,
+                     UploadedStrokes{std::move(points).value(), std::move(infos).value()});
+    }
+    uploaded_strokes_ = std::move(kept);
+    stats_.strokes_ms = ms_since(t0);
+
+    const Program& p =
+        program(s.layout == config::Layout::box ? "stroke_video_box" : "stroke_video");
+    p.use();
+    set_volume_space(p, geometry_);
+    p.set("u_view_proj", view_proj);
+    p.set("u_eye", camera_.eye);
+    p.set("u_cull", 0);
+    p.set("u_frames", static_cast<float>(window.end - window.first));
+    const config::IllustrationSettings& ill = s.illustration;
+    // Ink that shows on the background: over a dark one the paper's colour.
+    const glm::vec3 background(s.background[0], s.background[1], s.background[2]);
+    const bool dark = glm::dot(background, glm::vec3(0.299f, 0.587f, 0.114f)) < 0.5f;
+    const bool over_surface = ill.mode == config::IllustrationMode::hatching_surface;
+    const auto rgb = [](const std::array<float, 3>& c) { return glm::vec3(c[0], c[1], c[2]); };
+    p.set("u_light", headlight(camera_));
+    p.set("u_ink_front", dark && !over_surface ? rgb(ill.paper) : rgb(ill.ink_front));
+    p.set("u_ink_back", rgb(ill.ink_back));
+    p.set("u_paper", over_surface ? rgb(ill.paper) : background);
+    p.set("u_cross_cos", std::cos(glm::radians(ill.cross_hatch_deg)));
+    const cv::Size frame = ring.frame_size();
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glLineWidth(std::clamp(ill.stroke_width, 1.0f, max_line_width_));
+    glBindVertexArray(vao_.id());
+    for (const auto& b : bricks) {
+        auto it = uploaded_strokes_.find(b->version);
+        if (it == uploaded_strokes_.end() || b->counts.empty()) continue;
+        p.set("u_span", glm::vec3(b->dims[0] - 1, b->dims[1] - 1, b->dims[2] - 1));
+        p.set("u_cell", glm::vec2(static_cast<float>(b->downsample) / frame.width,
+                                  static_cast<float>(b->downsample) / frame.height));
+        p.set("u_end", static_cast<float>(window.end - b->first_frame));
+        it->second.points.bind_base(GL_SHADER_STORAGE_BUFFER, 0);
+        it->second.strokes.bind_base(GL_SHADER_STORAGE_BUFFER, 1);
+        glMultiDrawArrays(GL_LINE_STRIP, b->firsts.data(), b->counts.data(),
+                          static_cast<GLsizei>(b->counts.size()));
+        stats_.strokes += static_cast<int>(b->counts.size());
+    }
+    glLineWidth(1.0f);
+    glDisable(GL_DEPTH_TEST);
+    return check_gl_errors("hatching strokes");
 }
 
 Status VolumeRenderer::draw_geometry(const FlowGeometry& g, const config::RenderSettings& s,
@@ -365,19 +447,32 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::Rend
             return st.error();
     }
 
+    // ... and the hatching strokes.
+    const config::IllustrationMode ill = s.illustration.mode;
+    const bool hatching = ill == config::IllustrationMode::hatching ||
+                          ill == config::IllustrationMode::hatching_surface;
+    stats_.strokes = 0;
+    stats_.strokes_ms = 0.0;
+    if (hatching) {
+        if (Status st = draw_strokes(ring, s, window, view_proj); !st) return st.error();
+    }
+
     // Pass 2: rays through the shell, over the span's colour and depth.
     if (Status st = update_skip(ring, *tf); !st) return st.error();
     // The iso-surface (SPEC §4) instead of the transfer function's volume:
     // no macro-cell skipping there (its cells are empty by the function).
-    const config::IllustrationMode ill = s.illustration.mode;
+    // Strokes alone augment the transfer function's volume; over the surface
+    // they go with its plain iso-surface.
     const bool iso = ill == config::IllustrationMode::toon ||
                      ill == config::IllustrationMode::silhouette ||
-                     ill == config::IllustrationMode::toon_silhouette;
+                     ill == config::IllustrationMode::toon_silhouette ||
+                     ill == config::IllustrationMode::hatching_surface;
     const bool skip = !iso && s.empty_space_skipping && distances_.empty_fraction >= 0.5;
     const std::string variant = !iso                                    ? (skip ? "_skip" : "")
                                 : ill == config::IllustrationMode::toon ? "_iso_toon"
-                                : ill == config::IllustrationMode::silhouette
-                                    ? "_iso_silhouette"
+                                : ill == config::IllustrationMode::silhouette ? "_iso_silhouette"
+                                : ill == config::IllustrationMode::hatching_surface
+                                    ? "_iso_plain"
                                     : "_iso_toon_silhouette";
     const Program& ray = program("raycast" + layout_key + variant);
 

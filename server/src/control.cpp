@@ -79,10 +79,6 @@ RenderChange read_render(const nlohmann::json& msg, ObjectReader& r) {
     optional_field(msg, "animate", c.animate, [&](bool& x) { r.boolean("animate", x); });
     optional_field(msg, "illustration", c.illustration, [&](config::IllustrationMode& x) {
         r.choice("illustration", x, config::kIllustrationModeNames);
-        if (!config::video_illustration(x)) {
-            r.error("illustration", "hatching is for plain volumes; expected none, toon, "
-                                    "silhouette or toon+silhouette");
-        }
     });
     optional_field(msg, "iso", c.iso, [&](float& x) { r.number("iso", x, {0.0, 1.0}); });
     return c;

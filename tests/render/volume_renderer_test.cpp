@@ -519,6 +519,50 @@ TEST_F(VolumeRendererTest, AnObjectsTubeIsToonShadedAndOutlined) {
     EXPECT_EQ(surface_pixels(0.99f), 0);
 }
 
+// The same tube hatched (SPEC §4): strokes per brick, in P-space by Eq. 1,
+// over the plain surface only within its outline; alone, over the volume.
+TEST_F(VolumeRendererTest, ATubeIsHatchedInFrontOfItsSurface) {
+    const BrickRing r = ring(2, 12, {64, 48}, [](std::int64_t, int x, int y) {
+        const double d = std::hypot(x - 31.5, y - 23.5) - 12.0;
+        return static_cast<std::uint8_t>(std::clamp(128.0 - 10.0 * d, 0.0, 255.0));
+    });
+    for (const config::Layout layout : {config::Layout::box, config::Layout::horseshoe}) {
+        config::RenderSettings s = base_settings();
+        s.layout = layout;
+        s.illustration.iso = 0.5f;
+        s.illustration.mode = config::IllustrationMode::toon;  // the surface in tones, no outline
+        const cv::Mat plain = render(r, s);
+        s.illustration.mode = config::IllustrationMode::hatching_surface;
+        const cv::Mat hatched = render(r, s);
+        ASSERT_FALSE(plain.empty() || hatched.empty());
+        EXPECT_GT(renderer_->last().strokes, 50);
+        cv::Mat surface, ink;
+        cv::inRange(plain, cv::Scalar(1, 1, 1), cv::Scalar(255, 255, 255),
+                    surface);  // not background
+        cv::Mat grey;
+        cv::cvtColor(hatched, grey, cv::COLOR_BGR2GRAY);
+        cv::inRange(grey, 1, 200, ink);  // neither background nor paper
+        cv::Mat grown;
+        cv::dilate(surface, grown, cv::Mat(), {-1, -1}, 2);
+        EXPECT_GT(cv::countNonZero(ink), 200) << "strokes show";
+        cv::Mat outside;
+        cv::bitwise_and(ink, ~grown, outside);
+        EXPECT_LT(cv::countNonZero(outside), cv::countNonZero(ink) / 50) << "within the outline";
+        save_on_failure(hatched,
+                        layout == config::Layout::box ? "hatched_tube_box" : "hatched_tube");
+
+        // Strokes alone over the volume: the rays stop at them.
+        s.illustration.mode = config::IllustrationMode::hatching;
+        const cv::Mat over_volume = render(r, s);
+        s.illustration.mode = config::IllustrationMode::none;
+        const cv::Mat volume = render(r, s);
+        cv::Mat diff;
+        cv::absdiff(over_volume, volume, diff);
+        cv::cvtColor(diff, grey, cv::COLOR_BGR2GRAY);
+        EXPECT_GT(cv::countNonZero(grey > 30), 200) << "strokes over the volume";
+    }
+}
+
 TEST_F(VolumeRendererTest, PreviewScaleKeepsTheOutputSize) {
     const BrickRing r = ring(
         2, 8, {32, 24}, [](std::int64_t f, int, int) { return static_cast<std::uint8_t>(f * 16); });

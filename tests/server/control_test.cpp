@@ -87,7 +87,7 @@ TEST(Control, RenderModesSetSpanAndGeometry) {
     EXPECT_EQ(error_of(R"({"type":"render","trace_texture":1})").field, "/trace_texture");
 }
 
-// The iso-surface modes (SPEC §4) and their iso-value; hatching is not for video.
+// The iso-surface modes (SPEC §4) and their iso-value.
 TEST(Control, IllustrationModesAndIso) {
     bool animate = false;
     vvr::config::RenderSettings render;
@@ -100,10 +100,10 @@ TEST(Control, IllustrationModesAndIso) {
     std::get<RenderChange>(message_of(R"({"type":"render","illustration":"none"})").change)
         .apply(render, animate);
     EXPECT_EQ(render.illustration.mode, vvr::config::IllustrationMode::none);
-    const ControlError hatching = error_of(R"({"type":"render","illustration":"hatching"})");
-    EXPECT_EQ(hatching.field, "/illustration");
-    EXPECT_NE(hatching.message.find("hatching is for plain volumes"), std::string::npos)
-        << hatching.message;
+    std::get<RenderChange>(
+        message_of(R"({"type":"render","illustration":"hatching+surface"})").change)
+        .apply(render, animate);
+    EXPECT_EQ(render.illustration.mode, vvr::config::IllustrationMode::hatching_surface);
     EXPECT_EQ(error_of(R"({"type":"render","illustration":"sketch"})").field, "/illustration");
     EXPECT_EQ(error_of(R"({"type":"render","iso":1.5})").field, "/iso");
 }

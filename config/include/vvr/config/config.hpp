@@ -38,8 +38,6 @@ void read_render_settings(ObjectReader& reader, RenderSettings& out);
 void read_transfer_function_settings(ObjectReader& reader, TransferFunctionSettings& out);
 // /render/illustration (and vvr illustrate's defaults); calls finish().
 void read_illustration_settings(ObjectReader& reader, IllustrationSettings& out);
-// Whether the video volume can be drawn so (not yet hatched: plain volumes only).
-bool video_illustration(IllustrationMode mode);
 
 // Parses `text` and calls `read` on its root object, then reports unknown keys; every error at
 // once, "origin: invalid config:" and one line per error (ErrorKind::usage).

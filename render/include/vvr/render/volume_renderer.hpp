@@ -22,6 +22,7 @@
 #include "vvr/render/flow_geometry.hpp"
 #include "vvr/render/geometry.hpp"
 #include "vvr/render/gl.hpp"
+#include "vvr/render/stroke_cache.hpp"
 #include "vvr/render/transfer_function.hpp"
 
 namespace vvr::render {
@@ -69,6 +70,8 @@ class VolumeRenderer {
         int lines = 0;   // streamlines drawn ...
         int line_vertices = 0;
         double geometry_ms = 0.0;  // bringing the flow geometry up to date (build and upload)
+        int strokes = 0;           // hatching strokes drawn (settings.illustration)
+        double strokes_ms = 0.0;   // bringing them up to date (build and upload)
         double render_ms = 0.0;    // from the first GL call to the image in memory
         double readback_ms = 0.0;  // of which reading back
     };
@@ -78,6 +81,7 @@ class VolumeRenderer {
     const Camera& camera() const { return camera_; }
     const VolumeGeometry& geometry() const { return geometry_; }
     const FlowGeometryCache& geometry_cache() const { return geometry_cache_; }
+    const StrokeCache& stroke_cache() const { return stroke_cache_; }
 
   private:
     VolumeRenderer() = default;
@@ -87,6 +91,9 @@ class VolumeRenderer {
     Status upload_geometry(const FlowGeometry& geometry);
     Status draw_geometry(const FlowGeometry& geometry, const config::RenderSettings& s,
                          const FrameWindow& window, cv::Size frame, const glm::mat4& view_proj);
+    // Hatching strokes of the resident bricks (SPEC §4), opaque, with depth.
+    Status draw_strokes(const BrickRing& ring, const config::RenderSettings& s,
+                        const FrameWindow& window, const glm::mat4& view_proj);
 
     std::map<std::string, Program> programs_;
     VertexArray vao_;
@@ -101,6 +108,13 @@ class VolumeRenderer {
     Buffer glyph_records_;
     Buffer seed_points_;
     Buffer trace_vertices_;
+    // Hatching strokes: built per brick by the cache, uploaded per brick.
+    StrokeCache stroke_cache_;
+    struct UploadedStrokes {
+        Buffer points;
+        Buffer strokes;
+    };
+    std::map<std::uint64_t, UploadedStrokes> uploaded_strokes_;  // by BrickStrokes::version
     Texture zebra_;
     float max_line_width_ = 1.0f;
     Texture tf_texture_;

@@ -9,7 +9,7 @@
 //   {"type":"render", "mode":..., "layout":..., "field":..., "transfer_function":{...},
 //    "span":..., "glyphs":bool, "glyph_scale":s, "streamline_steps":n, "streamline_dt":dt,
 //    "trace_texture":bool, "seeds":"all|first:N|random:N", "vt":v, "animate":bool,
-//    "illustration":"none|toon|silhouette|toon+silhouette", "iso":v}
+//    "illustration":"none|toon|silhouette|toon+silhouette|hatching|hatching+surface", "iso":v}
 //   {"type":"playback", "action":"pause|resume|seek|speed", "position_s":t, "speed":s}
 //
 // An optional "id" (number or string) is echoed in the reply.

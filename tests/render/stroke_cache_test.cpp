@@ -1,0 +1,65 @@
+// Hatching strokes of the video volume per brick (render/stroke_cache.hpp):
+// built for each complete brick from its field, kept while it stays
+// resident, rebuilt when the iso-value changes; they lie on the brick's
+// iso-surface.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "render_test_support.hpp"
+#include "vvr/pipeline/volume.hpp"
+#include "vvr/render/stroke_cache.hpp"
+
+namespace vvr::render {
+namespace {
+
+// A disc of radius 12 px standing still: a tube along time, 128 on its wall.
+std::uint8_t tube(std::int64_t, int x, int y) {
+    const double d = std::hypot(x - 31.5, y - 23.5) - 12.0;
+    return static_cast<std::uint8_t>(std::clamp(128.0 - 10.0 * d, 0.0, 255.0));
+}
+
+TEST(StrokeCache, BuildsEachCompleteBrickOnceAndOnItsSurface) {
+    const cv::Size size(64, 48);
+    std::vector<pipeline::BrickPtr> resident;
+    for (int j = 0; j < 3; ++j) resident.push_back(testing::make_brick(j, 12, size, tube));
+    auto growing = testing::make_brick(3, 12, size, tube, 5);
+    std::const_pointer_cast<pipeline::Brick>(growing)->growing = true;
+    resident.push_back(growing);
+
+    StrokeCache cache;
+    StrokeParams params;
+    params.iso = 0.5f;
+    const auto& first = cache.update(resident, params);
+    ASSERT_EQ(first.size(), 3u) << "the growing brick gets none yet";
+    EXPECT_EQ(cache.last().built, 3);
+    for (const auto& b : first) {
+        EXPECT_EQ(b->frames, 12);
+        EXPECT_EQ(b->dims, (std::array<int, 3>{32, 24, 12})) << "half the frame size";
+        ASSERT_GT(b->counts.size(), 20u);
+        // On the tube's wall (radius 12 px = 6 voxels), just in front of it.
+        const pipeline::Strokes strokes = pipeline::unpack_strokes(b->packed, b->dims);
+        for (const pipeline::StrokePoint& p : strokes.points) {
+            const double r =
+                std::hypot((p.position[0] + 0.5) * 2 - 32.0, (p.position[1] + 0.5) * 2 - 24.0);
+            ASSERT_NEAR(r, 12.0, 2.5) << "pixels from the axis";
+        }
+    }
+    const std::uint64_t oldest = first.front()->version;
+
+    // The ring advances: the oldest brick leaves, the growing one completes.
+    resident.erase(resident.begin());
+    resident.back() = testing::make_brick(3, 12, size, tube);
+    const auto& second = cache.update(resident, params);
+    ASSERT_EQ(second.size(), 3u);
+    EXPECT_EQ(cache.last().built, 1) << "only the brick that completed";
+    for (const auto& b : second) EXPECT_NE(b->version, oldest);
+
+    params.iso = 0.3f;
+    cache.update(resident, params);
+    EXPECT_EQ(cache.last().built, 3) << "another iso-value: everything again";
+}
+
+}  // namespace
+}  // namespace vvr::render
