@@ -254,6 +254,11 @@ int run_render(const RenderArgs& args) {
             stats.glyphs, stats.lines, stats.line_vertices, cache.seeds().points_in_use(),
             cache.stats().seed_uses, stats.geometry_ms);
     }
+    if (rs.illustration.mode == config::IllustrationMode::hatching ||
+        rs.illustration.mode == config::IllustrationMode::hatching_surface) {
+        spdlog::info("hatching: {} strokes at iso {}; {:.1f} ms to build and upload", stats.strokes,
+                     rs.illustration.iso, stats.strokes_ms);
+    }
     return 0;
 }
 

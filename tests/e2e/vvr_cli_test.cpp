@@ -422,6 +422,31 @@ TEST_F(VvrCli, RenderDrawsFlowGeometry) {
     EXPECT_NE(bad.output.find("--seeds"), std::string::npos) << bad.output;
 }
 
+// The illustration modes on the video volume: the object field's iso-surface
+// toon shaded and outlined, or hatched.
+TEST_F(VvrCli, RenderIllustratesTheObjectsTubes) {
+    const std::string common = "render synthetic:left-box --to 150 --size 320x240 --span none ";
+    ASSERT_EQ(run(common + "--out " + path("volume.png")).rc, 0);
+    const CommandResult toon =
+        run(common + "--mode toon+silhouette --iso 0.3 --out " + path("toon.png"));
+    ASSERT_EQ(toon.rc, 0) << toon.output;
+    const CommandResult hatched =
+        run(common + "--mode hatching+surface --iso 0.3 --out " + path("hatched.png"));
+    ASSERT_EQ(hatched.rc, 0) << hatched.output;
+    const std::size_t at = hatched.output.find("hatching: ");
+    ASSERT_NE(at, std::string::npos) << hatched.output;
+    EXPECT_GT(std::stoi(hatched.output.substr(at + 10)), 50) << hatched.output;
+    const cv::Mat volume = cv::imread(path("volume.png"));
+    const cv::Mat toon_image = cv::imread(path("toon.png"));
+    const cv::Mat hatched_image = cv::imread(path("hatched.png"));
+    ASSERT_EQ(toon_image.size(), cv::Size(320, 240));
+    EXPECT_GT(cv::norm(volume, toon_image, cv::NORM_L1), 1e4);
+    EXPECT_GT(cv::norm(toon_image, hatched_image, cv::NORM_L1), 1e4);
+    const CommandResult bad = run(common + "--mode toon --iso 2 --out " + path("x.png"));
+    EXPECT_EQ(bad.rc, 2);
+    EXPECT_NE(bad.output.find("--iso"), std::string::npos) << bad.output;
+}
+
 TEST_F(VvrCli, RenderUsageErrorsExitTwo) {
     const std::string scene = "render 'synthetic:left-box?width=96&height=72' ";
     EXPECT_EQ(run("render synthetic:left-box").rc, 2);  // no --out
