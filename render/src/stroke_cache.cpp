@@ -59,34 +59,76 @@ std::shared_ptr<const BrickStrokes> StrokeCache::build(const pipeline::Brick& br
     return out;
 }
 
+StrokeCache::~StrokeCache() {
+    for (auto& [key, e] : entries_) {
+        if (e.building.valid()) e.building.wait();
+    }
+}
+
+int StrokeCache::pending() const {
+    int n = 0;
+    for (const auto& [key, e] : entries_) n += e.building.valid();
+    return n;
+}
+
 const std::vector<std::shared_ptr<const BrickStrokes>>& StrokeCache::update(
     const std::vector<pipeline::BrickPtr>& resident, const StrokeParams& params) {
     const auto t0 = std::chrono::steady_clock::now();
     stats_ = {};
-    if (!have_params_ || params != params_) {
-        by_first_frame_.clear();
-        params_ = params;
-        have_params_ = true;
+    const auto stamp = [&](const std::shared_ptr<const BrickStrokes>& built) {
+        auto versioned = std::make_shared<BrickStrokes>(*built);
+        versioned->version = next_version_++;
+        ++stats_.built;
+        return std::shared_ptr<const BrickStrokes>(std::move(versioned));
+    };
+    // Finished builds are taken, whoever's brick they are.
+    for (auto& [key, e] : entries_) {
+        if (e.building.valid() &&
+            e.building.wait_for(std::chrono::seconds(0)) == std::future_status::ready) {
+            e.strokes = stamp(e.building.get());
+            e.params = e.building_params;
+            e.frames = e.building_frames;
+        }
     }
-    std::map<std::int64_t, std::shared_ptr<const BrickStrokes>> kept;
+    // Entries of freed bricks go (a build in flight keeps its brick alive).
+    std::erase_if(entries_, [](const auto& kv) { return kv.second.brick.expired(); });
+
     current_.clear();
     for (const pipeline::BrickPtr& brick : resident) {
         if (brick->growing) continue;  // built once it completes
-        auto it = by_first_frame_.find(brick->first_frame);
-        std::shared_ptr<const BrickStrokes> s;
-        if (it != by_first_frame_.end() && it->second->frames == brick->frame_count) {
-            s = it->second;
-        } else {
-            auto built = build(*brick, params);
-            auto versioned = std::make_shared<BrickStrokes>(*built);
-            versioned->version = next_version_++;
-            s = versioned;
-            ++stats_.built;
+        auto it = entries_.find(brick.get());
+        if (it != entries_.end() && it->second.brick.lock() != brick) {
+            if (it->second.building.valid()) it->second.building.wait();
+            entries_.erase(it);  // another brick at a freed one's address
+            it = entries_.end();
         }
-        kept.emplace(brick->first_frame, s);
-        current_.push_back(s);
+        if (it == entries_.end()) {
+            Entry fresh;
+            fresh.brick = brick;
+            it = entries_.emplace(brick.get(), std::move(fresh)).first;
+        }
+        Entry& e = it->second;
+        const bool current = e.strokes && e.params == params && e.frames == brick->frame_count;
+        if (!current) {
+            if (!asynchronous_) {
+                if (e.building.valid()) e.building.wait();
+                e.building = {};
+                e.strokes = stamp(build(*brick, params));
+                e.params = params;
+                e.frames = brick->frame_count;
+            } else if (!e.building.valid() || e.building_params != params ||
+                       e.building_frames != brick->frame_count) {
+                if (e.building.valid()) e.building.wait();  // a stale build
+                // The brick is shared and immutable: the build may read it on its own thread.
+                e.building = std::async(std::launch::async,
+                                        [brick, params] { return build(*brick, params); });
+                e.building_params = params;
+                e.building_frames = brick->frame_count;
+            }
+        }
+        // What the brick had before, until its new strokes are ready.
+        if (e.strokes && e.params == params) current_.push_back(e.strokes);
     }
-    by_first_frame_ = std::move(kept);
     stats_.build_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return current_;

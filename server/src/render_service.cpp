@@ -23,6 +23,8 @@ using Clock = std::chrono::steady_clock;
 // After the last interactive view change, the full-resolution image follows
 // this much later (a drag sends changes far more often).
 constexpr auto kRefineDelay = std::chrono::milliseconds(200);
+// While hatching strokes are being built, an image this often shows those done.
+constexpr auto kStrokePoll = std::chrono::milliseconds(250);
 
 }  // namespace
 
@@ -83,6 +85,13 @@ struct RenderService::Slot {
     bool animating() const { return view.animate && view.render.streamlines.steps > 0; }
     bool animation_due(Clock::time_point now, Clock::duration period) const {
         return animating() && watchers > 0 && ring_version != 0 && now - last_image >= period;
+    }
+    // Hatching strokes were still being built at the last image: another
+    // shows them when they are ready.
+    bool strokes_pending = false;
+    bool strokes_due(Clock::time_point now) const {
+        return strokes_pending && watchers > 0 && ring_version != 0 &&
+               now - last_image >= kStrokePoll;
     }
     Clock::time_point last_image;
 
@@ -237,6 +246,7 @@ bool RenderService::has_work_locked() const {
         if (s.requests > 0) return true;
         if (s.watchers > 0 && (s.stale() || s.refine_due(now))) return true;
         if (s.animation_due(now, animate_period())) return true;
+        if (s.strokes_due(now)) return true;
     }
     return false;
 }
@@ -252,6 +262,7 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
         started(renderer.error());
         return;
     }
+    renderer->set_asynchronous_strokes(true);  // a stroke build never holds up an image
     auto encoder = JpegEncoder::create();
     if (!encoder) {
         started(encoder.error());
@@ -287,6 +298,10 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                     }
                     if (p->animating() && p->watchers > 0 && p->ring_version != 0) {
                         const auto t = p->last_image + animate_period();
+                        if (!deadline || t < *deadline) deadline = t;
+                    }
+                    if (p->strokes_pending && p->watchers > 0 && p->ring_version != 0) {
+                        const auto t = p->last_image + kStrokePoll;
                         if (!deadline || t < *deadline) deadline = t;
                     }
                 }
@@ -365,7 +380,7 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                 const bool refine = slot.refine_due(now);
                 render_now = j.wanted && L.ring && L.ring->end_frame() > 0 &&
                              (slot.stale() || refine || slot.requests > 0 ||
-                              slot.animation_due(now, animate_period()));
+                              slot.animation_due(now, animate_period()) || slot.strokes_due(now));
             }
             if (!render_now) continue;
 
@@ -430,6 +445,7 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                                        {"rendered_ms", unix_ms(std::chrono::system_clock::now())},
                                        {"render_ms", stats.render_ms},
                                        {"glyphs", stats.glyphs},
+                                       {"strokes", stats.strokes},
                                        {"lines", stats.lines},
                                        {"encode_ms", encode_ms},
                                        {"fps", slot.images.rate(now)},
@@ -442,6 +458,10 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                 slot.rendered_view_version = j.view_version;
                 slot.rendered_preview = j.preview;
                 slot.last_image = now;
+                slot.strokes_pending =
+                    renderer->strokes_pending() > 0 &&
+                    (settings.illustration.mode == config::IllustrationMode::hatching ||
+                     settings.illustration.mode == config::IllustrationMode::hatching_surface);
                 ++slot.stats.images;
                 if (j.preview) ++slot.stats.previews;
                 slot.stats.render_ms = stats.render_ms;

@@ -287,6 +287,32 @@ TEST_F(Vvrd, FlowGeometryShowsAndTraceLinesAnimate) {
     EXPECT_FALSE(next_image(*ws, 1500ms)) << "still again once the animation stops";
 }
 
+// Hatching (SPEC §4) on a paused replay: the strokes are built off the render
+// thread, and once they are ready an image shows them although neither the
+// ring nor the view changed.
+TEST_F(Vvrd, HatchingStrokesArriveWhenBuiltAlsoWhilePaused) {
+    const int port = start();
+    auto ws = WsClient::connect(port, "/ws");
+    ASSERT_TRUE(ws);
+    // Frames 100 to 200 hold the figure walking in (the scene's first seconds are empty).
+    ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"seek","position_s":8})"));
+    ASSERT_TRUE(next_image_where(*ws, [](const json& m) { return m["frames"][1] >= 200; }));
+    ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"pause"})"));
+    ASSERT_TRUE(next_of_type(*ws, "ack"));
+    std::this_thread::sleep_for(500ms);  // the last snapshot of the paused brick is in
+    ASSERT_TRUE(ws->send_text(
+        R"({"type":"render","illustration":"hatching+surface","iso":0.3,"span":"none"})"));
+    auto first = next_image_where(
+        *ws, [](const json& m) { return m["view"]["illustration"]["mode"] == "hatching+surface"; });
+    ASSERT_TRUE(first);
+    EXPECT_FLOAT_EQ(first->meta["view"]["illustration"]["iso"].get<float>(), 0.3f);
+    auto hatched = next_image_where(
+        *ws, [](const json& m) { return m["strokes"].get<int>() > 0; }, scaled(60s));
+    ASSERT_TRUE(hatched) << "the strokes, once built";
+    EXPECT_EQ(hatched->meta["frames"], first->meta["frames"]) << "the ring is as it was";
+    EXPECT_GT(hatched->meta["strokes"].get<int>(), 20);
+}
+
 TEST_F(Vvrd, EveryImageMessageIsFollowedByItsJpegWhateverElseIsSent) {
     const int port = start();
     auto ws = WsClient::connect(port, "/ws");

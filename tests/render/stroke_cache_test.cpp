@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <thread>
 
 #include "render_test_support.hpp"
 #include "vvr/pipeline/volume.hpp"
@@ -59,6 +61,41 @@ TEST(StrokeCache, BuildsEachCompleteBrickOnceAndOnItsSurface) {
     params.iso = 0.3f;
     cache.update(resident, params);
     EXPECT_EQ(cache.last().built, 3) << "another iso-value: everything again";
+}
+
+// The daemon's way: builds on their own threads, the render never waits;
+// two sources' rings (bricks with the same frame numbers, other iso-values)
+// share the cache without rebuilding each other's.
+TEST(StrokeCache, AsynchronousBuildsAndTwoRingsInOneCache) {
+    const cv::Size size(64, 48);
+    std::vector<pipeline::BrickPtr> a, b;
+    for (int j = 0; j < 2; ++j) {
+        a.push_back(testing::make_brick(j, 12, size, tube));
+        b.push_back(testing::make_brick(j, 12, size, tube));
+    }
+    StrokeCache cache(true);
+    StrokeParams pa, pb;
+    pa.iso = 0.5f;
+    pb.iso = 0.4f;
+    EXPECT_LE(cache.update(a, pa).size(), 2u);
+    cache.update(b, pb);
+    EXPECT_EQ(cache.pending(), 4) << "none taken yet: the renders did not wait";
+    // As the daemon does: render again until every build is taken.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    int taken = 0;
+    while (cache.pending() > 0 && std::chrono::steady_clock::now() < deadline) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        cache.update(a, pa);
+        taken += cache.last().built;
+    }
+    ASSERT_EQ(cache.pending(), 0);
+    EXPECT_EQ(taken, 4) << "each ring's builds taken once";
+    ASSERT_EQ(cache.update(a, pa).size(), 2u);
+    ASSERT_EQ(cache.update(b, pb).size(), 2u);
+    const std::uint64_t version = cache.update(a, pa).front()->version;
+    cache.update(b, pb);
+    EXPECT_EQ(cache.last().built, 0);
+    EXPECT_EQ(cache.update(a, pa).front()->version, version) << "kept, not rebuilt";
 }
 
 }  // namespace

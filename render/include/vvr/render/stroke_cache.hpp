@@ -8,11 +8,14 @@
 // the time axis. Strokes stay in the brick's voxel coordinates; the shader
 // maps them to C- and P-space with the window, so a brick's strokes are built
 // once. A brick still growing gets none until it completes (a stream's last,
-// partial brick does).
+// partial brick does). Builds run on their own threads when the cache is
+// asynchronous (the daemon: a render never waits for one; a brick's strokes
+// show from the first render after its build), else within update().
 //
-// No GL here.
+// No GL here. Thread-compatible: one thread calls update().
 
 #include <cstdint>
+#include <future>
 #include <map>
 #include <memory>
 #include <vector>
@@ -46,13 +49,27 @@ struct BrickStrokes {
 
 class StrokeCache {
   public:
-    // The strokes of the resident complete bricks, oldest first; builds
-    // the new ones and drops the departed. Other parameters rebuild all.
+    explicit StrokeCache(bool asynchronous = false) : asynchronous_(asynchronous) {}
+    ~StrokeCache();  // waits for builds in flight
+    StrokeCache(const StrokeCache&) = delete;
+    StrokeCache& operator=(const StrokeCache&) = delete;
+    StrokeCache(StrokeCache&&) = default;
+    StrokeCache& operator=(StrokeCache&&) = default;
+
+    void set_asynchronous(bool asynchronous) { asynchronous_ = asynchronous; }
+    // Builds not yet taken (asynchronous only): running, or finished and
+    // waiting for the next update to take them.
+    int pending() const;
+
+    // The strokes of the resident complete bricks, oldest first, for
+    // `params`; builds what is missing. Entries are per brick object, so
+    // several rings (sources) share one cache without evicting each other;
+    // an entry goes when its brick is freed.
     const std::vector<std::shared_ptr<const BrickStrokes>>& update(
         const std::vector<pipeline::BrickPtr>& resident, const StrokeParams& params);
 
     struct Stats {
-        int built = 0;  // bricks built by the last update
+        int built = 0;  // builds the last update took (finished, or done in it)
         double build_ms = 0.0;
     };
     const Stats& last() const { return stats_; }
@@ -61,9 +78,18 @@ class StrokeCache {
                                                      const StrokeParams& params);
 
   private:
-    StrokeParams params_;
-    bool have_params_ = false;
-    std::map<std::int64_t, std::shared_ptr<const BrickStrokes>> by_first_frame_;
+    struct Entry {
+        std::weak_ptr<const pipeline::Brick> brick;
+        StrokeParams params;
+        int frames = 0;
+        std::shared_ptr<const BrickStrokes> strokes;  // for params, frames
+        std::future<std::shared_ptr<const BrickStrokes>> building;
+        StrokeParams building_params;
+        int building_frames = 0;
+    };
+
+    bool asynchronous_ = false;
+    std::map<const pipeline::Brick*, Entry> entries_;
     std::vector<std::shared_ptr<const BrickStrokes>> current_;
     std::uint64_t next_version_ = 1;
     Stats stats_;

@@ -82,6 +82,12 @@ class VolumeRenderer {
     const VolumeGeometry& geometry() const { return geometry_; }
     const FlowGeometryCache& geometry_cache() const { return geometry_cache_; }
     const StrokeCache& stroke_cache() const { return stroke_cache_; }
+    // Hatching strokes built on their own threads: a render draws the bricks
+    // whose strokes are ready (the daemon); else it builds them first.
+    void set_asynchronous_strokes(bool asynchronous) {
+        stroke_cache_.set_asynchronous(asynchronous);
+    }
+    int strokes_pending() const { return stroke_cache_.pending(); }
 
   private:
     VolumeRenderer() = default;
