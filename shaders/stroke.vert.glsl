@@ -88,9 +88,13 @@ void main() {
         uint cone = u_strokes[3 * stroke + 2];
         vec3 axis = from_octahedral(unpackSnorm4x8(cone).xy);
         float cos_half = unpackSnorm2x16(cone).y;
-        vec3 to_eye = normalize(u_eye - place(point_voxel(first)));
+        // From both ends (under perspective the eye's direction changes along
+        // the stroke); only a cone narrower than a hemisphere can face away.
+        vec3 eye_first = normalize(u_eye - place(point_voxel(first)));
+        vec3 eye_last = normalize(u_eye - place(point_voxel(last)));
         float sin_half = sqrt(max(0.0, 1.0 - cos_half * cos_half));
-        if (cos_half > -1.0 && dot(axis, to_eye) < -sin_half) {
+        if (cos_half > 0.0 && dot(axis, eye_first) < -sin_half &&
+            dot(axis, eye_last) < -sin_half) {
             gl_Position = vec4(2.0, 2.0, 2.0, 1.0);
         }
     }

@@ -33,7 +33,7 @@ void smooth_axis(const Volume& in, Volume& out, int axis, const std::vector<floa
 }  // namespace
 
 Volume gaussian_smooth(const Volume& v, float sigma) {
-    if (sigma <= 0.0f) return v;
+    if (sigma < 1e-3f) return v;  // less is no smoothing (and σ² would underflow)
     const int radius = std::max(1, static_cast<int>(std::ceil(3.0f * sigma)));
     std::vector<float> kernel(static_cast<std::size_t>(2 * radius + 1));
     float total = 0.0f;

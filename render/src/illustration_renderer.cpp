@@ -54,7 +54,7 @@ Status IllustrationRenderer::set_volume(const pipeline::Volume& volume) {
     skip_cells_ = 2 << level;
     skip_range_ = {pyramid.value_lo, pyramid.value_hi};
     // The longest side two units long.
-    voxel_ = 2.0f / static_cast<float>(std::max({dims.x, dims.y, dims.z}) - 1);
+    voxel_ = 2.0f / static_cast<float>(std::max(1, std::max({dims.x, dims.y, dims.z}) - 1));
     return check_gl_errors("illustration volume upload");
 }
 

@@ -2,6 +2,7 @@
 
 #include <chrono>
 
+#include <spdlog/spdlog.h>
 #include <opencv2/imgproc.hpp>
 
 #include "vvr/pipeline/curvature.hpp"
@@ -59,10 +60,38 @@ std::shared_ptr<const BrickStrokes> StrokeCache::build(const pipeline::Brick& br
     return out;
 }
 
+namespace {
+
+// A build that fails (no memory, an OpenCV error) gives the brick no strokes
+// and says why, rather than ending the render thread.
+std::shared_ptr<const BrickStrokes> build_or_none(const pipeline::BrickPtr& brick,
+                                                  const StrokeParams& params) {
+    try {
+        return StrokeCache::build(*brick, params);
+    } catch (const std::exception& e) {
+        spdlog::error("hatching strokes of frames [{}, {}): {}", brick->first_frame,
+                      brick->first_frame + brick->frame_count, e.what());
+        auto none = std::make_shared<BrickStrokes>();
+        none->first_frame = brick->first_frame;
+        none->frames = brick->frame_count;
+        return none;
+    }
+}
+
+}  // namespace
+
 StrokeCache::~StrokeCache() {
     for (auto& [key, e] : entries_) {
         if (e.building.valid()) e.building.wait();
     }
+    for (auto& f : retired_) f.wait();
+}
+
+bool StrokeCache::holds(std::uint64_t version) const {
+    for (const auto& [key, e] : entries_) {
+        if (e.strokes && e.strokes->version == version) return true;
+    }
+    return false;
 }
 
 int StrokeCache::pending() const {
@@ -90,6 +119,10 @@ const std::vector<std::shared_ptr<const BrickStrokes>>& StrokeCache::update(
             e.frames = e.building_frames;
         }
     }
+    // Superseded builds are dropped once done (never waited for here).
+    std::erase_if(retired_, [](const auto& f) {
+        return f.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
+    });
     // Entries of freed bricks go (a build in flight keeps its brick alive).
     std::erase_if(entries_, [](const auto& kv) { return kv.second.brick.expired(); });
 
@@ -98,7 +131,7 @@ const std::vector<std::shared_ptr<const BrickStrokes>>& StrokeCache::update(
         if (brick->growing) continue;  // built once it completes
         auto it = entries_.find(brick.get());
         if (it != entries_.end() && it->second.brick.lock() != brick) {
-            if (it->second.building.valid()) it->second.building.wait();
+            if (it->second.building.valid()) retired_.push_back(std::move(it->second.building));
             entries_.erase(it);  // another brick at a freed one's address
             it = entries_.end();
         }
@@ -113,15 +146,15 @@ const std::vector<std::shared_ptr<const BrickStrokes>>& StrokeCache::update(
             if (!asynchronous_) {
                 if (e.building.valid()) e.building.wait();
                 e.building = {};
-                e.strokes = stamp(build(*brick, params));
+                e.strokes = stamp(build_or_none(brick, params));
                 e.params = params;
                 e.frames = brick->frame_count;
             } else if (!e.building.valid() || e.building_params != params ||
                        e.building_frames != brick->frame_count) {
-                if (e.building.valid()) e.building.wait();  // a stale build
+                if (e.building.valid()) retired_.push_back(std::move(e.building));  // stale
                 // The brick is shared and immutable: the build may read it on its own thread.
                 e.building = std::async(std::launch::async,
-                                        [brick, params] { return build(*brick, params); });
+                                        [brick, params] { return build_or_none(brick, params); });
                 e.building_params = params;
                 e.building_frames = brick->frame_count;
             }

@@ -199,25 +199,21 @@ Status VolumeRenderer::draw_strokes(const BrickRing& ring, const config::RenderS
                                     const FrameWindow& window, const glm::mat4& view_proj) {
     const auto t0 = Clock::now();
     const auto& bricks = stroke_cache_.update(ring.resident(), StrokeParams::from(s));
-    // Upload what is new; forget what departed.
-    std::map<std::uint64_t, UploadedStrokes> kept;
+    // Upload what is new; forget what no ring has any more (the cache serves
+    // every source's ring, and so do these buffers).
+    std::erase_if(uploaded_strokes_,
+                  [&](const auto& kv) { return !stroke_cache_.holds(kv.first); });
     for (const auto& b : bricks) {
-        if (b->packed.points.empty()) continue;
-        auto it = uploaded_strokes_.find(b->version);
-        if (it != uploaded_strokes_.end()) {
-            kept.emplace(b->version, std::move(it->second));
-            continue;
-        }
+        if (b->packed.points.empty() || uploaded_strokes_.contains(b->version)) continue;
         auto points = Buffer::create(b->packed.points.size() * sizeof(std::uint32_t),
                                      b->packed.points.data(), 0);
         if (!points) return points.error();
         auto infos = Buffer::create(b->packed.strokes.size() * sizeof(std::uint32_t),
                                     b->packed.strokes.data(), 0);
         if (!infos) return infos.error();
-        kept.emplace(b->version,
-                     UploadedStrokes{std::move(points).value(), std::move(infos).value()});
+        uploaded_strokes_.emplace(
+            b->version, UploadedStrokes{std::move(points).value(), std::move(infos).value()});
     }
-    uploaded_strokes_ = std::move(kept);
     stats_.strokes_ms = ms_since(t0);
 
     const Program& p =

@@ -77,12 +77,11 @@ TEST(StrokeCache, AsynchronousBuildsAndTwoRingsInOneCache) {
     StrokeParams pa, pb;
     pa.iso = 0.5f;
     pb.iso = 0.4f;
-    EXPECT_LE(cache.update(a, pa).size(), 2u);
-    cache.update(b, pb);
-    EXPECT_EQ(cache.pending(), 4) << "none taken yet: the renders did not wait";
+    EXPECT_EQ(cache.update(a, pa).size(), 0u) << "the render did not wait for the builds";
+    cache.update(b, pb);  // may take a's builds already, if they are done
+    int taken = cache.last().built;
     // As the daemon does: render again until every build is taken.
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    int taken = 0;
     while (cache.pending() > 0 && std::chrono::steady_clock::now() < deadline) {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
         cache.update(a, pa);

@@ -47,7 +47,7 @@ struct Volume {
 };
 
 // A separable Gaussian of σ voxels (3σ each side), border values repeated;
-// σ ≤ 0 gives the volume as it is.
+// σ below 0.001 gives the volume as it is.
 Volume gaussian_smooth(const Volume& v, float sigma);
 
 enum class VoxelType { u8, u16 };

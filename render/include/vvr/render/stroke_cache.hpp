@@ -61,6 +61,10 @@ class StrokeCache {
     // waiting for the next update to take them.
     int pending() const;
 
+    // Whether some brick's current strokes have this version (what a renderer
+    // keeps uploaded, for every ring that shares the cache).
+    bool holds(std::uint64_t version) const;
+
     // The strokes of the resident complete bricks, oldest first, for
     // `params`; builds what is missing. Entries are per brick object, so
     // several rings (sources) share one cache without evicting each other;
@@ -90,6 +94,9 @@ class StrokeCache {
 
     bool asynchronous_ = false;
     std::map<const pipeline::Brick*, Entry> entries_;
+    // Builds superseded (new parameters) while running: kept until done, so
+    // that dropping them never blocks (a std::async future waits when destroyed).
+    std::vector<std::future<std::shared_ptr<const BrickStrokes>>> retired_;
     std::vector<std::shared_ptr<const BrickStrokes>> current_;
     std::uint64_t next_version_ = 1;
     Stats stats_;
