@@ -1,5 +1,7 @@
 #include "vvr/render/brick_ring.hpp"
 
+#include <atomic>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -61,7 +63,10 @@ BrickRing::BrickRing(cv::Size size, const RingSettings& settings, Texture volume
       volume_(std::move(volume)),
       colours_(std::move(colours)),
       cells_(size.width, size.height, settings.bricks * settings.frames_per_brick,
-             cell_t_for(settings.frames_per_brick)) {}
+             cell_t_for(settings.frames_per_brick)) {
+    static std::atomic<std::uint64_t> next_id{1};
+    id_ = next_id.fetch_add(1);
+}
 
 std::int64_t BrickRing::first_frame() const {
     return resident_.empty() ? 0 : resident_.front()->first_frame;

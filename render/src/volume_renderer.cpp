@@ -186,33 +186,42 @@ Status upload_grown(Buffer& buffer, const std::vector<T>& items) {
 
 }  // namespace
 
-Status VolumeRenderer::upload_geometry(const FlowGeometry& g) {
-    for (Status st :
-         {upload_grown(glyph_records_, g.glyphs), upload_grown(seed_points_, g.seed_points),
-          upload_grown(trace_vertices_, g.vertices)}) {
+void RingRenderState::bind(const BrickRing& ring) {
+    if (ring_id_ == ring.id()) return;
+    *this = RingRenderState{};
+    ring_id_ = ring.id();
+}
+
+Status VolumeRenderer::upload_geometry(RingRenderState& state, const FlowGeometry& g) {
+    for (Status st : {upload_grown(state.glyph_records_, g.glyphs),
+                      upload_grown(state.seed_points_, g.seed_points),
+                      upload_grown(state.trace_vertices_, g.vertices)}) {
         if (!st) return st;
     }
     return check_gl_errors("flow geometry upload");
 }
 
-Status VolumeRenderer::draw_strokes(const BrickRing& ring, const config::RenderSettings& s,
-                                    const FrameWindow& window, const glm::mat4& view_proj) {
+Status VolumeRenderer::draw_strokes(const BrickRing& ring, RingRenderState& state,
+                                    const config::RenderSettings& s, const FrameWindow& window,
+                                    const glm::mat4& view_proj) {
     const auto t0 = Clock::now();
     const auto& bricks = stroke_cache_.update(ring.resident(), StrokeParams::from(s));
-    // Upload what is new; forget what no ring has any more (the cache serves
-    // every source's ring, and so do these buffers).
-    std::erase_if(uploaded_strokes_,
-                  [&](const auto& kv) { return !stroke_cache_.holds(kv.first); });
+    // Upload what is new; forget what this ring does not show any more.
+    auto& uploaded = state.uploaded_strokes_;
+    std::erase_if(uploaded, [&](const auto& kv) {
+        return std::none_of(bricks.begin(), bricks.end(),
+                            [&](const auto& b) { return b->version == kv.first; });
+    });
     for (const auto& b : bricks) {
-        if (b->packed.points.empty() || uploaded_strokes_.contains(b->version)) continue;
+        if (b->packed.points.empty() || uploaded.contains(b->version)) continue;
         auto points = Buffer::create(b->packed.points.size() * sizeof(std::uint32_t),
                                      b->packed.points.data(), 0);
         if (!points) return points.error();
         auto infos = Buffer::create(b->packed.strokes.size() * sizeof(std::uint32_t),
                                     b->packed.strokes.data(), 0);
         if (!infos) return infos.error();
-        uploaded_strokes_.emplace(
-            b->version, UploadedStrokes{std::move(points).value(), std::move(infos).value()});
+        uploaded.emplace(b->version, RingRenderState::UploadedStrokes{std::move(points).value(),
+                                                                      std::move(infos).value()});
     }
     stats_.strokes_ms = ms_since(t0);
 
@@ -241,8 +250,8 @@ Status VolumeRenderer::draw_strokes(const BrickRing& ring, const config::RenderS
     glLineWidth(std::clamp(ill.stroke_width, 1.0f, max_line_width_));
     glBindVertexArray(vao_.id());
     for (const auto& b : bricks) {
-        auto it = uploaded_strokes_.find(b->version);
-        if (it == uploaded_strokes_.end() || b->counts.empty()) continue;
+        auto it = uploaded.find(b->version);
+        if (it == uploaded.end() || b->counts.empty()) continue;
         p.set("u_span", glm::vec3(b->dims[0] - 1, b->dims[1] - 1, b->dims[2] - 1));
         p.set("u_cell", glm::vec2(static_cast<float>(b->downsample) / frame.width,
                                   static_cast<float>(b->downsample) / frame.height));
@@ -258,9 +267,9 @@ Status VolumeRenderer::draw_strokes(const BrickRing& ring, const config::RenderS
     return check_gl_errors("hatching strokes");
 }
 
-Status VolumeRenderer::draw_geometry(const FlowGeometry& g, const config::RenderSettings& s,
-                                     const FrameWindow& window, cv::Size frame,
-                                     const glm::mat4& view_proj) {
+Status VolumeRenderer::draw_geometry(const RingRenderState& state, const FlowGeometry& g,
+                                     const config::RenderSettings& s, const FrameWindow& window,
+                                     cv::Size frame, const glm::mat4& view_proj) {
     const std::string layout_key = s.layout == config::Layout::box ? "_box" : "";
     const auto set_flow_space = [&](const Program& p, config::GlyphColour colour) {
         p.use();
@@ -282,8 +291,8 @@ Status VolumeRenderer::draw_geometry(const FlowGeometry& g, const config::Render
         p.set("u_length_per_flow",
               s.glyphs.scale * kGlyphGridPx * geometry_.width / static_cast<float>(frame.width));
         arrow_vertices_.bind_base(GL_SHADER_STORAGE_BUFFER, 0);
-        glyph_records_.bind_base(GL_SHADER_STORAGE_BUFFER, 1);
-        seed_points_.bind_base(GL_SHADER_STORAGE_BUFFER, 2);
+        state.glyph_records_.bind_base(GL_SHADER_STORAGE_BUFFER, 1);
+        state.seed_points_.bind_base(GL_SHADER_STORAGE_BUFFER, 2);
         glyph_vao_.bind();
         glDrawElementsInstanced(GL_TRIANGLES, arrow_index_count_, GL_UNSIGNED_INT, nullptr,
                                 static_cast<GLsizei>(g.glyphs.size()));
@@ -296,7 +305,7 @@ Status VolumeRenderer::draw_geometry(const FlowGeometry& g, const config::Render
         p.set("u_phase", s.streamlines.phase);
         p.set("u_zebra", 0);
         zebra_.bind(0);
-        trace_vertices_.bind_base(GL_SHADER_STORAGE_BUFFER, 3);
+        state.trace_vertices_.bind_base(GL_SHADER_STORAGE_BUFFER, 3);
         glLineWidth(std::clamp(s.streamlines.width * static_cast<float>(render_size_.width) /
                                    static_cast<float>(output_size_.width),
                                1.0f, max_line_width_));
@@ -346,29 +355,34 @@ Status VolumeRenderer::ensure_targets(cv::Size render_size, cv::Size output_size
     return {};
 }
 
-Status VolumeRenderer::update_skip(const BrickRing& ring, const TransferFunction& tf) {
+Status VolumeRenderer::update_skip(const BrickRing& ring, RingRenderState& state,
+                                   const TransferFunction& tf) {
+    Texture& skip_texture = state.skip_texture_;
+    MacroCells::Distances& distances = state.distances_;
     std::vector<std::uint8_t> key = tf.rgba8();
-    if (ring.version() == skip_version_ && key == skip_tf_) return {};
+    if (ring.version() == state.skip_version_ && key == state.skip_tf_) return {};
     const MacroCells& cells = ring.cells();
-    distances_ = cells.distances(tf);
+    distances = cells.distances(tf);
     const glm::ivec3 size(cells.cells_x(), cells.cells_y(), cells.cells_t());
-    if (skip_texture_.empty() || skip_texture_.size() != size) {
+    if (skip_texture.empty() || skip_texture.size() != size) {
         auto t = Texture::create(TextureTarget::tex_3d, GL_R8, size);
         if (!t) return t.error();
-        skip_texture_ = std::move(t).value();
-        skip_texture_.set_filter(GL_NEAREST, GL_NEAREST);
-        glTextureParameteri(skip_texture_.id(), GL_TEXTURE_WRAP_R, GL_REPEAT);
+        skip_texture = std::move(t).value();
+        skip_texture.set_filter(GL_NEAREST, GL_NEAREST);
+        glTextureParameteri(skip_texture.id(), GL_TEXTURE_WRAP_R, GL_REPEAT);
     }
-    skip_texture_.upload({0, 0, 0}, size, GL_RED, GL_UNSIGNED_BYTE, distances_.cells.data());
-    skip_version_ = ring.version();
-    skip_tf_ = std::move(key);
+    skip_texture.upload({0, 0, 0}, size, GL_RED, GL_UNSIGNED_BYTE, distances.cells.data());
+    state.skip_version_ = ring.version();
+    state.skip_tf_ = std::move(key);
     return check_gl_errors("macro-cell upload");
 }
 
-Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::RenderSettings& s,
+Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, RingRenderState& state,
+                                       const config::RenderSettings& s,
                                        std::optional<FrameWindow> requested, float scale,
                                        const FlowGeometry* given_geometry) {
     const auto t0 = Clock::now();
+    state.bind(ring);
     const FrameWindow window =
         requested.value_or(FrameWindow{ring.first_frame(), ring.end_frame()});
     if (window.end <= window.first || window.first < ring.first_frame() ||
@@ -428,18 +442,18 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::Rend
     const FlowGeometry* geometry = given_geometry;
     if (!geometry) {
         const FlowGeometryParams params = FlowGeometryParams::from(s);
-        if (params.any()) geometry = &geometry_cache_.update(ring.resident(), params);
+        if (params.any()) geometry = &state.geometry_cache_.update(ring.resident(), params);
     }
     stats_.glyphs = geometry ? static_cast<int>(geometry->glyphs.size()) : 0;
     stats_.lines = geometry ? static_cast<int>(geometry->line_first.size()) : 0;
     stats_.line_vertices = geometry ? static_cast<int>(geometry->vertices.size()) : 0;
-    if (geometry && (given_geometry || geometry->version != uploaded_version_)) {
-        if (Status st = upload_geometry(*geometry); !st) return st.error();
-        uploaded_version_ = given_geometry ? ~0ull : geometry->version;
+    if (geometry && (given_geometry || geometry->version != state.uploaded_version_)) {
+        if (Status st = upload_geometry(state, *geometry); !st) return st.error();
+        state.uploaded_version_ = given_geometry ? ~0ull : geometry->version;
     }
     stats_.geometry_ms = ms_since(t_geometry);
     if (stats_.glyphs > 0 || stats_.lines > 0) {
-        if (Status st = draw_geometry(*geometry, s, window, frame, view_proj); !st)
+        if (Status st = draw_geometry(state, *geometry, s, window, frame, view_proj); !st)
             return st.error();
     }
 
@@ -450,11 +464,11 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::Rend
     stats_.strokes = 0;
     stats_.strokes_ms = 0.0;
     if (hatching) {
-        if (Status st = draw_strokes(ring, s, window, view_proj); !st) return st.error();
+        if (Status st = draw_strokes(ring, state, s, window, view_proj); !st) return st.error();
     }
 
     // Pass 2: rays through the shell, over the span's colour and depth.
-    if (Status st = update_skip(ring, *tf); !st) return st.error();
+    if (Status st = update_skip(ring, state, *tf); !st) return st.error();
     // The iso-surface (SPEC §4) instead of the transfer function's volume:
     // no macro-cell skipping there (its cells are empty by the function).
     // Strokes alone augment the transfer function's volume; over the surface
@@ -463,7 +477,7 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::Rend
                      ill == config::IllustrationMode::silhouette ||
                      ill == config::IllustrationMode::toon_silhouette ||
                      ill == config::IllustrationMode::hatching_surface;
-    const bool skip = !iso && s.empty_space_skipping && distances_.empty_fraction >= 0.5;
+    const bool skip = !iso && s.empty_space_skipping && state.distances_.empty_fraction >= 0.5;
     const std::string variant = !iso                                    ? (skip ? "_skip" : "")
                                 : ill == config::IllustrationMode::toon ? "_iso_toon"
                                 : ill == config::IllustrationMode::silhouette ? "_iso_silhouette"
@@ -522,7 +536,7 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::Rend
         ray.set("u_skip_length", std::min({geometry_.width * MacroCells::kCellXY / frame.width,
                                            geometry_.y_s * MacroCells::kCellXY / frame.height,
                                            t_length * static_cast<float>(cells.cell_t()) / n}));
-        skip_texture_.bind(4);
+        state.skip_texture_.bind(4);
     }
     draw_fullscreen_triangle(vao_);
     glDisable(GL_SCISSOR_TEST);
@@ -544,7 +558,7 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, const config::Rend
     cv::Mat bgr;
     cv::cvtColor(*rgba, bgr, cv::COLOR_RGBA2BGR);
     stats_.skipped_empty_space = skip;
-    stats_.empty_fraction = distances_.empty_fraction;
+    stats_.empty_fraction = state.distances_.empty_fraction;
     stats_.spans = static_cast<int>(spans.size());
     stats_.readback_ms = ms_since(t_read);
     stats_.render_ms = ms_since(t0);

@@ -97,5 +97,71 @@ TEST(StrokeCache, AsynchronousBuildsAndTwoRingsInOneCache) {
     EXPECT_EQ(cache.update(a, pa).front()->version, version) << "kept, not rebuilt";
 }
 
+// A client changing the iso-value again and again: each change supersedes
+// the builds of the one before, the threads stay as many as configured, and
+// what is shown in the end is built for the last value.
+TEST(StrokeCache, ChangesSupersedeBuildsAndAtMostMaxBuildsRun) {
+    const cv::Size size(64, 48);
+    std::vector<pipeline::BrickPtr> bricks;
+    for (int j = 0; j < 4; ++j) bricks.push_back(testing::make_brick(j, 12, size, tube));
+    StrokeCache cache(true, 2);
+    StrokeParams p;
+    for (int i = 0; i < 20; ++i) {
+        p.iso = 0.3f + 0.01f * static_cast<float>(i);
+        cache.update(bricks, p);
+        EXPECT_LE(cache.running(), 2);
+        EXPECT_LE(cache.pending(), 4) << "one build a brick, whatever came before";
+    }
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (cache.pending() > 0 && std::chrono::steady_clock::now() < deadline) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        cache.update(bricks, p);
+        EXPECT_LE(cache.running(), 2);
+    }
+    ASSERT_EQ(cache.pending(), 0);
+    EXPECT_LE(cache.peak_running(), 2);
+    EXPECT_GE(cache.peak_running(), 1);
+    const auto& shown = cache.update(bricks, p);
+    EXPECT_EQ(shown.size(), 4u) << "every brick, for the last iso-value";
+    for (std::size_t j = 0; j < bricks.size(); ++j) {
+        const auto expected = StrokeCache::build(*bricks[j], p);
+        EXPECT_EQ(shown[j]->packed.points, expected->packed.points) << "brick " << j;
+    }
+}
+
+// Superseded builds that were still waiting never run.
+TEST(StrokeCache, SupersededWaitingBuildsNeverStart) {
+    const cv::Size size(64, 48);
+    std::vector<pipeline::BrickPtr> bricks;
+    for (int j = 0; j < 6; ++j) bricks.push_back(testing::make_brick(j, 12, size, tube));
+    StrokeCache cache(true, 1);
+    StrokeParams p;
+    p.iso = 0.5f;
+    cache.update(bricks, p);
+    p.iso = 0.45f;
+    cache.update(bricks, p);  // at once: at most one of the first six has started
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (cache.pending() > 0 && std::chrono::steady_clock::now() < deadline) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        cache.update(bricks, p);
+    }
+    ASSERT_EQ(cache.pending(), 0);
+    EXPECT_LE(cache.builds_started(), 6 + 1);
+    EXPECT_EQ(cache.update(bricks, p).size(), 6u);
+}
+
+// Stopping with builds waiting and running returns within a stage of a build.
+TEST(StrokeCache, DestroyedWithBuildsInFlightItStopsPromptly) {
+    const cv::Size size(192, 144);
+    std::vector<pipeline::BrickPtr> bricks;
+    for (int j = 0; j < 8; ++j) bricks.push_back(testing::make_brick(j, 25, size, tube));
+    auto cache = std::make_unique<StrokeCache>(true, 2);
+    cache->update(bricks, StrokeParams{});
+    while (cache->running() == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    const auto t0 = std::chrono::steady_clock::now();
+    cache.reset();
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(2));
+}
+
 }  // namespace
 }  // namespace vvr::render

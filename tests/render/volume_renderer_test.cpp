@@ -577,3 +577,105 @@ TEST_F(VolumeRendererTest, PreviewScaleKeepsTheOutputSize) {
 
 }  // namespace
 }  // namespace vvr::render
+
+namespace vvr::render {
+namespace {
+
+// Two sources' rings drawn in turn by one renderer: each image must be the
+// one its ring gives alone. Their bricks have the same numbers and their
+// rings the same upload counts, which is what a cache keyed by brick number
+// or by upload count would mistake for each other's.
+class TwoRingsTest : public VolumeRendererTest {
+  protected:
+    // A bright square at `where` moving by `flow` per frame, with seeds on it.
+    BrickRing moving_square(cv::Point where, cv::Vec2f flow) {
+        const cv::Size size(48, 36);
+        auto made = BrickRing::create(size, ring_settings(2, 10));
+        EXPECT_TRUE(made.ok()) << made.error().message;
+        const auto value = [where](std::int64_t, int x, int y) -> std::uint8_t {
+            return std::abs(x - where.x) < 6 && std::abs(y - where.y) < 6 ? 230 : 10;
+        };
+        for (int j = 0; j < 2; ++j) {
+            auto brick = std::make_shared<pipeline::Brick>(*make_brick(j, 10, size, value));
+            for (auto& f : brick->frames) {
+                auto field = std::make_shared<pipeline::FieldFrame>(*f);
+                field->flow = cv::Mat(size, CV_32FC2, cv::Scalar(flow[0], flow[1]));
+                for (int dy = -4; dy <= 4; dy += 4) {
+                    for (int dx = -4; dx <= 4; dx += 4) {
+                        field->seeds.push_back({static_cast<std::uint16_t>(where.x + dx),
+                                                static_cast<std::uint16_t>(where.y + dy), flow[0],
+                                                flow[1], std::hypot(flow[0], flow[1])});
+                    }
+                }
+                f = field;
+            }
+            EXPECT_TRUE(made->push(brick).ok());
+        }
+        return std::move(made).value();
+    }
+
+    config::RenderSettings with_geometry() {
+        config::RenderSettings s = base_settings();
+        s.glyphs.enabled = true;
+        s.streamlines.steps = 20;
+        s.empty_space_skipping = true;
+        return s;
+    }
+};
+
+TEST_F(TwoRingsTest, EachRingKeepsItsOwnGeometryAndEmptySpaceMap) {
+    const config::RenderSettings s = with_geometry();
+    const BrickRing a = moving_square({12, 10}, {1.5f, 0.0f});
+    const BrickRing b = moving_square({34, 26}, {0.0f, -1.5f});
+    ASSERT_EQ(a.version(), b.version()) << "the rings must look alike to a naive cache";
+    ASSERT_NE(a.id(), b.id());
+
+    // Alone: each with a renderer state of its own, from scratch.
+    RingRenderState alone_a;
+    RingRenderState alone_b;
+    auto ea = renderer_->render(a, alone_a, s);
+    auto eb = renderer_->render(b, alone_b, s);
+    ASSERT_TRUE(ea.ok() && eb.ok());
+    ASSERT_GT(renderer_->last().glyphs, 0);
+    ASSERT_GT(cv::norm(*ea, *eb, cv::NORM_L1), 0.0) << "the two rings must differ";
+
+    // In turn with states of their own (the daemon), and through the
+    // renderer's own state (which follows the ring it is given).
+    RingRenderState state_a;
+    RingRenderState state_b;
+    for (int round = 0; round < 2; ++round) {
+        auto ia = renderer_->render(a, state_a, s);
+        auto ib = renderer_->render(b, state_b, s);
+        ASSERT_TRUE(ia.ok() && ib.ok());
+        EXPECT_EQ(cv::norm(*ea, *ia, cv::NORM_INF), 0.0) << "round " << round;
+        EXPECT_EQ(cv::norm(*eb, *ib, cv::NORM_INF), 0.0) << "round " << round;
+        save_on_failure(*ea, *ia, "two_rings_a");
+        save_on_failure(*eb, *ib, "two_rings_b");
+    }
+    EXPECT_EQ(state_a.ring_id(), a.id());
+    EXPECT_EQ(state_b.ring_id(), b.id());
+    for (int round = 0; round < 2; ++round) {
+        const cv::Mat ia = render(a, s);
+        const cv::Mat ib = render(b, s);
+        EXPECT_EQ(cv::norm(*ea, ia, cv::NORM_INF), 0.0) << "own state, round " << round;
+        EXPECT_EQ(cv::norm(*eb, ib, cv::NORM_INF), 0.0) << "own state, round " << round;
+    }
+}
+
+TEST_F(TwoRingsTest, AStateUsedWithAnotherRingStartsAfresh) {
+    const config::RenderSettings s = with_geometry();
+    const BrickRing a = moving_square({12, 10}, {1.5f, 0.0f});
+    const BrickRing b = moving_square({34, 26}, {0.0f, -1.5f});
+    RingRenderState fresh;
+    auto expected = renderer_->render(b, fresh, s);
+    RingRenderState state;
+    ASSERT_TRUE(renderer_->render(a, state, s).ok());
+    EXPECT_EQ(state.ring_id(), a.id());
+    auto image = renderer_->render(b, state, s);  // e.g. the source restarted
+    ASSERT_TRUE(expected.ok() && image.ok());
+    EXPECT_EQ(state.ring_id(), b.id());
+    EXPECT_EQ(cv::norm(*expected, *image, cv::NORM_INF), 0.0);
+}
+
+}  // namespace
+}  // namespace vvr::render

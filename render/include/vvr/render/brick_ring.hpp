@@ -69,6 +69,9 @@ class BrickRing {
 
     const MacroCells& cells() const { return cells_; }
     std::uint64_t version() const { return version_; }  // changes with every upload
+    // Unique among the rings of the process (kept by a move): what the
+    // renderer's per-ring state is keyed by.
+    std::uint64_t id() const { return id_; }
 
     struct Stats {
         std::uint64_t bricks_pushed = 0;
@@ -93,6 +96,7 @@ class BrickRing {
     std::vector<pipeline::BrickPtr> resident_;
     std::vector<std::uint8_t> staging_;
     std::uint64_t version_ = 0;
+    std::uint64_t id_ = 0;
     Stats stats_;
 };
 

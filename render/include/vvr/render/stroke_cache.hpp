@@ -8,14 +8,17 @@
 // the time axis. Strokes stay in the brick's voxel coordinates; the shader
 // maps them to C- and P-space with the window, so a brick's strokes are built
 // once. A brick still growing gets none until it completes (a stream's last,
-// partial brick does). Builds run on their own threads when the cache is
-// asynchronous (the daemon: a render never waits for one; a brick's strokes
-// show from the first render after its build), else within update().
+// partial brick does). Builds run on a few threads of the cache's own when
+// it is asynchronous (the daemon: a render never waits for one; a brick's
+// strokes show from the first render after its build), else within update().
+// However often the parameters change, at most `max_builds` builds run at
+// once: a new build for a brick supersedes the one it has waiting or running
+// (which stops at its next stage), and adds no thread.
 //
 // No GL here. Thread-compatible: one thread calls update().
 
+#include <atomic>
 #include <cstdint>
-#include <future>
 #include <map>
 #include <memory>
 #include <vector>
@@ -49,17 +52,22 @@ struct BrickStrokes {
 
 class StrokeCache {
   public:
-    explicit StrokeCache(bool asynchronous = false) : asynchronous_(asynchronous) {}
-    ~StrokeCache();  // waits for builds in flight
+    explicit StrokeCache(bool asynchronous = false, int max_builds = 2);
+    ~StrokeCache();  // cancels waiting builds, stops running ones at their next stage
     StrokeCache(const StrokeCache&) = delete;
     StrokeCache& operator=(const StrokeCache&) = delete;
-    StrokeCache(StrokeCache&&) = default;
-    StrokeCache& operator=(StrokeCache&&) = default;
+    StrokeCache(StrokeCache&&) noexcept;
+    StrokeCache& operator=(StrokeCache&&) noexcept;
 
-    void set_asynchronous(bool asynchronous) { asynchronous_ = asynchronous; }
-    // Builds not yet taken (asynchronous only): running, or finished and
-    // waiting for the next update to take them.
+    // Before the first update.
+    void set_asynchronous(bool asynchronous, int max_builds = 2);
+    // Builds not yet taken (asynchronous only): waiting, running, or
+    // finished and waiting for the next update to take them.
     int pending() const;
+    // Builds running now, and the most that ever ran at once.
+    int running() const;
+    int peak_running() const;
+    int builds_started() const;  // by the threads (superseded ones that waited never start)
 
     // Whether some brick's current strokes have this version (what a renderer
     // keeps uploaded, for every ring that shares the cache).
@@ -78,8 +86,13 @@ class StrokeCache {
     };
     const Stats& last() const { return stats_; }
 
+    // The build; it returns nullptr early when *cancel becomes true.
     static std::shared_ptr<const BrickStrokes> build(const pipeline::Brick& brick,
-                                                     const StrokeParams& params);
+                                                     const StrokeParams& params,
+                                                     const std::atomic<bool>* cancel = nullptr);
+
+    struct Build;  // one build, waiting, running or done
+    class Pool;    // the threads that run them
 
   private:
     struct Entry {
@@ -87,16 +100,13 @@ class StrokeCache {
         StrokeParams params;
         int frames = 0;
         std::shared_ptr<const BrickStrokes> strokes;  // for params, frames
-        std::future<std::shared_ptr<const BrickStrokes>> building;
-        StrokeParams building_params;
-        int building_frames = 0;
+        std::shared_ptr<Build> building;
     };
 
     bool asynchronous_ = false;
+    int max_builds_ = 2;
+    std::unique_ptr<Pool> pool_;  // started with the first asynchronous build
     std::map<const pipeline::Brick*, Entry> entries_;
-    // Builds superseded (new parameters) while running: kept until done, so
-    // that dropping them never blocks (a std::async future waits when destroyed).
-    std::vector<std::future<std::shared_ptr<const BrickStrokes>>> retired_;
     std::vector<std::shared_ptr<const BrickStrokes>> current_;
     std::uint64_t next_version_ = 1;
     Stats stats_;

@@ -47,6 +47,47 @@ std::vector<SpanSlice> span_slices(const BrickRing& ring, const FrameWindow& win
                                    config::SpanMode mode);
 inline constexpr int kMaxSpans = 64;
 
+// What the renderer derives from one ring and keeps between its images: the
+// flow geometry (built per brick) and its buffers, the empty-space distances
+// under the last transfer function, the uploaded hatching strokes. One per
+// ring, so one source's image is never drawn with another's geometry or
+// empty-space map; it belongs to whoever owns the ring (a source) and goes
+// with it. Used with another ring, it starts afresh.
+//
+// Thread: the render thread.
+class RingRenderState {
+  public:
+    RingRenderState() = default;
+    RingRenderState(RingRenderState&&) = default;
+    RingRenderState& operator=(RingRenderState&&) = default;
+
+    std::uint64_t ring_id() const { return ring_id_; }  // 0: none yet
+    const FlowGeometryCache& geometry_cache() const { return geometry_cache_; }
+    // Hatching strokes uploaded for this ring's bricks.
+    std::size_t uploaded_strokes() const { return uploaded_strokes_.size(); }
+
+  private:
+    friend class VolumeRenderer;
+    // For `ring`: everything kept for another ring is dropped.
+    void bind(const BrickRing& ring);
+
+    std::uint64_t ring_id_ = 0;
+    FlowGeometryCache geometry_cache_;
+    std::uint64_t uploaded_version_ = ~0ull;
+    Buffer glyph_records_;
+    Buffer seed_points_;
+    Buffer trace_vertices_;
+    struct UploadedStrokes {
+        Buffer points;
+        Buffer strokes;
+    };
+    std::map<std::uint64_t, UploadedStrokes> uploaded_strokes_;  // by BrickStrokes::version
+    Texture skip_texture_;
+    std::uint64_t skip_version_ = ~0ull;
+    std::vector<std::uint8_t> skip_tf_;  // the transfer function the distances were made for
+    MacroCells::Distances distances_;
+};
+
 class VolumeRenderer {
   public:
     static Result<VolumeRenderer> create();
@@ -58,9 +99,18 @@ class VolumeRenderer {
     // Flow geometry (settings.glyphs, settings.streamlines) is kept per brick
     // from the ring's seeds, or is `geometry` when given; it is opaque, drawn
     // with depth before the rays, which stop at it (SPEC §3 "Compositing").
-    Result<cv::Mat> render(const BrickRing& ring, const config::RenderSettings& settings,
+    // What is kept of the ring between images is in `state` (one per ring).
+    Result<cv::Mat> render(const BrickRing& ring, RingRenderState& state,
+                           const config::RenderSettings& settings,
                            std::optional<FrameWindow> window = std::nullopt, float scale = 1.0f,
                            const FlowGeometry* geometry = nullptr);
+    // The same with the renderer's own state, which follows the last ring
+    // rendered: for one ring at a time (another ring starts it afresh).
+    Result<cv::Mat> render(const BrickRing& ring, const config::RenderSettings& settings,
+                           std::optional<FrameWindow> window = std::nullopt, float scale = 1.0f,
+                           const FlowGeometry* geometry = nullptr) {
+        return render(ring, own_state_, settings, window, scale, geometry);
+    }
 
     struct Stats {
         bool skipped_empty_space = false;
@@ -80,12 +130,13 @@ class VolumeRenderer {
     // The camera of the last render (for tests and picking).
     const Camera& camera() const { return camera_; }
     const VolumeGeometry& geometry() const { return geometry_; }
-    const FlowGeometryCache& geometry_cache() const { return geometry_cache_; }
+    const FlowGeometryCache& geometry_cache() const { return own_state_.geometry_cache(); }
     const StrokeCache& stroke_cache() const { return stroke_cache_; }
     // Hatching strokes built on their own threads: a render draws the bricks
     // whose strokes are ready (the daemon); else it builds them first.
-    void set_asynchronous_strokes(bool asynchronous) {
-        stroke_cache_.set_asynchronous(asynchronous);
+    // At most `max_builds` run at once, for every ring together.
+    void set_asynchronous_strokes(bool asynchronous, int max_builds = 2) {
+        stroke_cache_.set_asynchronous(asynchronous, max_builds);
     }
     int strokes_pending() const { return stroke_cache_.pending(); }
 
@@ -93,13 +144,15 @@ class VolumeRenderer {
     VolumeRenderer() = default;
     const Program& program(const std::string& name) const;
     Status ensure_targets(cv::Size render_size, cv::Size output_size);
-    Status update_skip(const BrickRing& ring, const TransferFunction& tf);
-    Status upload_geometry(const FlowGeometry& geometry);
-    Status draw_geometry(const FlowGeometry& geometry, const config::RenderSettings& s,
-                         const FrameWindow& window, cv::Size frame, const glm::mat4& view_proj);
+    Status update_skip(const BrickRing& ring, RingRenderState& state, const TransferFunction& tf);
+    Status upload_geometry(RingRenderState& state, const FlowGeometry& geometry);
+    Status draw_geometry(const RingRenderState& state, const FlowGeometry& geometry,
+                         const config::RenderSettings& s, const FrameWindow& window, cv::Size frame,
+                         const glm::mat4& view_proj);
     // Hatching strokes of the resident bricks (SPEC §4), opaque, with depth.
-    Status draw_strokes(const BrickRing& ring, const config::RenderSettings& s,
-                        const FrameWindow& window, const glm::mat4& view_proj);
+    Status draw_strokes(const BrickRing& ring, RingRenderState& state,
+                        const config::RenderSettings& s, const FrameWindow& window,
+                        const glm::mat4& view_proj);
 
     std::map<std::string, Program> programs_;
     VertexArray vao_;
@@ -108,26 +161,14 @@ class VolumeRenderer {
     Buffer arrow_indices_;
     GLsizei arrow_index_count_ = 0;
     VertexArray glyph_vao_;  // holds the index buffer
-    // Flow geometry: built per brick by the cache, uploaded when it changes.
-    FlowGeometryCache geometry_cache_;
-    std::uint64_t uploaded_version_ = ~0ull;
-    Buffer glyph_records_;
-    Buffer seed_points_;
-    Buffer trace_vertices_;
-    // Hatching strokes: built per brick by the cache, uploaded per brick.
+    // Hatching strokes: built per brick object by the cache (shared by every
+    // ring: its entries are per brick, and its builds share one bound);
+    // uploaded per ring, in the ring's state.
     StrokeCache stroke_cache_;
-    struct UploadedStrokes {
-        Buffer points;
-        Buffer strokes;
-    };
-    std::map<std::uint64_t, UploadedStrokes> uploaded_strokes_;  // by BrickStrokes::version
+    RingRenderState own_state_;  // for render() without a state
     Texture zebra_;
     float max_line_width_ = 1.0f;
     Texture tf_texture_;
-    Texture skip_texture_;
-    std::uint64_t skip_version_ = ~0ull;
-    std::vector<std::uint8_t> skip_tf_;  // the transfer function the distances were made for
-    MacroCells::Distances distances_;
 
     cv::Size render_size_;
     cv::Size output_size_;
