@@ -108,6 +108,10 @@ int main(int argc, char** argv) {
         }
     }
     if (const char* token = std::getenv("VVR_TOKEN"); token && *token) config.server.token = token;
+    if (auto loaded = vvr::config::load_token_files(config); !loaded) {
+        spdlog::error("{}", loaded.error().message);
+        return 2;
+    }
 
     // Signals go to sigwait() below, not to whichever thread is running.
     sigset_t signals;

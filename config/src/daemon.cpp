@@ -3,6 +3,7 @@
 #include "vvr/config/daemon.hpp"
 
 #include <algorithm>
+#include <cctype>
 
 #include "vvr/config/config.hpp"
 #include "vvr/config/json_reader.hpp"
@@ -18,6 +19,38 @@ bool valid_source_id(std::string_view id) {
 
 namespace {
 
+// Host names, or origins ("http://host[:port]"): what a browser sends,
+// without paths, spaces or wildcards.
+void read_names(ObjectReader& r, std::string_view key, std::vector<std::string>& out,
+                bool origins) {
+    std::vector<std::string> names;
+    if (!r.strings(key, names)) return;
+    for (std::size_t i = 0; i < names.size(); ++i) {
+        const std::string& n = names[i];
+        std::string_view rest = n;
+        bool ok = !n.empty() && n.size() <= 255;
+        if (origins) {
+            const bool scheme = rest.starts_with("http://") || rest.starts_with("https://");
+            ok = ok && scheme;
+            if (scheme) rest.remove_prefix(rest.find("//") + 2);
+        }
+        ok = ok && !rest.empty() && std::all_of(rest.begin(), rest.end(), [&](char c) {
+                 return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '.' ||
+                        c == '_' || c == '[' || c == ']' || (c == ':' && origins);
+             });
+        if (!ok) {
+            r.errors().add(
+                r.pointer() + "/" + std::string(key) + "/" + std::to_string(i),
+                origins ? "must be an origin such as \"https://nvr.example.org:8443\", got \"" + n +
+                              "\""
+                        : "must be a host name such as \"nvr.example.org\" or "
+                          "\".example.org\", got \"" +
+                              n + "\"");
+        }
+    }
+    out = std::move(names);
+}
+
 void read_server(ObjectReader r, ServerSettings& out) {
     r.string("listen", out.listen);
     if (out.listen.empty()) r.error("listen", "must not be empty (e.g. 127.0.0.1 or 0.0.0.0)");
@@ -25,6 +58,28 @@ void read_server(ObjectReader r, ServerSettings& out) {
     r.integer("max_clients", out.max_clients, {1, 4096});
     r.integer("max_message_bytes", out.max_message_bytes, {256, 16 << 20});
     r.string("token", out.token);
+    r.objects("tokens", 0, 64, [&](ObjectReader& t) {
+        TokenSettings entry;
+        t.string("name", entry.name);
+        if (!valid_source_id(entry.name))
+            t.error("name",
+                    "must be 1 to 32 letters, digits, '_' or '-', got \"" + entry.name + "\"");
+        t.string("token", entry.token);
+        t.string("token_file", entry.token_file);
+        if (entry.token.empty() == entry.token_file.empty())
+            t.error("token", "give exactly one of token and token_file");
+        t.choice("role", entry.role,
+                 {std::pair{std::string_view("viewer"), TokenRole::viewer},
+                  std::pair{std::string_view("operator"), TokenRole::operator_}});
+        out.tokens.push_back(std::move(entry));
+    });
+    read_names(r, "allowed_hosts", out.allowed_hosts, false);
+    read_names(r, "allowed_origins", out.allowed_origins, true);
+    r.number("control_rate_hz", out.control_rate_hz, {0.1, 1000.0});
+    r.integer("control_burst", out.control_burst, {1, 10000});
+    r.number("keepalive_s", out.keepalive_s, {2.0, 3600.0});
+    r.number("snapshot_timeout_s", out.snapshot_timeout_s, {0.5, 60.0});
+    r.integer("memory_budget_mb", out.memory_budget_mb, {16, 1 << 20});
     r.string("tls_cert", out.tls_cert);
     r.string("tls_key", out.tls_key);
     r.string("web_dir", out.web_dir);
@@ -37,6 +92,7 @@ void read_server(ObjectReader r, ServerSettings& out) {
 
 void read_stream(ObjectReader r, StreamSettings& out) {
     r.integer("jpeg_quality", out.jpeg_quality, {1, 100});
+    r.integer("stroke_builds", out.stroke_builds, {1, 16});
     r.number("live_edge_hz", out.live_edge_hz, {0.0, 60.0});
     r.number("preview_scale", out.preview_scale, {0.05, 1.0});
     r.number("animate_hz", out.animate_hz, {0.0, 60.0, true, false});
@@ -79,8 +135,39 @@ bool is_loopback_address(std::string_view address) {
     return address == "localhost" || address == "::1" || address.starts_with("127.");
 }
 
+Status load_token_files(DaemonConfig& config) {
+    ErrorList errors;
+    auto& tokens = config.server.tokens;
+    for (std::size_t i = 0; i < tokens.size(); ++i) {
+        const std::string at = "/server/tokens/" + std::to_string(i);
+        TokenSettings& t = tokens[i];
+        if (!t.token_file.empty()) {
+            auto text = read_text_file(t.token_file);
+            if (!text) {
+                errors.add(at + "/token_file", text.error().message);
+                continue;
+            }
+            std::string token = *text;
+            while (!token.empty() && std::isspace(static_cast<unsigned char>(token.back())))
+                token.pop_back();
+            if (token.empty()) errors.add(at + "/token_file", t.token_file + " holds no token");
+            t.token = std::move(token);
+        }
+        if (!t.token.empty() && t.token == config.server.token) {
+            errors.add(at + "/token", "is the same as /server/token");
+        }
+        for (std::size_t j = 0; j < i; ++j) {
+            if (!t.token.empty() && tokens[j].token == t.token)
+                errors.add(at + "/token", "is the same as /server/tokens/" + std::to_string(j));
+        }
+    }
+    if (!errors.empty()) return usage_error(errors.joined());
+    return {};
+}
+
 Status check_daemon_config(const DaemonConfig& config) {
-    if (!is_loopback_address(config.server.listen) && config.server.token.empty()) {
+    if (!is_loopback_address(config.server.listen) && config.server.token.empty() &&
+        config.server.tokens.empty()) {
         return usage_error("/server/listen: \"" + config.server.listen +
                            "\" is not a loopback address; set /server/token (or VVR_TOKEN) so "
                            "that only holders of the token can watch");

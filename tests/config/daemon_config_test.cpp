@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <string>
 
 #include "config_test_support.hpp"
@@ -113,6 +114,77 @@ TEST(DaemonConfig, OnlyLoopbackMayGoWithoutAToken) {
     EXPECT_EQ(open.error().message.rfind("/server/listen:", 0), 0u) << open.error().message;
     c.server.token = "t";
     EXPECT_TRUE(check_daemon_config(c));
+    c.server.token.clear();
+    c.server.tokens = {{"wall", "w", "", TokenRole::viewer}};
+    EXPECT_TRUE(check_daemon_config(c));
+}
+
+TEST(DaemonConfig, TokensHostsAndOriginsAreRead) {
+    auto c = parse(R"({"server": {
+        "tokens": [{"name": "wall", "token": "viewer-secret", "role": "viewer"},
+                   {"name": "desk", "token_file": "/etc/vvr/desk.token", "role": "operator"}],
+        "allowed_hosts": ["nvr.example.org", ".cams.example.org"],
+        "allowed_origins": ["https://nvr.example.org:8443"],
+        "control_rate_hz": 5, "control_burst": 10, "keepalive_s": 10,
+        "snapshot_timeout_s": 2.5, "memory_budget_mb": 512}})");
+    ASSERT_TRUE(c.ok()) << c.error().message;
+    ASSERT_EQ(c->server.tokens.size(), 2u);
+    EXPECT_EQ(c->server.tokens[0].name, "wall");
+    EXPECT_EQ(c->server.tokens[0].token, "viewer-secret");
+    EXPECT_EQ(c->server.tokens[0].role, TokenRole::viewer);
+    EXPECT_EQ(c->server.tokens[1].token_file, "/etc/vvr/desk.token");
+    EXPECT_EQ(c->server.tokens[1].role, TokenRole::operator_);
+    EXPECT_EQ(c->server.allowed_hosts.size(), 2u);
+    EXPECT_EQ(c->server.allowed_origins[0], "https://nvr.example.org:8443");
+    EXPECT_EQ(c->server.control_rate_hz, 5.0);
+    EXPECT_EQ(c->server.control_burst, 10);
+    EXPECT_EQ(c->server.keepalive_s, 10.0);
+    EXPECT_EQ(c->server.snapshot_timeout_s, 2.5);
+    EXPECT_EQ(c->server.memory_budget_mb, 512);
+}
+
+TEST(DaemonConfig, BadTokensHostsAndOriginsNameTheirKeys) {
+    const std::string e = errors_of(R"({"server": {
+        "tokens": [{"name": "a b", "token": "x", "role": "admin"},
+                   {"name": "both", "token": "x", "token_file": "f"},
+                   {"name": "none"}],
+        "allowed_hosts": ["nvr.example.org/x", "ok.org"],
+        "allowed_origins": ["nvr.example.org", "https://ok.org"]}})");
+    for (const char* expected : {"/server/tokens/0/name:", "/server/tokens/0/role:",
+                                 "/server/tokens/1/token: give exactly one of token and token_file",
+                                 "/server/tokens/2/token: give exactly one",
+                                 "/server/allowed_hosts/0: must be a host name",
+                                 "/server/allowed_origins/0: must be an origin"}) {
+        EXPECT_NE(e.find(expected), std::string::npos) << expected << " in\n" << e;
+    }
+    EXPECT_EQ(e.find("allowed_hosts/1"), std::string::npos) << e;
+    EXPECT_EQ(e.find("allowed_origins/1"), std::string::npos) << e;
+}
+
+TEST(DaemonConfig, TokenFilesAreReadAndTokensMustDiffer) {
+    const std::string file = ::testing::TempDir() + "/vvr_desk.token";
+    {
+        std::FILE* f = std::fopen(file.c_str(), "w");
+        ASSERT_TRUE(f);
+        std::fputs("desk-secret\n", f);
+        std::fclose(f);
+    }
+    DaemonConfig c;
+    c.server.token = "op-secret";
+    c.server.tokens = {{"desk", "", file, TokenRole::operator_},
+                       {"wall", "op-secret", "", TokenRole::viewer},
+                       {"gone", "", "/nonexistent/vvr.token", TokenRole::viewer}};
+    const Status s = load_token_files(c);
+    ASSERT_FALSE(s);
+    EXPECT_EQ(c.server.tokens[0].token, "desk-secret");  // without the newline
+    const std::string& e = s.error().message;
+    EXPECT_NE(e.find("/server/tokens/1/token: is the same as /server/token"), std::string::npos)
+        << e;
+    EXPECT_NE(e.find("/server/tokens/2/token_file:"), std::string::npos) << e;
+    EXPECT_NE(e.find("/nonexistent/vvr.token"), std::string::npos) << e;
+    c.server.tokens.resize(1);
+    EXPECT_TRUE(load_token_files(c));
+    std::remove(file.c_str());
 }
 
 }  // namespace

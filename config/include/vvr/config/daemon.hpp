@@ -14,13 +14,35 @@
 
 namespace vvr::config {
 
+enum class TokenRole { viewer, operator_ };
+
+// One entry of /server/tokens: a named token (given, or read from a file at
+// start) and what its holder may do.
+struct TokenSettings {
+    std::string name;
+    std::string token;
+    std::string token_file;  // read into `token` by load_token_files()
+    TokenRole role = TokenRole::viewer;
+
+    bool operator==(const TokenSettings&) const = default;
+};
+
 struct ServerSettings {
-    std::string listen = "127.0.0.1";  // address to listen on
-    int port = 8080;                   // 0: a free port the system picks
-    int max_clients = 32;              // WebSocket and stream clients together
-    int max_message_bytes = 65536;     // largest control message accepted
-    std::string token;                 // non-empty: every request must carry it
-    std::string tls_cert;              // PEM certificate and key: HTTPS and WSS (both or neither)
+    std::string listen = "127.0.0.1";   // address to listen on
+    int port = 8080;                    // 0: a free port the system picks
+    int max_clients = 32;               // WebSocket and stream clients together
+    int max_message_bytes = 65536;      // largest control message accepted
+    std::string token;                  // non-empty: every request must carry it (an operator's)
+    std::vector<TokenSettings> tokens;  // more tokens, each with a role
+    std::vector<std::string> allowed_hosts;    // Host names answered besides the listen address,
+                                               // localhost and IP addresses (".x.org": subdomains)
+    std::vector<std::string> allowed_origins;  // WebSocket origins besides the daemon's own
+    double control_rate_hz = 20.0;             // control messages per second and connection ...
+    int control_burst = 40;                    // ... and how many may come at once
+    double keepalive_s = 20.0;                 // a WebSocket silent this long (no pong) is closed
+    double snapshot_timeout_s = 4.0;           // a snapshot not rendered by then gets 503
+    int memory_budget_mb = 4096;               // GPU memory for every source's ring together
+    std::string tls_cert;  // PEM certificate and key: HTTPS and WSS (both or neither)
     std::string tls_key;
     std::string web_dir;  // serve the viewer from this folder instead of the embedded copy
 
@@ -29,6 +51,7 @@ struct ServerSettings {
 
 struct StreamSettings {
     int jpeg_quality = 85;
+    int stroke_builds = 2;       // hatching stroke builds running at once, for all sources
     double live_edge_hz = 3.0;   // how often the growing newest brick is shown; 0: bricks only
     float preview_scale = 0.5f;  // ray resolution while a client changes the view
     double animate_hz = 5.0;     // images per second of animated trace lines
@@ -63,6 +86,10 @@ inline constexpr std::size_t kMaxSources = 16;
 // As parse_config (config.hpp): every error at once, each with its JSON pointer.
 Result<DaemonConfig> parse_daemon_config(std::string_view text, std::string_view origin);
 Result<DaemonConfig> load_daemon_config_file(const std::string& path);
+
+// Reads each /server/tokens entry's token_file into its token (errors name
+// the entry); then checks that no two tokens are the same.
+Status load_token_files(DaemonConfig& config);
 
 // The checks that hold after the command line and the environment have had
 // their say: a listen address other than loopback needs a token.
