@@ -8,6 +8,7 @@ project(vvr
 option(VVR_BUILD_TESTS "Build the tests" ON)
 option(VVR_BUILD_BENCH "Build the benchmarks" ON)
 option(VVR_WERROR "Treat compiler warnings as errors" OFF)
+option(VVR_BUILD_FUZZ "Build the libFuzzer targets (clang; the fuzz preset)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -57,4 +58,8 @@ endif()
 if(VVR_BUILD_BENCH)
     find_package(benchmark REQUIRED)
     add_subdirectory(bench)
+endif()
+
+if(VVR_BUILD_FUZZ)
+    add_subdirectory(tests/fuzz)
 endif()

@@ -1,7 +1,8 @@
 # Thin wrapper over the scripts and CMake presets; see README.md.
-.PHONY: all deps demo test asan tsan bench format clean
+.PHONY: all deps demo test asan tsan fuzz fuzz-ci bench format clean
 
 JOBS ?= $(shell nproc)
+FUZZ_SECONDS ?= 60
 DEMO_INPUT ?= synthetic:left-box
 
 all: deps
@@ -36,6 +37,18 @@ tsan: deps
 	cmake --preset tsan
 	cmake --build --preset tsan -j $(JOBS)
 	ctest --preset tsan
+
+# libFuzzer targets (clang, ASan + UBSan; README "Fuzzing"): each replays its regression inputs,
+# then fuzzes for FUZZ_SECONDS on a copy of its seed corpus in build/fuzz/corpus/; a crash, leak
+# or sanitizer report fails, its input kept in build/fuzz/artifacts/.
+fuzz: deps
+	cmake --preset fuzz
+	cmake --build --preset fuzz -j $(JOBS)
+	FUZZ_SECONDS=$(FUZZ_SECONDS) bash tests/fuzz/run.sh
+
+# The short run CI makes (.ci/run).
+fuzz-ci:
+	$(MAKE) fuzz FUZZ_SECONDS=20
 
 bench: deps
 	cmake --preset release -DVVR_BUILD_BENCH=ON

@@ -9,6 +9,8 @@ packages=(
     ninja-build
     pkg-config
     clang-format
+    clang
+    libfuzzer-14-dev
     libopencv-dev
     nlohmann-json3-dev
     libspdlog-dev

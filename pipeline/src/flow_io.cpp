@@ -2,6 +2,7 @@
 
 #include "vvr/pipeline/flow_io.hpp"
 
+#include <algorithm>
 #include <array>
 #include <bit>
 #include <cerrno>
@@ -53,43 +54,89 @@ Status write_flo(const std::string& path, const cv::Mat& flow) {
     return {};
 }
 
-Result<cv::Mat> read_flo(const std::string& path) {
-    File f(std::fopen(path.c_str(), "rb"));
-    if (!f) return input_error(system_error(path, "cannot open flow file"));
+namespace {
+
+constexpr std::size_t kFloHeader = 12;  // tag, width, height
+
+struct FloHeader {
+    int width = 0;
+    int height = 0;
+    std::size_t bytes = 0;  // the whole file's length
+};
+
+Result<FloHeader> parse_flo_header(std::span<const std::uint8_t> bytes, const std::string& where) {
+    if (bytes.size() < sizeof(float)) {
+        return input_error(where + ": not a .flo file: shorter than its 12-byte header");
+    }
     float tag = 0.0f;
-    std::int32_t size[2] = {0, 0};
-    if (std::fread(&tag, sizeof tag, 1, f.get()) != 1) {
-        return input_error(path + ": not a .flo file: shorter than its 12-byte header");
-    }
+    std::memcpy(&tag, bytes.data(), sizeof tag);
     if (tag != kFloTag) {
-        return input_error(path + ": not a .flo file: the first 4 bytes are not \"PIEH\"");
+        return input_error(where + ": not a .flo file: the first 4 bytes are not \"PIEH\"");
     }
-    if (std::fread(size, sizeof size, 1, f.get()) != 1) {
-        return input_error(path + ": truncated .flo file: shorter than its 12-byte header");
+    if (bytes.size() < kFloHeader) {
+        return input_error(where + ": truncated .flo file: shorter than its 12-byte header");
     }
+    std::int32_t size[2] = {0, 0};
+    std::memcpy(size, bytes.data() + sizeof tag, sizeof size);
     const int w = size[0];
     const int h = size[1];
     if (w < 1 || h < 1 || w > kMaxSide || h > kMaxSide) {
-        return input_error(path + ": implausible .flo size " + std::to_string(w) + "x" +
+        return input_error(where + ": implausible .flo size " + std::to_string(w) + "x" +
                            std::to_string(h) + " (expected 1.." + std::to_string(kMaxSide) +
                            " each way)");
     }
-    cv::Mat flow(h, w, CV_32FC2);
-    const auto n = static_cast<std::size_t>(w) * 2;
-    for (int y = 0; y < h; ++y) {
-        if (std::fread(flow.ptr<float>(y), sizeof(float), n, f.get()) != n) {
-            return input_error(path + ": truncated .flo file: " + std::to_string(w) + "x" +
-                               std::to_string(h) + " needs " +
-                               std::to_string(12 + 8ull * static_cast<unsigned long long>(w) *
-                                                       static_cast<unsigned long long>(h)) +
-                               " bytes, data ends in row " + std::to_string(y));
-        }
+    // At most 12 + 8 * 99999² bytes: no overflow in 64 bits.
+    return FloHeader{w, h,
+                     kFloHeader + 8 * static_cast<std::size_t>(w) * static_cast<std::size_t>(h)};
+}
+
+}  // namespace
+
+Result<cv::Mat> read_flo_bytes(std::span<const std::uint8_t> bytes, std::string_view name) {
+    const std::string where(name);
+    auto header = parse_flo_header(bytes, where);
+    if (!header) return header.error();
+    const int w = header->width;
+    const int h = header->height;
+    const std::size_t row_bytes = 8 * static_cast<std::size_t>(w);
+    // The length is checked before anything is allocated.
+    if (bytes.size() < header->bytes) {
+        return input_error(where + ": truncated .flo file: " + std::to_string(w) + "x" +
+                           std::to_string(h) + " needs " + std::to_string(header->bytes) +
+                           " bytes, data ends in row " +
+                           std::to_string((bytes.size() - kFloHeader) / row_bytes));
     }
-    if (std::fgetc(f.get()) != EOF) {
-        return input_error(path + ": .flo file longer than its " + std::to_string(w) + "x" +
+    if (bytes.size() > header->bytes) {
+        return input_error(where + ": .flo file longer than its " + std::to_string(w) + "x" +
                            std::to_string(h) + " header says");
     }
+    cv::Mat flow(h, w, CV_32FC2);
+    for (int y = 0; y < h; ++y) {
+        std::memcpy(flow.ptr<float>(y),
+                    bytes.data() + kFloHeader + row_bytes * static_cast<std::size_t>(y), row_bytes);
+    }
     return flow;
+}
+
+Result<cv::Mat> read_flo(const std::string& path) {
+    File f(std::fopen(path.c_str(), "rb"));
+    if (!f) return input_error(system_error(path, "cannot open flow file"));
+    // The header, then at most what it promises and one byte more (a longer file is an error):
+    // a lying header or a file that never ends (a device, a pipe) is not read into memory.
+    std::vector<std::uint8_t> bytes(kFloHeader);
+    bytes.resize(std::fread(bytes.data(), 1, kFloHeader, f.get()));
+    if (auto header = parse_flo_header(bytes, path); header.ok()) {
+        std::array<std::uint8_t, 1 << 16> chunk{};
+        while (bytes.size() <= header->bytes) {
+            const std::size_t want = std::min(chunk.size(), header->bytes + 1 - bytes.size());
+            const std::size_t n = std::fread(chunk.data(), 1, want, f.get());
+            if (n == 0) break;
+            bytes.insert(bytes.end(), chunk.begin(),
+                         chunk.begin() + static_cast<std::ptrdiff_t>(n));
+        }
+    }
+    if (std::ferror(f.get())) return input_error(system_error(path, "cannot read flow file"));
+    return read_flo_bytes(bytes, path);
 }
 
 namespace {

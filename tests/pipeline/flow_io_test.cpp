@@ -127,6 +127,34 @@ TEST_F(FlowIoTest, ImplausibleSizeIsAnError) {
     EXPECT_NE(r.error().message.find("size.flo"), std::string::npos);
 }
 
+TEST_F(FlowIoTest, HugeSizeInAShortFileIsAnErrorWithoutAllocating) {
+    // A 12-byte file claiming 99999x99999 (80 GB): the length is checked before the matrix is
+    // allocated (it used to be allocated first, and the allocation threw).
+    std::string bytes = "PIEH";
+    const std::int32_t size[2] = {99999, 99999};
+    bytes.append(reinterpret_cast<const char*>(size), sizeof size);
+    write_bytes(path("huge.flo"), bytes + std::string(64, '\0'));
+    auto r = read_flo(path("huge.flo"));
+    ASSERT_FALSE(r.ok());
+    EXPECT_NE(r.error().message.find("truncated"), std::string::npos) << r.error().message;
+    EXPECT_NE(r.error().message.find("huge.flo"), std::string::npos);
+}
+
+TEST_F(FlowIoTest, BytesInMemoryReadAsTheFile) {
+    const cv::Mat flow = sample_flow();
+    ASSERT_TRUE(write_flo(path("m.flo"), flow).ok());
+    const std::string bytes = read_bytes(path("m.flo"));
+    const auto* data = reinterpret_cast<const std::uint8_t*>(bytes.data());
+    auto back = read_flo_bytes({data, bytes.size()}, "memory.flo");
+    ASSERT_TRUE(back.ok()) << back.error().message;
+    EXPECT_EQ(cv::norm(*back, flow, cv::NORM_INF), 0.0);
+    for (const std::size_t keep : {std::size_t{0}, std::size_t{11}, bytes.size() - 1}) {
+        auto cut = read_flo_bytes({data, keep}, "memory.flo");
+        ASSERT_FALSE(cut.ok()) << keep;
+        EXPECT_EQ(cut.error().message.rfind("memory.flo: ", 0), 0u) << cut.error().message;
+    }
+}
+
 TEST_F(FlowIoTest, WriteErrorsNameTheFile) {
     const std::string p = path("missing_dir/x.flo");
     Status s = write_flo(p, sample_flow());

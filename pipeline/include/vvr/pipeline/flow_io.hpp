@@ -4,7 +4,10 @@
 // Middlebury colour-wheel picture and the endpoint error (Baker et al., "A Database and Evaluation
 // Methodology for Optical Flow").
 
+#include <cstdint>
+#include <span>
 #include <string>
+#include <string_view>
 
 #include <opencv2/core/mat.hpp>
 
@@ -21,6 +24,11 @@ Status write_flo(const std::string& path, const cv::Mat& flow);
 // wrong tag, an implausible size or a file of the wrong length are errors that
 // name the file.
 Result<cv::Mat> read_flo(const std::string& path);
+
+// The same for the bytes of a .flo file held in memory; errors name `name`.
+// The length is checked against the header before the matrix is allocated, so
+// a short input claiming a huge size costs nothing.
+Result<cv::Mat> read_flo_bytes(std::span<const std::uint8_t> bytes, std::string_view name);
 
 // The Middlebury colour coding of `flow` as BGR CV_8UC3: hue is the direction,
 // saturation the magnitude relative to `max_magnitude` (0: the largest
