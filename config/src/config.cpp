@@ -152,6 +152,7 @@ void read_render_settings(ObjectReader& r, RenderSettings& out) {
     glyphs.boolean("enabled", out.glyphs.enabled);
     glyphs.number("scale", out.glyphs.scale, {0.0, 100.0, true, false});
     glyphs.integer("every", out.glyphs.every, {1, 10000});
+    glyphs.integer("max_per_brick", out.glyphs.max_per_brick, {1, 10000000});
     glyphs.choice("colour", out.glyphs.colour, kColourNames);
     glyphs.finish();
     auto lines = r.object("streamlines");
@@ -164,6 +165,7 @@ void read_render_settings(ObjectReader& r, RenderSettings& out) {
     lines.boolean("texture", out.streamlines.texture);
     lines.number("stripes", out.streamlines.stripes, {0.0, 1000.0, true, false});
     lines.number("phase", out.streamlines.phase, {-1e6, 1e6});
+    lines.integer("max_vertices", out.streamlines.max_vertices, {2, 100000000});
     lines.finish();
     auto seeds = r.object("seeds");
     seeds.choice("select", out.seeds.select, kSeedSelectionNames);

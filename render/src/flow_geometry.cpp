@@ -230,6 +230,8 @@ FlowGeometryParams FlowGeometryParams::from(const config::RenderSettings& s) {
     p.line_every = std::max(s.streamlines.every, 1);
     p.vt = s.vt;
     p.seeds = s.seeds;
+    p.max_glyphs = std::max(1, s.glyphs.max_per_brick);
+    p.max_line_vertices = std::max(2, s.streamlines.max_vertices);
     return p;
 }
 
@@ -258,16 +260,43 @@ FlowGeometryCache::Entry FlowGeometryCache::build(const std::vector<pipeline::Br
     const float h = static_cast<float>(volume.height());
     const float shift = static_cast<float>(first - brick.first_frame);  // volume φ → brick φ
 
-    std::vector<pipeline::Seed> seeds;
-    for (const pipeline::FieldFramePtr& frame : brick.frames) {
-        const bool glyphs = params_.glyphs && frame->index % params_.glyph_every == 0;
-        const bool lines = params_.lines.steps > 0 && frame->index % params_.line_every == 0;
+    // The frames' selected seeds, and how many of them the bounds let through:
+    // every k-th glyph and line seed, so that a brick's glyphs and trace
+    // vertices (steps + 1 a line at most) stay within them.
+    std::vector<std::vector<pipeline::Seed>> selected(brick.frames.size());
+    std::size_t glyph_seeds = 0;
+    std::size_t line_seeds = 0;
+    for (std::size_t i = 0; i < brick.frames.size(); ++i) {
+        const pipeline::FieldFrame& frame = *brick.frames[i];
+        const bool glyphs = params_.glyphs && frame.index % params_.glyph_every == 0;
+        const bool lines = params_.lines.steps > 0 && frame.index % params_.line_every == 0;
         if (!glyphs && !lines) continue;
-        seeds = frame->seeds;
-        pipeline::select_seeds(seeds, params_.seeds.select, params_.seeds.count,
-                               params_.seeds.random_seed, frame->index);
+        selected[i] = frame.seeds;
+        pipeline::select_seeds(selected[i], params_.seeds.select, params_.seeds.count,
+                               params_.seeds.random_seed, frame.index);
+        if (glyphs) glyph_seeds += selected[i].size();
+        if (lines) line_seeds += selected[i].size();
+    }
+    const auto every = [](std::size_t wanted, std::size_t bound) {
+        return std::max<std::size_t>(1, (wanted + bound - 1) / std::max<std::size_t>(1, bound));
+    };
+    const std::size_t glyph_stride =
+        every(glyph_seeds, static_cast<std::size_t>(params_.max_glyphs));
+    const std::size_t line_stride =
+        every(line_seeds, static_cast<std::size_t>(params_.max_line_vertices) /
+                              static_cast<std::size_t>(params_.lines.steps + 1));
+    if (glyph_stride > 1 || line_stride > 1) ++stats_.bricks_thinned;
+    std::size_t glyph_n = 0;
+    std::size_t line_n = 0;
+    for (std::size_t fi = 0; fi < brick.frames.size(); ++fi) {
+        const pipeline::FieldFramePtr& frame = brick.frames[fi];
+        const bool glyphs_here = params_.glyphs && frame->index % params_.glyph_every == 0;
+        const bool lines_here = params_.lines.steps > 0 && frame->index % params_.line_every == 0;
         const auto phi = static_cast<float>(frame->index - brick.first_frame);
-        for (const pipeline::Seed& s : seeds) {
+        for (const pipeline::Seed& s : selected[fi]) {
+            const bool glyphs = glyphs_here && glyph_n++ % glyph_stride == 0;
+            const bool lines = lines_here && line_n++ % line_stride == 0;
+            if (!glyphs && !lines) continue;
             const std::uint32_t index = seeds_.use(s.x, s.y, e.slot);
             ++e.seed_uses;
             if (glyphs) e.glyphs.push_back({index, phi, s.u, s.v});

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <set>
 #include <tuple>
 
 #include <opencv2/core.hpp>
@@ -285,6 +286,36 @@ TEST(FlowGeometryCache, FollowsTheRingBuildingOnlyNewBricks) {
     // Other parameters: everything again.
     cache.update(next, both(8));
     EXPECT_EQ(cache.stats().bricks_built, 7u);
+}
+
+// Whatever a client asks for (long lines from every seed), a brick's
+// geometry stays within its bounds: lines and glyphs from every k-th seed.
+TEST(FlowGeometryCache, LongLinesFromEverySeedStayWithinTheBounds) {
+    const std::vector<BrickPtr> bricks = rotate_bricks(2, 6);
+    FlowGeometryParams unbounded = both(200);
+    unbounded.lines.min_flow = 0.0f;
+    unbounded.max_glyphs = 1 << 30;
+    unbounded.max_line_vertices = 1 << 30;
+    FlowGeometryCache reference;
+    const FlowGeometry all = reference.update(bricks, unbounded);
+    EXPECT_EQ(reference.stats().bricks_thinned, 0u);
+
+    FlowGeometryParams bounded = unbounded;
+    bounded.max_glyphs = 10;
+    bounded.max_line_vertices = 1000;
+    ASSERT_GT(all.vertices.size(), 2u * bounded.max_line_vertices) << "the bound must bite";
+    ASSERT_GT(all.glyphs.size(), 2u * bounded.max_glyphs);
+    FlowGeometryCache cache;
+    const FlowGeometry few = cache.update(bricks, bounded);
+    EXPECT_EQ(cache.stats().bricks_thinned, 2u);
+    EXPECT_LE(few.glyphs.size(), 2u * bounded.max_glyphs) << "two bricks";
+    EXPECT_GT(few.glyphs.size(), 0u);
+    EXPECT_LE(few.vertices.size(), 2u * bounded.max_line_vertices);
+    EXPECT_GT(few.line_first.size(), 1u) << "still lines, from fewer seeds";
+    // Spread over the seeds, not the first ones only: glyphs in every frame that has any.
+    std::set<float> frames_with_glyphs;
+    for (const GlyphRecord& g : few.glyphs) frames_with_glyphs.insert(g.phi);
+    EXPECT_GT(frames_with_glyphs.size(), 1u);
 }
 
 TEST(FlowGeometryCache, RebuildsTheGrowingBrickAlone) {

@@ -197,6 +197,7 @@ struct GlyphSettings {
     float scale = 1.0f;  // 1: an arrow of 1 px/frame is one seed grid interval (8 px) long
     GlyphColour colour = GlyphColour::direction;  // hue by direction, or a ramp by magnitude
     int every = 5;  // glyphs at the seeds of every n-th frame (they travel with their frames)
+    int max_per_brick = 20000;  // at most this many a brick: beyond, every k-th seed
 
     bool operator==(const GlyphSettings&) const = default;
 };
@@ -210,9 +211,10 @@ struct StreamlineSettings {
     int every = 5;          // lines from the seeds of every n-th frame
     float width = 2.0f;     // line width, pixels (as wide as the driver draws lines)
     GlyphColour colour = GlyphColour::direction;  // by the local flow's direction or magnitude
-    bool texture = false;  // the zebra texture that shows the flow's direction
-    float stripes = 4.0f;  // zebra periods along a line
-    float phase = 0.0f;    // zebra offset in periods; growing moves stripes along the flow
+    bool texture = false;       // the zebra texture that shows the flow's direction
+    float stripes = 4.0f;       // zebra periods along a line
+    float phase = 0.0f;         // zebra offset in periods; growing moves stripes along the flow
+    int max_vertices = 400000;  // per brick (seeds × steps): beyond, lines from every k-th seed
 
     bool operator==(const StreamlineSettings&) const = default;
 };

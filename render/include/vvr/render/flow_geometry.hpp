@@ -173,6 +173,10 @@ struct FlowGeometryParams {
     int line_every = 5;
     float vt = 0.0f;
     config::SeedSelectionSettings seeds;
+    // Bounds per brick, whatever the seeds and steps a client asks for:
+    // beyond them glyphs and lines come from every k-th seed.
+    int max_glyphs = 20000;
+    int max_line_vertices = 400000;
 
     static FlowGeometryParams from(const config::RenderSettings& settings);
     bool any() const { return glyphs || lines.steps > 0; }
@@ -193,8 +197,9 @@ class FlowGeometryCache {
     struct Stats {
         std::uint64_t bricks_built = 0;
         std::uint64_t bricks_dropped = 0;
-        double last_build_ms = 0.0;  // of the last brick built
-        std::size_t seed_uses = 0;   // glyph and line seeds of the bricks held
+        double last_build_ms = 0.0;        // of the last brick built
+        std::size_t seed_uses = 0;         // glyph and line seeds of the bricks held
+        std::uint64_t bricks_thinned = 0;  // built with every k-th seed to stay within the bounds
     };
     const Stats& stats() const { return stats_; }
     const SeedTable& seeds() const { return seeds_; }
