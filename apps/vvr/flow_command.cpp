@@ -39,15 +39,35 @@ int run_flow(const FlowArgs& args) {
         }
         flow.method = *method;
     }
+    // --alpha2 and --iterations are hs' /pipeline/flow/alpha2 and /iterations.
+    // hs-pyramid has keys of its own: the flags set its coarse levels'
+    // /pipeline/flow/pyramid/alpha2 and /iterations (per warp); the finest
+    // level keeps finest_alpha2 and finest_iterations from the config. The log
+    // names the values in effect.
     const bool hs = flow.method == config::FlowMethod::hs;
     const bool pyramid = flow.method == config::FlowMethod::hs_pyramid;
     if ((args.alpha2 || args.iterations) && !hs && !pyramid) {
-        spdlog::error("--alpha2 and --iterations apply to hs and hs-pyramid, not {}",
-                      pipeline::to_string(flow.method));
+        spdlog::error(
+            "--alpha2 and --iterations apply to hs (/pipeline/flow/alpha2, /iterations) and to "
+            "the coarse levels of hs-pyramid (/pipeline/flow/pyramid/alpha2, /iterations), not {}",
+            pipeline::to_string(flow.method));
         return 2;
     }
     if (args.alpha2) (hs ? flow.alpha2 : flow.pyramid.alpha2) = static_cast<float>(*args.alpha2);
     if (args.iterations) (hs ? flow.iterations : flow.pyramid.iterations) = *args.iterations;
+    const char* const from_alpha2 = args.alpha2 ? " (--alpha2)" : "";
+    const char* const from_iterations = args.iterations ? " (--iterations)" : "";
+    if (hs) {
+        spdlog::info("hs: α² {}{}, {} iterations{} (/pipeline/flow/alpha2, /iterations)",
+                     flow.alpha2, from_alpha2, flow.iterations, from_iterations);
+    } else if (pyramid) {
+        spdlog::info(
+            "hs-pyramid: coarse levels α² {}{}, {} iterations per warp{} (/pipeline/flow/pyramid/"
+            "alpha2, /iterations); finest level α² {}, {} iterations (/pipeline/flow/pyramid/"
+            "finest_alpha2, /finest_iterations, from the config only)",
+            flow.pyramid.alpha2, from_alpha2, flow.pyramid.iterations, from_iterations,
+            flow.pyramid.finest_alpha2, flow.pyramid.finest_iterations);
+    }
 
     auto a = read_grey(args.frame_a);
     if (!a) {

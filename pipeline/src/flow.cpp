@@ -3,6 +3,8 @@
 
 #include "vvr/pipeline/flow.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 
 #include <opencv2/core.hpp>
@@ -48,21 +50,70 @@ class HsPyramidEstimator final : public FlowEstimator {
     HsPyramid pyramid_;
 };
 
-// OpenCV DIS at its MEDIUM preset. A reference only: OpenCV 4.6's DIS can
-// read out of bounds at some image sizes (PLATFORM.md), so it is never the default.
+// OpenCV DIS at its MEDIUM preset, a reference only (never the default).
+//
+// Guarded against OpenCV 4.6 (PLATFORM.md): DIS picks its coarsest pyramid
+// level from the frame size, min(round(log2(long side / 4p)),
+// floor(log2(⌊short side / p⌋))) with patch size p = 8. Below MEDIUM's finest
+// level (1) it throws for the smallest frames and otherwise re-chooses its
+// levels from the width alone and keeps them as its new preset: frames 8–15
+// rows high and 40 or more columns wide then read outside the pyramid and
+// crash, and every later frame is computed with the changed preset. So
+// frames are padded (replicated border, right and bottom) to a size whose
+// coarsest level is at least the finest one, at least 16 px on the short
+// side and 46 on the long one, and the flow is cropped back.
 class DisEstimator final : public FlowEstimator {
   public:
-    DisEstimator() : dis_(cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM)) {}
+    DisEstimator() : dis_(cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM)) {
+        finest_scale_ = dis_->getFinestScale();
+        patch_size_ = dis_->getPatchSize();
+    }
     void compute(const cv::Mat& prev, const cv::Mat& next, cv::Mat& flow) override {
         check_frames(prev, next);
+        const cv::Size size = prev.size();
+        const cv::Size padded = dis_safe_size(size);
         // DIS takes a flow of the right size as its initial estimate; start
         // from zero every time, as the other methods do.
-        flow.release();
-        dis_->calc(prev, next, flow);
+        if (padded == size) {
+            flow.release();
+            dis_->calc(prev, next, flow);
+        } else {
+            const int right = padded.width - size.width;
+            const int bottom = padded.height - size.height;
+            cv::copyMakeBorder(prev, prev_padded_, 0, bottom, 0, right, cv::BORDER_REPLICATE);
+            cv::copyMakeBorder(next, next_padded_, 0, bottom, 0, right, cv::BORDER_REPLICATE);
+            flow_padded_.release();
+            dis_->calc(prev_padded_, next_padded_, flow_padded_);
+            flow_padded_(cv::Rect({0, 0}, size)).copyTo(flow);
+        }
+        VVR_CHECK(dis_->getFinestScale() == finest_scale_ && dis_->getPatchSize() == patch_size_,
+                  "DIS changed its preset: the frame size guard does not hold");
     }
 
   private:
+    // OpenCV 4.6's choice of the coarsest level (dis_flow.cpp, calc()).
+    int coarsest_scale(cv::Size s) const {
+        const int long_side = std::max(s.width, s.height);
+        const int short_side = std::min(s.width, s.height);
+        return std::min(
+            static_cast<int>(std::log(long_side / (4.0 * patch_size_)) / std::log(2.0) + 0.5),
+            static_cast<int>(std::log(short_side / patch_size_) / std::log(2.0)));
+    }
+    cv::Size dis_safe_size(cv::Size s) const {
+        if (coarsest_scale(s) >= finest_scale_) return s;
+        // Short side: ⌊short / p⌋ ≥ 2^finest; long side: log2(long / 4p) ≥ finest − ½.
+        const int min_short = patch_size_ << finest_scale_;
+        const int min_long =
+            static_cast<int>(std::ceil(4.0 * patch_size_ * std::pow(2.0, finest_scale_ - 0.5)));
+        cv::Size padded(std::max(s.width, min_short), std::max(s.height, min_short));
+        if (std::max(padded.width, padded.height) < min_long) padded.width = min_long;
+        VVR_CHECK(coarsest_scale(padded) >= finest_scale_);
+        return padded;
+    }
+
     cv::Ptr<cv::DISOpticalFlow> dis_;
+    int finest_scale_ = 0, patch_size_ = 0;  // MEDIUM's, kept by the guard
+    cv::Mat prev_padded_, next_padded_, flow_padded_;
 };
 
 // OpenCV Farnebäck with the parameters of OpenCV's own sample: 3 levels at

@@ -5,6 +5,12 @@
 //   g = I_t/√d, d = α² + I_x² + I_y²:  t = e ū + f v̄ + g,  u = ū − e t,  v = v̄ − f t.
 //   That is the SPEC §2 formula exactly, with three coefficient planes and four
 //   multiply-adds per pixel; u and v are updated in one loop.
+// - hs takes I_x, I_y, I_t from Horn and Schunck's 2×2×2 cube of the two frames
+//   (the header says where that puts the flow); they enter only the
+//   coefficients, computed once per estimate, so the iteration is the same for
+//   every derivative estimate. hs-pyramid's warped variant keeps central
+//   differences at the pixel: it warps `next` by the flow at p to p + w(p), so
+//   its flow must sit on the pixels.
 // - ū = (sep121(u) − 4u)/12: the Horn–Schunck weights (1/6 edges, 1/12
 //   diagonals) are the separable [1 2 1]⊗[1 2 1] kernel minus its centre.
 // - Temporal blocking: one pass over the rows advances several iterations,
@@ -283,16 +289,20 @@ template <int N>
 }
 
 // Coefficients of one row from the frames' rows y−1, y, y+1 (clamped by the
-// caller): e = I_x s, f = I_y s, g = I_t s, s = 1/√(α² + I_x² + I_y²). With
-// u0/v0 (warped variant) the data term is linearised around the initial flow,
-// I_t' = I_t − I_x u0 − I_y v0, and pixels warped from outside the image get
-// s = 0 (no data term). Padding columns [w, stride) become 0. `tmp` holds
-// 3·(stride + 32) floats. Warped only: eps > 0 scales α² by the Charbonnier
-// factor √(r² + ε²)/ε of the residual r = I_t (robust data term); with edge
-// weights (`wr`: right edges of row y, `wd`: down edges of row y, `wu`: down
-// edges of row y − 1, zeros for row 0) α² is scaled by the pixel's mean edge
-// weight, and e, f, g, 1/Σw and copies of the right and down weights go to
-// the six Store rows `stored` instead of e, f, g.
+// caller): e = I_x s, f = I_y s, g = I_t s, s = 1/√(α² + I_x² + I_y²).
+// Plain variant (hs): Horn and Schunck's own estimate, the mean of the four
+// first differences along each axis over the 2×2×2 cube of columns x, x+1,
+// rows y, y+1 and both frames (rows y−1 are not read); column w and row h
+// replicate the last ones, so the cube of the last column (row) has I_x = 0
+// (I_y = 0). Warped variant: central differences of the frames' mean and
+// I_t = next − prev at the pixel; with u0/v0 the data term is linearised
+// around the initial flow, I_t' = I_t − I_x u0 − I_y v0, and pixels warped
+// from outside the image get s = 0 (no data term). Padding columns [w, stride) become 0. `tmp`
+// holds 3·(stride + 32) floats. Warped only: eps > 0 scales α² by the Charbonnier factor √(r² +
+// ε²)/ε of the residual r = I_t (robust data term); with edge weights (`wr`: right edges of row y,
+// `wd`: down edges of row y, `wu`: down edges of row y − 1, zeros for row 0) α² is scaled by the
+// pixel's mean edge weight, and e, f, g, 1/Σw and copies of the right and down weights go to the
+// six Store rows `stored` instead of e, f, g.
 template <int N, typename T, bool kWarped>
 [[gnu::always_inline]] inline void coeff_row_body(
     const T* __restrict pu, const T* __restrict pm, const T* __restrict pd, const T* __restrict nu,
@@ -303,40 +313,78 @@ template <int N, typename T, bool kWarped>
     float* __restrict tmp, int w, int stride) {
     using F = typename Vec<N>::F;
     using S = Store<N>;
-    float* __restrict ms = tmp + 16;               // prev + next, row y, padded
-    float* __restrict dy = tmp + stride + 48;      // (prev + next)(y+1) − (prev + next)(y−1)
-    float* __restrict it = tmp + 2 * stride + 80;  // next − prev
+    // Per column, padded on both sides, with M = prev + next and D = next − prev.
+    // Warped: ms = M(y), dy = M(y+1) − M(y−1), it = D(y). Plain (the cube of
+    // rows y, y+1): ms = M(y) + M(y+1), dy = M(y+1) − M(y), it = D(y) + D(y+1).
+    float* __restrict ms = tmp + 16;
+    float* __restrict dy = tmp + stride + 48;
+    float* __restrict it = tmp + 2 * stride + 80;
     int x = 0;
-    for (; x + N <= w; x += N) {
-        F p, n, a, b, c, d;
-        load<N>(p, pm + x);
-        load<N>(n, nm + x);
-        load<N>(a, pd + x);
-        load<N>(b, nd + x);
-        load<N>(c, pu + x);
-        load<N>(d, nu + x);
-        VVR_ST(ms + x, p + n);
-        VVR_ST(it + x, n - p);
-        VVR_ST(dy + x, (a + b) - (c + d));
+    if constexpr (kWarped) {
+        for (; x + N <= w; x += N) {
+            F p, n, a, b, c, d;
+            load<N>(p, pm + x);
+            load<N>(n, nm + x);
+            load<N>(a, pd + x);
+            load<N>(b, nd + x);
+            load<N>(c, pu + x);
+            load<N>(d, nu + x);
+            VVR_ST(ms + x, p + n);
+            VVR_ST(it + x, n - p);
+            VVR_ST(dy + x, (a + b) - (c + d));
+        }
+        for (; x < w; ++x) {
+            const float p = static_cast<float>(pm[x]);
+            const float n = static_cast<float>(nm[x]);
+            ms[x] = p + n;
+            it[x] = n - p;
+            dy[x] = (static_cast<float>(pd[x]) + static_cast<float>(nd[x])) -
+                    (static_cast<float>(pu[x]) + static_cast<float>(nu[x]));
+        }
+        ms[-1] = ms[0];
+        ms[w] = ms[w - 1];
+    } else {
+        (void)pu;
+        (void)nu;
+        for (; x + N <= w; x += N) {
+            F p0, p1, n0, n1;
+            load<N>(p0, pm + x);
+            load<N>(p1, pd + x);
+            load<N>(n0, nm + x);
+            load<N>(n1, nd + x);
+            VVR_ST(ms + x, (p0 + p1) + (n0 + n1));
+            VVR_ST(dy + x, (p1 + n1) - (p0 + n0));
+            VVR_ST(it + x, (n0 + n1) - (p0 + p1));
+        }
+        for (; x < w; ++x) {
+            const float p0 = static_cast<float>(pm[x]);
+            const float p1 = static_cast<float>(pd[x]);
+            const float n0 = static_cast<float>(nm[x]);
+            const float n1 = static_cast<float>(nd[x]);
+            ms[x] = (p0 + p1) + (n0 + n1);
+            dy[x] = (p1 + n1) - (p0 + n0);
+            it[x] = (n0 + n1) - (p0 + p1);
+        }
+        ms[w] = ms[w - 1];
+        dy[w] = dy[w - 1];
+        it[w] = it[w - 1];
     }
-    for (; x < w; ++x) {
-        const float p = static_cast<float>(pm[x]);
-        const float n = static_cast<float>(nm[x]);
-        ms[x] = p + n;
-        it[x] = n - p;
-        dy[x] = (static_cast<float>(pd[x]) + static_cast<float>(nd[x])) -
-                (static_cast<float>(pu[x]) + static_cast<float>(nu[x]));
-    }
-    ms[-1] = ms[0];
-    ms[w] = ms[w - 1];
-    // I_x = (M(x+1) − M(x−1))/2 with M = (prev + next)/2, hence the 1/4.
     F lane{};
     for (int i = 0; i < N; ++i) lane[i] = static_cast<float>(i);
     F pw{};  // right weights of the previous vector (column −1: none)
     for (x = 0; x < w; x += N) {
-        const F ix = 0.25f * (VVR_LD(ms + x + 1) - VVR_LD(ms + x - 1));
-        const F iy = 0.25f * VVR_LD(dy + x);
-        F itv = VVR_LD(it + x);
+        F ix, iy, itv;
+        if constexpr (kWarped) {
+            // I_x = (M(x+1) − M(x−1))/2 with M = (prev + next)/2, hence the 1/4.
+            ix = 0.25f * (VVR_LD(ms + x + 1) - VVR_LD(ms + x - 1));
+            iy = 0.25f * VVR_LD(dy + x);
+            itv = VVR_LD(it + x);
+        } else {
+            // The cube's four differences along each axis, averaged.
+            ix = 0.25f * (VVR_LD(ms + x + 1) - VVR_LD(ms + x));
+            iy = 0.25f * (VVR_LD(dy + x) + VVR_LD(dy + x + 1));
+            itv = 0.25f * (VVR_LD(it + x) + VVR_LD(it + x + 1));
+        }
         F s;
         F a2 = F{} + alpha2;
         if constexpr (kWarped) {

@@ -5,9 +5,11 @@
 #include "vvr/pipeline/flow.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
@@ -145,8 +147,9 @@ TEST(FlowAccuracyTest, WarpedNaturalTexture) {
 }
 
 TEST(FlowEstimatorTest, ReferenceMethodsAtTheSizesTheySurvive) {
-    // OpenCV 4.6's DIS can read out of bounds at some sizes (PLATFORM.md):
-    // only the working resolutions are used here.
+    // OpenCV 4.6's DIS fails at some sizes (PLATFORM.md): its accuracy is
+    // checked here at a working resolution, the guard against those sizes in
+    // DisIsGuardedAtSmallAndThinSizes.
     const FlowPair p = scene_pair("translate", {{"vx", 1.5}, {"vy", -0.5}}, {768, 576});
     EXPECT_LT(run(FlowMethod::dis, p), 0.2);
     // hs-pyramid solves the full size by default; solving at most 512 px wide
@@ -158,6 +161,60 @@ TEST(FlowEstimatorTest, ReferenceMethodsAtTheSizesTheySurvive) {
     const double upsampled = run(FlowMethod::hs_pyramid, p, 0, capped);
     EXPECT_LT(upsampled, 0.12);
     EXPECT_LT(solved, upsampled);
+}
+
+// A smooth random texture of any size and the same moved by (dx, dy).
+FlowPair moved_texture(cv::Size size, double dx, double dy) {
+    cv::Mat noise(size, CV_32F);
+    cv::RNG rng(static_cast<std::uint64_t>(size.width * 1000 + size.height));
+    rng.fill(noise, cv::RNG::UNIFORM, 0.0, 255.0);
+    cv::GaussianBlur(noise, noise, {0, 0}, 2.0, 0, cv::BORDER_REFLECT);
+    cv::normalize(noise, noise, 10.0, 245.0, cv::NORM_MINMAX);
+    FlowPair p;
+    noise.convertTo(p.prev, CV_8U);
+    const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, dx, 0, 1, dy);
+    cv::Mat moved;
+    cv::warpAffine(noise, moved, m, size, cv::INTER_LINEAR, cv::BORDER_REFLECT);
+    moved.convertTo(p.next, CV_8U);
+    return p;
+}
+
+// Unguarded, OpenCV 4.6's DIS throws on the smallest of these sizes, crashes
+// on the 8–15 rows high and wide ones, and after any frame too small for its
+// preset's levels computes every later frame with other levels. The estimator
+// pads such frames: each gives a finite flow of its own size, and a working
+// resolution pair gives the same flow before and after them.
+TEST(FlowEstimatorTest, DisIsGuardedAtSmallAndThinSizes) {
+    config::FlowSettings s;
+    s.method = FlowMethod::dis;
+    auto estimator = make_flow_estimator(s);
+    const FlowPair working = translation(1.0);
+    cv::Mat before;
+    estimator->compute(working.prev, working.next, before);
+    const std::vector<cv::Size> sizes = {{1, 1},   {5, 3},   {11, 11},  {20, 20},
+                                         {40, 8},  {60, 10}, {100, 15}, {15, 100},
+                                         {45, 16}, {47, 13}, {200, 9},  {30, 45}};
+    for (const cv::Size size : sizes) {
+        SCOPED_TRACE(std::to_string(size.width) + "x" + std::to_string(size.height));
+        const FlowPair p = moved_texture(size, 0.8, -0.4);
+        cv::Mat flow;
+        estimator->compute(p.prev, p.next, flow);
+        ASSERT_EQ(flow.type(), CV_32FC2);
+        ASSERT_EQ(flow.size(), size);
+        EXPECT_TRUE(cv::checkRange(flow, true, nullptr, -50.0, 50.0));
+        // A fresh estimator agrees: the guard does not depend on what came before.
+        cv::Mat fresh;
+        make_flow_estimator(s)->compute(p.prev, p.next, fresh);
+        EXPECT_EQ(cv::norm(flow, fresh, cv::NORM_INF), 0.0);
+    }
+    // Where a padded frame still has texture to follow, the motion is found.
+    const FlowPair thin = moved_texture({200, 12}, 0.8, 0.0);
+    cv::Mat flow;
+    estimator->compute(thin.prev, thin.next, flow);
+    EXPECT_NEAR(cv::mean(flow(cv::Rect(20, 0, 160, 12)))[0], 0.8, 0.2);
+    cv::Mat after;
+    estimator->compute(working.prev, working.next, after);
+    EXPECT_EQ(cv::norm(before, after, cv::NORM_INF), 0.0);
 }
 
 // --- The harder proxies: what real pairs have and the smooth ones lack ------

@@ -1,18 +1,22 @@
 // The fast Horn–Schunck (SPEC §2) and the hs-pyramid building blocks against
 // plain reference loops, for every instruction-set copy the CPU can run, odd
-// sizes and one or two threads.
+// sizes and one or two threads: hs against Horn and Schunck's equations (cube
+// derivatives), the warped variant against central differences.
 
 #include "vvr/pipeline/horn_schunck.hpp"
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "vvr/pipeline/flow.hpp"
 
 namespace vvr::pipeline {
 namespace {
@@ -45,13 +49,45 @@ cv::Mat to_u8(const cv::Mat& f) {
     return u8;
 }
 
-// SPEC §2 written out directly, in double: derivatives of the mean frame by
-// central differences, I_t = next − prev, replicated borders, the 1/6 and 1/12
-// weights. With `initial` the data term is linearised around it (I_t' = I_t −
-// I_x u0 − I_y v0, no data term where p + w0(p) leaves the image) and the
-// iteration starts from it.
-cv::Mat naive_horn_schunck(const cv::Mat& prev, const cv::Mat& next, float alpha2, int iterations,
-                           const cv::Mat& initial = {}) {
+// Derivative planes (CV_64F) of a frame pair, and the iteration on them.
+struct Derivatives {
+    cv::Mat ex, ey, et;
+};
+
+// Horn and Schunck's estimate, their equations written out with E(i, j, k)
+// the intensity at row i, column j of frame k (k: prev, k + 1: next) and
+// replicated borders: each derivative is the mean of the four first
+// differences along its axis in the cube of rows i, i+1, columns j, j+1 and
+// both frames. It belongs to the cube's centre, stored at (i, j).
+Derivatives cube_derivatives(const cv::Mat& prev, const cv::Mat& next) {
+    const int w = prev.cols;
+    const int h = prev.rows;
+    cv::Mat frames[2];
+    prev.convertTo(frames[0], CV_64F);
+    next.convertTo(frames[1], CV_64F);
+    auto e = [&](int i, int j, int k) {
+        return frames[k].at<double>(std::min(i, h - 1), std::min(j, w - 1));
+    };
+    Derivatives d{cv::Mat(h, w, CV_64F), cv::Mat(h, w, CV_64F), cv::Mat(h, w, CV_64F)};
+    for (int i = 0; i < h; ++i) {
+        for (int j = 0; j < w; ++j) {
+            d.ex.at<double>(i, j) =
+                0.25 * (e(i, j + 1, 0) - e(i, j, 0) + e(i + 1, j + 1, 0) - e(i + 1, j, 0) +
+                        e(i, j + 1, 1) - e(i, j, 1) + e(i + 1, j + 1, 1) - e(i + 1, j, 1));
+            d.ey.at<double>(i, j) =
+                0.25 * (e(i + 1, j, 0) - e(i, j, 0) + e(i + 1, j + 1, 0) - e(i, j + 1, 0) +
+                        e(i + 1, j, 1) - e(i, j, 1) + e(i + 1, j + 1, 1) - e(i, j + 1, 1));
+            d.et.at<double>(i, j) =
+                0.25 * (e(i, j, 1) - e(i, j, 0) + e(i + 1, j, 1) - e(i + 1, j, 0) + e(i, j + 1, 1) -
+                        e(i, j + 1, 0) + e(i + 1, j + 1, 1) - e(i + 1, j + 1, 0));
+        }
+    }
+    return d;
+}
+
+// hs-pyramid's estimate at the pixel: central differences of the mean frame,
+// I_t = next − prev, replicated borders.
+Derivatives central_derivatives(const cv::Mat& prev, const cv::Mat& next) {
     const int w = prev.cols;
     const int h = prev.rows;
     cv::Mat p, n;
@@ -60,15 +96,28 @@ cv::Mat naive_horn_schunck(const cv::Mat& prev, const cv::Mat& next, float alpha
     auto at = [&](const cv::Mat& m, int y, int x) {
         return m.at<double>(std::clamp(y, 0, h - 1), std::clamp(x, 0, w - 1));
     };
-    cv::Mat ix(h, w, CV_64F), iy(h, w, CV_64F), it(h, w, CV_64F);
+    Derivatives d{cv::Mat(h, w, CV_64F), cv::Mat(h, w, CV_64F), cv::Mat(h, w, CV_64F)};
     for (int y = 0; y < h; ++y) {
         for (int x = 0; x < w; ++x) {
             auto mean = [&](int yy, int xx) { return 0.5 * (at(p, yy, xx) + at(n, yy, xx)); };
-            ix.at<double>(y, x) = 0.5 * (mean(y, x + 1) - mean(y, x - 1));
-            iy.at<double>(y, x) = 0.5 * (mean(y + 1, x) - mean(y - 1, x));
-            it.at<double>(y, x) = n.at<double>(y, x) - p.at<double>(y, x);
+            d.ex.at<double>(y, x) = 0.5 * (mean(y, x + 1) - mean(y, x - 1));
+            d.ey.at<double>(y, x) = 0.5 * (mean(y + 1, x) - mean(y - 1, x));
+            d.et.at<double>(y, x) = n.at<double>(y, x) - p.at<double>(y, x);
         }
     }
+    return d;
+}
+
+// SPEC §2 written out directly, in double: Jacobi updates with the 1/6 and
+// 1/12 weights and replicated borders. With `initial` the data term is
+// linearised around it (I_t' = I_t − I_x u0 − I_y v0, no data term where
+// p + w0(p) leaves the image) and the iteration starts from it.
+cv::Mat naive_iteration(Derivatives d, float alpha2, int iterations, const cv::Mat& initial = {}) {
+    const int w = d.ex.cols;
+    const int h = d.ex.rows;
+    auto at = [&](const cv::Mat& m, int y, int x) {
+        return m.at<double>(std::clamp(y, 0, h - 1), std::clamp(x, 0, w - 1));
+    };
     cv::Mat u = cv::Mat::zeros(h, w, CV_64F), v = cv::Mat::zeros(h, w, CV_64F);
     cv::Mat data = cv::Mat::ones(h, w, CV_64F);
     if (!initial.empty()) {
@@ -77,7 +126,8 @@ cv::Mat naive_horn_schunck(const cv::Mat& prev, const cv::Mat& next, float alpha
                 const auto f = initial.at<cv::Vec2f>(y, x);
                 u.at<double>(y, x) = f[0];
                 v.at<double>(y, x) = f[1];
-                it.at<double>(y, x) -= ix.at<double>(y, x) * f[0] + iy.at<double>(y, x) * f[1];
+                d.et.at<double>(y, x) -=
+                    d.ex.at<double>(y, x) * f[0] + d.ey.at<double>(y, x) * f[1];
                 const double wx = x + static_cast<double>(f[0]);
                 const double wy = y + static_cast<double>(f[1]);
                 if (wx < 0 || wx > w - 1 || wy < 0 || wy > h - 1) data.at<double>(y, x) = 0.0;
@@ -97,9 +147,9 @@ cv::Mat naive_horn_schunck(const cv::Mat& prev, const cv::Mat& next, float alpha
                 };
                 const double ub = avg(u);
                 const double vb = avg(v);
-                const double gx = ix.at<double>(y, x) * data.at<double>(y, x);
-                const double gy = iy.at<double>(y, x) * data.at<double>(y, x);
-                const double gt = it.at<double>(y, x) * data.at<double>(y, x);
+                const double gx = d.ex.at<double>(y, x) * data.at<double>(y, x);
+                const double gy = d.ey.at<double>(y, x) * data.at<double>(y, x);
+                const double gt = d.et.at<double>(y, x) * data.at<double>(y, x);
                 const double t = (gx * ub + gy * vb + gt) / (alpha2 + gx * gx + gy * gy);
                 un.at<double>(y, x) = ub - gx * t;
                 vn.at<double>(y, x) = vb - gy * t;
@@ -116,6 +166,17 @@ cv::Mat naive_horn_schunck(const cv::Mat& prev, const cv::Mat& next, float alpha
         }
     }
     return out;
+}
+
+// The paper's Horn–Schunck, the reference of horn_schunck() (hs).
+cv::Mat naive_horn_schunck(const cv::Mat& prev, const cv::Mat& next, float alpha2, int iterations) {
+    return naive_iteration(cube_derivatives(prev, next), alpha2, iterations);
+}
+
+// The reference of horn_schunck_warped() (hs-pyramid).
+cv::Mat naive_warped(const cv::Mat& prev, const cv::Mat& next, float alpha2, int iterations,
+                     const cv::Mat& initial) {
+    return naive_iteration(central_derivatives(prev, next), alpha2, iterations, initial);
 }
 
 double max_abs_diff(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_INF); }
@@ -201,6 +262,81 @@ TEST(HornSchunckTest, OtherParametersAndReuse) {
     EXPECT_LT(max_abs_diff(flow, naive_horn_schunck(small8, small_next, 100.0f, 60)), kTolerance);
 }
 
+// Mean over the pixels of |a − b| (endpoint difference) and of |a|.
+double mean_endpoint_difference(const cv::Mat& a, const cv::Mat& b) {
+    cv::Mat d = a - b, mag;
+    std::array<cv::Mat, 2> c;
+    cv::split(d, c.data());
+    cv::magnitude(c[0], c[1], mag);
+    return cv::mean(mag)[0];
+}
+double mean_magnitude(const cv::Mat& flow) {
+    return mean_endpoint_difference(flow, cv::Mat::zeros(flow.size(), flow.type()));
+}
+
+// `image` turned by `degrees` and scaled by `scale` about its centre.
+cv::Mat rotated(const cv::Mat& image, double degrees, double scale = 1.0) {
+    const cv::Point2f centre(0.5f * static_cast<float>(image.cols - 1),
+                             0.5f * static_cast<float>(image.rows - 1));
+    cv::Mat out;
+    cv::warpAffine(image, out, cv::getRotationMatrix2D(centre, degrees, scale), image.size(),
+                   cv::INTER_LINEAR, cv::BORDER_REFLECT);
+    return out;
+}
+
+// hs as the pipeline runs it (the factory, /pipeline/flow/alpha2 and
+// iterations at the paper's 100 and 60) against the paper written out: the
+// mean endpoint difference stays within 1% of the reference's mean flow. The
+// same iteration on central differences, hs' earlier estimate, is more than
+// 1% away on every pair, so the check tells the two estimates apart.
+TEST(HornSchunckTest, HsMatchesThePapersCubeDerivativesOnSyntheticPairs) {
+    struct Pair {
+        std::string name;
+        cv::Mat prev, next;
+    };
+    const cv::Mat t = texture({120, 90}, 31, 2.0);
+    const cv::Mat r = texture({97, 61}, 32, 2.0);
+    const std::vector<Pair> pairs = {
+        {"translation", to_u8(t), to_u8(shifted(t, 0.6, -0.3))},
+        {"rotation", to_u8(r), to_u8(rotated(r, 1.2))},
+        {"zoom", to_u8(t), to_u8(rotated(t, 0.0, 1.015))},
+    };
+    config::FlowSettings settings;
+    settings.method = config::FlowMethod::hs;
+    ASSERT_EQ(settings.alpha2, 100.0f);
+    ASSERT_EQ(settings.iterations, 60);
+    for (const Pair& p : pairs) {
+        const cv::Mat reference =
+            naive_horn_schunck(p.prev, p.next, settings.alpha2, settings.iterations);
+        const double scale = mean_magnitude(reference);
+        EXPECT_GT(scale, 0.3) << p.name;  // a real flow, not a vanishing one
+        const cv::Mat central = naive_iteration(central_derivatives(p.prev, p.next),
+                                                settings.alpha2, settings.iterations);
+        const double central_difference = mean_endpoint_difference(central, reference);
+        EXPECT_GT(central_difference, 0.01 * scale) << p.name;
+        for (const int threads : {1, 2}) {
+            settings.threads = threads;
+            cv::Mat flow;
+            make_flow_estimator(settings)->compute(p.prev, p.next, flow);
+            ASSERT_EQ(flow.type(), CV_32FC2);
+            ASSERT_EQ(flow.size(), p.prev.size());
+            const double difference = mean_endpoint_difference(flow, reference);
+            EXPECT_LE(difference, 0.01 * scale) << p.name << " threads=" << threads;
+            std::printf(
+                "[ hs vs paper ] %-11s threads=%d  mean |flow| %.4f px  difference %.2e px"
+                " (%.4f%%; central differences: %.2f%%)\n",
+                p.name.c_str(), threads, scale, difference, 100.0 * difference / scale,
+                100.0 * central_difference / scale);
+        }
+    }
+    // The reference itself measures the motion: the translation in the interior.
+    const cv::Mat reference =
+        naive_horn_schunck(pairs[0].prev, pairs[0].next, settings.alpha2, settings.iterations);
+    const cv::Scalar mean = cv::mean(reference(cv::Rect(10, 10, 100, 70)));
+    EXPECT_NEAR(mean[0], 0.6, 0.06);
+    EXPECT_NEAR(mean[1], -0.3, 0.03);
+}
+
 // A smooth initial flow field, large enough to leave the image at the borders.
 cv::Mat smooth_flow(cv::Size size, double amplitude) {
     cv::Mat flow(size, CV_32FC2);
@@ -219,7 +355,7 @@ TEST(HornSchunckTest, WarpedVariantMatchesNaiveLoop) {
         const cv::Mat a = texture(size, 11);
         const cv::Mat b = texture(size, 12);  // stands in for next warped by the initial flow
         const cv::Mat initial = smooth_flow(size, 3.0);
-        const cv::Mat expected = naive_horn_schunck(a, b, 30.0f, 25, initial);
+        const cv::Mat expected = naive_warped(a, b, 30.0f, 25, initial);
         for (const int threads : {1, 2}) {
             HornSchunckWorkspace ws(threads);
             for (const HsIsa isa : supported_isas()) {
@@ -243,7 +379,7 @@ TEST(HornSchunckTest, WarpedVariantMatchesNaiveLoop) {
                 horn_schunck_warped(a, b, planes, {30.0f, iterations}, ws);
                 cv::Mat flow;
                 planes.to_interleaved(flow);
-                EXPECT_LT(max_abs_diff(flow, naive_horn_schunck(a, b, 30.0f, iterations, initial)),
+                EXPECT_LT(max_abs_diff(flow, naive_warped(a, b, 30.0f, iterations, initial)),
                           kTolerance);
             }
         }
@@ -251,7 +387,7 @@ TEST(HornSchunckTest, WarpedVariantMatchesNaiveLoop) {
 }
 
 // The weighted variant (hs-pyramid) written out directly, in double: the data
-// term of naive_horn_schunck linearised around `initial`, made robust by the
+// term of naive_warped linearised around `initial`, made robust by the
 // Charbonnier factor of the residual next − prev (eps > 0), and the smoothness
 // term over the four edge neighbours with the given edge weights.
 cv::Mat naive_weighted(const cv::Mat& prev, const cv::Mat& next, float alpha2, int iterations,
@@ -342,8 +478,7 @@ TEST(HornSchunckTest, WeightedRobustVariantMatchesNaiveLoop) {
                 naive_weighted(a, b, 100.0f, 25, initial, weights.u(), weights.v(), eps);
             // Weights and robustness change the result (the test can tell).
             if (size.width > 1) {
-                EXPECT_GT(max_abs_diff(expected, naive_horn_schunck(a, b, 100.0f, 25, initial)),
-                          0.05);
+                EXPECT_GT(max_abs_diff(expected, naive_warped(a, b, 100.0f, 25, initial)), 0.05);
             }
             const double scale = cv::norm(expected, cv::NORM_INF);
             for (const int threads : {1, 2}) {

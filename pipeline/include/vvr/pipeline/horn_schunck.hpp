@@ -5,10 +5,20 @@
 //   u^{k+1} = ū^k − I_x (I_x ū^k + I_y v̄^k + I_t) / (α² + I_x² + I_y²), same for v,
 //
 // from u⁰ = v⁰ = 0; ū, v̄ with the Horn–Schunck weights (1/6 edge neighbours,
-// 1/12 diagonals) and replicated borders. Derivatives from the two frames:
-// I_x, I_y are central differences of the mean of `prev` and `next`,
-// I_t = next − prev (a symmetric estimate: both frames contribute to the
-// gradient, and no frame is favoured). Presmoothing is the caller's job.
+// 1/12 diagonals) and replicated borders. Presmoothing is the caller's job.
+//
+// horn_schunck() estimates the derivatives as Horn and Schunck do: I_x is the
+// mean of the four differences I(x+1) − I(x) in the 2×2×2 cube of pixels
+// (x, y), (x+1, y), (x, y+1), (x+1, y+1) of `prev` and `next`, and I_y, I_t
+// likewise along y and between the frames. That estimate belongs to the
+// cube's centre, so flow(y, x) is the motion at (x + ½, y + ½), half a pixel
+// right of and below prev's pixel (x, y) and midway between the frames in
+// time. Past the last column and row the frames are replicated, so there the
+// cube is flat across the border (I_x = 0 on the last column, I_y = 0 on the
+// last row) and the smoothness term carries the flow over.
+//
+// horn_schunck_warped() (hs-pyramid) keeps its own estimate at the pixel:
+// central differences of the mean of both frames, I_t = next − prev.
 //
 // Thread-compatible: one workspace per calling thread. The workspace owns the
 // buffers (reused across calls, no per-pixel allocation) and, for threads > 1,
@@ -114,8 +124,9 @@ class HornSchunckWorkspace {
 };
 
 // Flow from `prev` to `next` (same size, both CV_8UC1 or both CV_32FC1,
-// intensities 0..255), anchored at `prev`'s pixels: `flow` becomes CV_32FC2,
-// pixels per frame.
+// intensities 0..255) with the cube derivatives above: `flow` becomes
+// CV_32FC2 of the frames' size, pixels per frame, flow(y, x) placed at the
+// centre (x + ½, y + ½) of its cube.
 void horn_schunck(const cv::Mat& prev, const cv::Mat& next, cv::Mat& flow,
                   const HornSchunckParams& params, HornSchunckWorkspace& ws);
 
