@@ -1,28 +1,43 @@
 #include "vvr/server/status.hpp"
 
-#include <cstdio>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
 #include <functional>
+#include <variant>
 
 namespace vvr::server {
 namespace {
 
-std::string number(double v) {
-    char buf[64];
-    std::snprintf(buf, sizeof buf, "%.6g", v);
-    return buf;
+// A sample's value: counts exactly as integers (a counter passes 2^53 long
+// after it passes 10^6), measurements as the shortest decimal that reads
+// back as the same double.
+using Value = std::variant<std::uint64_t, double>;
+
+std::string number(const Value& value) {
+    char buf[32];
+    if (const auto* n = std::get_if<std::uint64_t>(&value)) {
+        return {buf, std::to_chars(buf, buf + sizeof buf, *n).ptr};
+    }
+    const double v = std::get<double>(value);
+    // The Prometheus text format spells these NaN, +Inf and -Inf.
+    if (std::isnan(v)) return "NaN";
+    if (std::isinf(v)) return v > 0 ? "+Inf" : "-Inf";
+    return {buf, std::to_chars(buf, buf + sizeof buf, v).ptr};
 }
 
 // One metric family: HELP, TYPE and a sample per source (ids are
 // [A-Za-z0-9_-], so labels need no escaping).
 void per_source(std::string& out, const DaemonSnapshot& d, const char* name, const char* type,
-                const char* help, const std::function<double(const SourceSnapshot&)>& value) {
+                const char* help, const std::function<Value(const SourceSnapshot&)>& value) {
     out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n";
     for (const auto& s : d.sources) {
         out += std::string(name) + "{source=\"" + s.source.id + "\"} " + number(value(s)) + "\n";
     }
 }
 
-void single(std::string& out, const char* name, const char* type, const char* help, double v) {
+void single(std::string& out, const char* name, const char* type, const char* help,
+            const Value& v) {
     out += std::string("# HELP ") + name + " " + help + "\n# TYPE " + name + " " + type + "\n" +
            name + " " + number(v) + "\n";
 }
@@ -77,7 +92,13 @@ nlohmann::json status_json(const DaemonSnapshot& d) {
               {"images_sent", c.images_sent},
               {"images_skipped", c.images_skipped},
               {"bytes_sent", c.bytes_sent},
-              {"rejected", c.rejected}}},
+              {"rejected", c.rejected},
+              {"rejected_host", c.rejected_host},
+              {"rejected_origin", c.rejected_origin},
+              {"rejected_token", c.rejected_token},
+              {"rejected_role", c.rejected_role},
+              {"rate_limited", c.rate_limited},
+              {"snapshots_unavailable", c.snapshots_unavailable}}},
             {"sources", sources}};
 }
 
@@ -91,21 +112,21 @@ std::string prometheus_text(const DaemonSnapshot& d) {
                "1 while the source delivers frames (or is paused).", [](const S& s) {
                    return s.source.state == SourceState::streaming ||
                                   s.source.state == SourceState::paused
-                              ? 1.0
-                              : 0.0;
+                              ? std::uint64_t{1}
+                              : std::uint64_t{0};
                });
     per_source(out, d, "vvr_frames_total", "counter", "Frames read from the source.",
-               [](const S& s) { return static_cast<double>(s.source.frames); });
+               [](const S& s) -> Value { return s.source.frames; });
     per_source(out, d, "vvr_frames_dropped_total", "counter",
                "Frames dropped because the pipeline fell behind.",
-               [](const S& s) { return static_cast<double>(s.source.dropped); });
+               [](const S& s) -> Value { return s.source.dropped; });
     per_source(out, d, "vvr_frames_corrupt_total", "counter",
                "Frames the source skipped as unusable (a corrupt camera image).",
-               [](const S& s) { return static_cast<double>(s.source.corrupt); });
+               [](const S& s) -> Value { return s.source.corrupt; });
     per_source(out, d, "vvr_bricks_total", "counter", "Bricks completed.",
-               [](const S& s) { return static_cast<double>(s.source.bricks); });
+               [](const S& s) -> Value { return s.source.bricks; });
     per_source(out, d, "vvr_images_total", "counter", "Images rendered and encoded.",
-               [](const S& s) { return static_cast<double>(s.render.images); });
+               [](const S& s) -> Value { return s.render.images; });
     per_source(out, d, "vvr_frames_per_second", "gauge", "Frames read per second lately.",
                [](const S& s) { return s.source.fps_in; });
     per_source(out, d, "vvr_images_per_second", "gauge", "Images rendered per second lately.",
@@ -113,24 +134,33 @@ std::string prometheus_text(const DaemonSnapshot& d) {
     per_source(out, d, "vvr_render_seconds", "gauge", "Render time of the last image.",
                [](const S& s) { return s.render.render_ms / 1000.0; });
     per_source(out, d, "vvr_watchers", "gauge", "Clients watching the source.",
-               [](const S& s) { return static_cast<double>(s.render.watchers); });
+               [](const S& s) -> Value { return static_cast<std::uint64_t>(s.render.watchers); });
     const ServerCounters& c = d.server;
     single(out, "vvr_http_requests_total", "counter", "HTTP requests served.",
-           static_cast<double>(c.http_requests));
+           Value{c.http_requests});
     single(out, "vvr_websocket_clients", "gauge", "WebSocket clients connected.",
-           static_cast<double>(c.ws_clients));
-    single(out, "vvr_mjpeg_clients", "gauge", "MJPEG clients connected.",
-           static_cast<double>(c.mjpeg_clients));
+           Value{c.ws_clients});
+    single(out, "vvr_mjpeg_clients", "gauge", "MJPEG clients connected.", Value{c.mjpeg_clients});
     single(out, "vvr_images_sent_total", "counter", "Images sent to clients.",
-           static_cast<double>(c.images_sent));
+           Value{c.images_sent});
     single(out, "vvr_images_skipped_total", "counter",
-           "Images a client skipped because a newer one came first.",
-           static_cast<double>(c.images_skipped));
-    single(out, "vvr_sent_bytes_total", "counter", "Bytes sent to clients.",
-           static_cast<double>(c.bytes_sent));
+           "Images a client skipped because a newer one came first.", Value{c.images_skipped});
+    single(out, "vvr_sent_bytes_total", "counter", "Bytes sent to clients.", Value{c.bytes_sent});
     single(out, "vvr_rejected_requests_total", "counter",
-           "Requests refused (no token, bad path, too many clients).",
-           static_cast<double>(c.rejected));
+           "Requests refused (no token, bad path, too many clients).", Value{c.rejected});
+    single(out, "vvr_rejected_host_total", "counter",
+           "Requests for a host name the daemon does not answer to (421).", Value{c.rejected_host});
+    single(out, "vvr_rejected_origin_total", "counter",
+           "WebSockets refused for their page's origin (403).", Value{c.rejected_origin});
+    single(out, "vvr_rejected_token_total", "counter", "Requests without a valid token (401).",
+           Value{c.rejected_token});
+    single(out, "vvr_control_refused_role_total", "counter",
+           "Control messages of viewers (the role may not control).", Value{c.rejected_role});
+    single(out, "vvr_control_rate_limited_total", "counter",
+           "Control messages over the per-connection rate.", Value{c.rate_limited});
+    single(out, "vvr_snapshots_unavailable_total", "counter",
+           "Snapshots answered 503: not rendered within /server/snapshot_timeout_s.",
+           Value{c.snapshots_unavailable});
     return out;
 }
 

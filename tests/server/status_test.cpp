@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
 #include <sstream>
 
 #include "vvr/server/status.hpp"
@@ -93,6 +94,51 @@ TEST(Status, PrometheusTextIsWellFormed) {
     EXPECT_NE(text.find("vvr_source_up{source=\"yard-2\"} 0\n"), std::string::npos);
     EXPECT_NE(text.find("vvr_render_seconds{source=\"gate\"} 0.025\n"), std::string::npos);
     EXPECT_NE(text.find("vvr_websocket_clients 2\n"), std::string::npos);
+}
+
+// Counters are integers, printed exactly however large; measurements keep
+// every digit of their double (printed with %.6g, 123456789012 read back as
+// 1.23457e+11 and 0.1234567891 as 0.123457).
+TEST(Status, PrometheusValuesKeepTheirDigits) {
+    DaemonSnapshot d = sample();
+    d.sources[0].source.frames = 123456789012;
+    d.sources[0].source.dropped = 18446744073709551615u;  // the largest counter
+    d.sources[0].source.fps_in = 0.1234567891;
+    d.sources[0].render.render_ms = 1234.5678901;
+    d.server.bytes_sent = 9007199254740993;  // 2^53 + 1: no double holds it
+    d.uptime_s = 1e-7;
+    const std::string text = prometheus_text(d);
+    EXPECT_NE(text.find("vvr_frames_total{source=\"gate\"} 123456789012\n"), std::string::npos)
+        << text;
+    EXPECT_NE(text.find("vvr_frames_dropped_total{source=\"gate\"} 18446744073709551615\n"),
+              std::string::npos)
+        << text;
+    EXPECT_NE(text.find("vvr_sent_bytes_total 9007199254740993\n"), std::string::npos) << text;
+    EXPECT_NE(text.find("vvr_frames_per_second{source=\"gate\"} 0.1234567891\n"), std::string::npos)
+        << text;
+    EXPECT_NE(text.find("vvr_uptime_seconds 1e-07\n"), std::string::npos) << text;
+    // Whatever the value, it reads back as the same double.
+    const auto value_of = [&](const std::string& name) {
+        const std::size_t at = text.find("\n" + name + " ");
+        EXPECT_NE(at, std::string::npos) << name;
+        return std::stod(text.substr(at + name.size() + 2));
+    };
+    EXPECT_EQ(value_of("vvr_uptime_seconds"), 1e-7);
+    EXPECT_EQ(value_of("vvr_frames_per_second{source=\"gate\"}"), 0.1234567891);
+    EXPECT_EQ(value_of("vvr_render_seconds{source=\"gate\"}"), 1234.5678901 / 1000.0);
+}
+
+// The text format's spellings of the special values.
+TEST(Status, PrometheusSpecialValues) {
+    DaemonSnapshot d = sample();
+    d.sources[0].source.fps_in = std::numeric_limits<double>::quiet_NaN();
+    d.sources[1].source.fps_in = std::numeric_limits<double>::infinity();
+    d.uptime_s = 0.0;
+    const std::string text = prometheus_text(d);
+    EXPECT_NE(text.find("vvr_frames_per_second{source=\"gate\"} NaN\n"), std::string::npos) << text;
+    EXPECT_NE(text.find("vvr_frames_per_second{source=\"yard-2\"} +Inf\n"), std::string::npos)
+        << text;
+    EXPECT_NE(text.find("vvr_uptime_seconds 0\n"), std::string::npos) << text;
 }
 
 }  // namespace
