@@ -300,6 +300,11 @@ Result<nlohmann::json> parse_json_text(std::string_view text, std::string_view o
         if (const auto pos = what.find(": "); pos != std::string::npos) what = what.substr(pos + 2);
         return usage_error(std::string(origin) + ":" + std::to_string(line) + ":" +
                            std::to_string(column) + ": invalid JSON: " + what);
+    } catch (const nlohmann::json::exception& e) {
+        // A number beyond a double (1e400) is out_of_range, not a parse_error.
+        std::string what = e.what();
+        if (const auto pos = what.find("] "); pos != std::string::npos) what = what.substr(pos + 2);
+        return usage_error(std::string(origin) + ": invalid JSON: " + what);
     }
 }
 

@@ -70,8 +70,14 @@ std::string describe_json(const nlohmann::json& value) {
             return std::string("boolean ") + (value.get<bool>() ? "true" : "false");
         case nlohmann::json::value_t::string: {
             std::string s = value.get<std::string>();
-            if (s.size() > 40) s = s.substr(0, 40) + "...";
-            return "string " + nlohmann::json(s).dump();
+            if (s.size() > 40) {
+                // Cut between UTF-8 sequences, never inside one.
+                std::size_t cut = 40;
+                while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xC0) == 0x80) --cut;
+                s = s.substr(0, cut) + "...";
+            }
+            return "string " +
+                   nlohmann::json(s).dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
         }
         case nlohmann::json::value_t::array:
             return "an array";

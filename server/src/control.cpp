@@ -181,16 +181,18 @@ std::variant<ControlMessage, ControlError> parse_control(std::string_view text) 
     return out;
 }
 
-std::string error_reply(const ControlError& error) {
+std::string error_reply(const ControlError& error, std::string_view code) {
     nlohmann::json j = {{"type", "error"}, {"field", error.field}, {"message", error.message}};
     if (!error.id.is_null()) j["id"] = error.id;
-    return j.dump();
+    if (!code.empty()) j["error"] = code;
+    // A message quoting what the client sent must not fail on its bytes.
+    return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 std::string ack_reply(const nlohmann::json& id, std::string_view type) {
     nlohmann::json j = {{"type", "ack"}, {"of", type}};
     if (!id.is_null()) j["id"] = id;
-    return j.dump();
+    return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
 std::string_view layout_name(config::Layout layout) {

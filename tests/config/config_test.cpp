@@ -73,6 +73,20 @@ TEST(Config, OutOfRangeNamesPointerRangeAndValue) {
               std::string::npos);
 }
 
+// Found by the config fuzzer: both threw out of the reader.
+TEST(Config, NumbersBeyondADoubleAndCutUtf8AreErrorsNotExceptions) {
+    const std::string huge = errors_of(R"({"pipeline": {"brick_seconds": 1e400}})");
+    EXPECT_NE(huge.find("test.json: invalid JSON"), std::string::npos) << huge;
+    // A wrong-typed string quoted in the message is cut to 40 bytes: between
+    // UTF-8 sequences, so the message stays valid text.
+    const std::string text = "{\"input\": {\"loop\": \"" + std::string(39, 'a') + "\xc3\xa9\"}}";
+    const std::string cut = errors_of(text);
+    EXPECT_NE(cut.find("/input/loop: expected true or false, got string \"" + std::string(39, 'a') +
+                       "...\""),
+              std::string::npos)
+        << cut;
+}
+
 TEST(Config, WrongTypesAreErrors) {
     const std::string e = errors_of(R"({"pipeline": {"flow": {"iterations": "60", "alpha2": true},
                                         "seeds": {"grid": 2.5, "random_seed": -1}},

@@ -26,6 +26,20 @@ ControlMessage message_of(std::string_view text) {
     return std::get<ControlMessage>(parsed);
 }
 
+// Found by the control fuzzer: a reply quoting a string cut inside a UTF-8
+// sequence made the reply's JSON dump throw.
+TEST(Control, RepliesQuotingCutUtf8StayValid) {
+    const ControlError e =
+        error_of("{\"type\":\"view\",\"azimuth\":\"" + std::string(39, 'a') + "\xc3\xa9\"}");
+    EXPECT_EQ(e.field, "/azimuth");
+    const std::string reply = error_reply(e);
+    const auto parsed = nlohmann::json::parse(reply, nullptr, false);
+    ASSERT_FALSE(parsed.is_discarded()) << reply;
+    EXPECT_EQ(parsed["type"], "error");
+    // Invalid bytes from a client that is not validated are replaced, not thrown on.
+    EXPECT_NO_THROW(error_reply({nullptr, "/", std::string("bad \xff byte")}));
+}
+
 TEST(Control, ViewKeepsWhatIsNotGiven) {
     const auto m = message_of(R"({"type":"view","azimuth":-120.5,"interactive":true,"id":3})");
     const auto& v = std::get<ViewChange>(m.change);

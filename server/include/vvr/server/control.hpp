@@ -75,7 +75,8 @@ struct ControlError {
 std::variant<ControlMessage, ControlError> parse_control(std::string_view text);
 
 // The protocol's reply texts.
-std::string error_reply(const ControlError& error);
+// `code` names a kind of refusal for clients ("rate", "role"), as "error".
+std::string error_reply(const ControlError& error, std::string_view code = {});
 std::string ack_reply(const nlohmann::json& id, std::string_view type);
 
 // Names used on the wire and in status (as in the config files).
