@@ -91,7 +91,9 @@ class FileSource final : public Source {
                                    "pattern such as " +
                                    path_ + "/frame_%04d.png)");
             }
-            if (fs::is_regular_file(status) && fs::file_size(path_, ec) == 0) {
+            opened_bytes_ = fs::is_regular_file(status) ? fs::file_size(path_, ec) : 0;
+            if (ec) opened_bytes_ = 0;
+            if (fs::is_regular_file(status) && opened_bytes_ == 0) {
                 return input_error(path_ + ": file is empty");
             }
         }
@@ -131,7 +133,10 @@ class FileSource final : public Source {
     Result<std::optional<Frame>> read_frame() {
         cv::Mat image;
         try {
-            if (!capture_.read(image) || image.empty()) return std::optional<Frame>{};
+            if (!capture_.read(image) || image.empty()) {
+                if (Status s = check_not_truncated(); !s) return s.error();
+                return std::optional<Frame>{};
+            }
         } catch (const cv::Exception& e) {
             return input_error(path_ + ": frame " + std::to_string(seq_) + ": " + e.what());
         }
@@ -171,6 +176,20 @@ class FileSource final : public Source {
         return std::optional<Frame>(std::move(frame));
     }
 
+    // A file that ends earlier than it did when opened was cut short while
+    // being read (a recording rewritten in place, a full disk): an error, not
+    // the end of the video.
+    Status check_not_truncated() const {
+        if (opened_bytes_ == 0) return {};
+        std::error_code ec;
+        const std::uintmax_t now = fs::file_size(path_, ec);
+        if (ec) return input_error(path_ + ": frame " + std::to_string(seq_) + ": " + ec.message());
+        if (now >= opened_bytes_) return {};
+        return input_error(path_ + ": frame " + std::to_string(seq_) +
+                           ": the file was truncated while being read (" + std::to_string(now) +
+                           " bytes, " + std::to_string(opened_bytes_) + " when opened)");
+    }
+
     std::string path_;
     config::InputSettings settings_;
     SourceInfo info_;
@@ -179,6 +198,7 @@ class FileSource final : public Source {
     std::int64_t seq_ = 0;
     std::int64_t frames_this_pass_ = 0;
     bool fps_known_ = false;
+    std::uintmax_t opened_bytes_ = 0;  // the file's size when opened (0: not a plain file)
 };
 
 }  // namespace

@@ -1,8 +1,10 @@
 #include "vvr/pipeline/pipeline.hpp"
 
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <new>
 
 #include <spdlog/spdlog.h>
 
@@ -28,7 +30,19 @@ float mean_magnitude(const cv::Mat& flow) {
     return flow.total() ? static_cast<float>(sum / static_cast<double>(flow.total())) : 0.0f;
 }
 
+// The stop flag of the pipeline whose source thread this is (none elsewhere).
+thread_local const std::atomic<bool>* t_source_stop = nullptr;
+
+std::string what_of(const std::exception& e) {
+    std::string text = e.what();
+    // OpenCV's messages end in a newline.
+    while (!text.empty() && std::isspace(static_cast<unsigned char>(text.back()))) text.pop_back();
+    return text;
+}
+
 }  // namespace
+
+bool source_stop_requested() { return t_source_stop != nullptr && t_source_stop->load(); }
 
 Result<std::unique_ptr<Pipeline>> Pipeline::create(std::unique_ptr<Source> source,
                                                    const PipelineOptions& options) {
@@ -68,16 +82,61 @@ void Pipeline::start() {
     started_ = true;
     const int n = options_.pipeline.workers;
     workers_running_ = n;
-    bricker_thread_ = std::thread([this] { run_bricker(); });
-    for (int i = 0; i < n; ++i) workers_.emplace_back([this] { run_worker(); });
-    source_thread_ = std::thread([this] { run_source(); });
+    bricker_thread_ = std::thread([this] { guarded("bricker", [this] { run_bricker(); }); });
+    for (int i = 0; i < n; ++i) {
+        workers_.emplace_back([this] {
+            guarded("flow worker", [this] { run_worker(); });
+            if (--workers_running_ == 0) results_.close();
+        });
+    }
+    source_thread_ = std::thread([this] {
+        t_source_stop = &stop_;
+        guarded("source thread", [this] { run_source(); });
+        t_source_stop = nullptr;
+    });
 }
 
-void Pipeline::stop() {
-    stop_ = true;
+void Pipeline::guarded(const char* stage, const std::function<void()>& body) {
+    const auto where = [&] { return source_->info().name + ": " + stage + ": "; };
+    try {
+        body();
+    } catch (const std::bad_alloc&) {
+        fail(runtime_error(where() + "out of memory"));
+    } catch (const std::exception& e) {
+        fail(runtime_error(where() + what_of(e)));
+    } catch (...) {
+        fail(runtime_error(where() + "unknown exception"));
+    }
+}
+
+void Pipeline::fail(Error error) {
+    {
+        std::lock_guard lock(mu_);
+        if (status_) {  // the first fault wins; the others follow from it
+            if (options_.log_errors) spdlog::error("{}", error.message);
+            status_ = std::move(error);
+        }
+        stop_ = true;
+    }
+    stopping_.notify_all();
     jobs_.close();
     results_.close();
     bricks_.close();
+}
+
+void Pipeline::request_stop() {
+    {
+        std::lock_guard lock(mu_);
+        stop_ = true;
+    }
+    stopping_.notify_all();
+    jobs_.close();
+    results_.close();
+    bricks_.close();
+}
+
+void Pipeline::stop() {
+    request_stop();
     if (source_thread_.joinable()) source_thread_.join();
     for (auto& w : workers_) {
         if (w.joinable()) w.join();
@@ -115,7 +174,7 @@ void Pipeline::run_source() {
         if (options_.max_frames > 0 && count >= options_.max_frames) break;
         auto next = source_->next();
         if (!next) {
-            spdlog::error("{}", next.error().message);
+            if (options_.log_errors) spdlog::error("{}", next.error().message);
             std::lock_guard lock(mu_);
             status_ = next.error();
             break;
@@ -124,9 +183,12 @@ void Pipeline::run_source() {
         Frame frame = std::move(**next);
         if (options_.pace == config::Pacing::realtime) {
             if (!first_timestamp) first_timestamp = frame.timestamp_s;
-            std::this_thread::sleep_until(
+            const auto due =
                 start + std::chrono::duration_cast<Clock::duration>(
-                            std::chrono::duration<double>(frame.timestamp_s - *first_timestamp)));
+                            std::chrono::duration<double>(frame.timestamp_s - *first_timestamp));
+            // However slow the rate, stop() ends the wait.
+            std::unique_lock lock(mu_);
+            if (stopping_.wait_until(lock, due, [this] { return stop_.load(); })) break;
         }
         frame.ingest = Clock::now();
         PreparedFramePtr prepared = preprocessor_.process(std::move(frame));
@@ -173,7 +235,6 @@ void Pipeline::run_worker() {
         }
         if (!results_.push({index, std::move(out)})) break;
     }
-    if (--workers_running_ == 0) results_.close();
 }
 
 void Pipeline::run_bricker() {

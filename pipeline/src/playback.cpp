@@ -49,6 +49,11 @@ bool PlaybackControl::paused() const {
     return paused_;
 }
 
+bool PlaybackControl::cancelled() const {
+    std::lock_guard lock(mu_);
+    return cancelled_;
+}
+
 double PlaybackControl::speed() const {
     std::lock_guard lock(mu_);
     return speed_;
@@ -79,18 +84,30 @@ bool PlaybackControl::wait_until_due(Clock& clock, double t) {
     }
 }
 
+void PlaybackControl::start_clock(Clock& clock, double t) const {
+    std::lock_guard lock(mu_);
+    clock = {pipeline::Clock::now(), t, generation_};
+}
+
 PlaybackSource::PlaybackSource(std::unique_ptr<Source> inner,
                                std::shared_ptr<PlaybackControl> control, std::int64_t refill_frames)
     : inner_(std::move(inner)), control_(std::move(control)), refill_left_(refill_frames) {}
 
 Result<std::optional<Frame>> PlaybackSource::next() {
+    if (control_->cancelled()) return std::optional<Frame>{};  // also in a refill
     auto frame = inner_->next();
     if (!frame || !frame->has_value()) return frame;
     if (refill_left_ > 0) {
         --refill_left_;
-        return frame;
+    } else if (!lead_sent_) {
+        // The refill's last frame (the position) is due now, paused or not;
+        // this frame lets the pipeline finish it.
+        lead_sent_ = true;
+        if (previous_) control_->start_clock(clock_, *previous_);
+    } else if (!control_->wait_until_due(clock_, *previous_)) {
+        return std::optional<Frame>{};
     }
-    if (!control_->wait_until_due(clock_, (*frame)->timestamp_s)) return std::optional<Frame>{};
+    previous_ = (*frame)->timestamp_s;
     return frame;
 }
 

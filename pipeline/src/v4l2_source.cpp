@@ -7,10 +7,13 @@
 #include <spdlog/spdlog.h>
 #include <opencv2/imgproc.hpp>
 
+#include "vvr/pipeline/pipeline.hpp"
 #include "vvr/pipeline/v4l2.hpp"
 
 namespace vvr::pipeline {
 namespace {
+
+constexpr std::chrono::milliseconds kWaitSlice{100};
 
 class V4l2Source final : public Source {
   public:
@@ -31,13 +34,16 @@ class V4l2Source final : public Source {
         const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                                  std::chrono::duration<double>(no_signal_s_));
         for (;;) {
+            // Waits in short slices: a pipeline that stops ends the wait
+            // within one, however long no_signal_s is.
+            if (source_stop_requested()) return std::optional<Frame>{};
             const auto left =
                 std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
             if (left.count() <= 0) {
                 return Error{ErrorKind::no_signal, info_.name + ": no frame for " +
                                                        seconds(no_signal_s_) + " s (no signal)"};
             }
-            auto buffer = device_.dequeue(std::min(left, std::chrono::milliseconds(500)));
+            auto buffer = device_.dequeue(std::min(left, kWaitSlice));
             if (!buffer) return Error{buffer.error().kind, "v4l2:" + buffer.error().message};
             if (!*buffer) continue;
             const V4l2Buffer b = **buffer;

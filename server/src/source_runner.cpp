@@ -14,6 +14,22 @@ namespace {
 constexpr std::chrono::milliseconds kFirstRetry{500};
 constexpr std::chrono::milliseconds kMaxRetry{30000};
 
+// What a failed stream shows as until its retry: a silent camera is reopened
+// like a lost one but says what it is; an input that cannot be read is
+// reconnected to; anything else is a fault of the source's pipeline.
+SourceState failure_state(ErrorKind kind) {
+    switch (kind) {
+        case ErrorKind::no_signal:
+            return SourceState::no_signal;
+        case ErrorKind::input:
+            return SourceState::reconnecting;
+        case ErrorKind::usage:
+        case ErrorKind::runtime:
+            break;
+    }
+    return SourceState::error;
+}
+
 }  // namespace
 
 std::string_view state_name(SourceState state) {
@@ -64,6 +80,9 @@ void SourceRunner::stop() {
         std::lock_guard lock(mu_);
         stop_ = true;
         control_->cancel();
+        // Also a stream that is not paced by the control (a camera waiting
+        // for a frame) ends now.
+        if (pipeline_now_) pipeline_now_->request_stop();
     }
     wake_.notify_all();
     if (thread_.joinable()) thread_.join();
@@ -127,6 +146,28 @@ void SourceRunner::describe_locked(const pipeline::SourceInfo& info) {
 void SourceRunner::set_state(SourceState state, std::string reason) {
     status_.state = state;
     status_.reason = std::move(reason);
+    switch (state) {
+        case SourceState::no_signal:
+        case SourceState::reconnecting:
+        case SourceState::error:
+            // Once per change: a source that keeps failing the same way says
+            // so once, not at every retry.
+            if (status_.reason == logged_failure_) break;
+            logged_failure_ = status_.reason;
+            if (state == SourceState::error) {
+                spdlog::error("source {}: {}; restarting with backoff", source_.id, status_.reason);
+            } else {
+                spdlog::warn("source {}: {}; retrying with backoff", source_.id, status_.reason);
+            }
+            break;
+        case SourceState::ended:
+            spdlog::info("source {}: end of {}", source_.id, source_.input);
+            break;
+        case SourceState::starting:
+        case SourceState::streaming:
+        case SourceState::paused:
+            break;
+    }
 }
 
 bool SourceRunner::wait_or_stop(std::chrono::milliseconds delay) {
@@ -144,36 +185,41 @@ void SourceRunner::run() {
             std::lock_guard lock(mu_);
             if (stop_) break;
             if (seek_frame_) {
-                // The window that ends at the seek position: its frames at once, then play.
+                // The window that ends at the seek position (the position
+                // included): its frames at once, then play.
                 const std::int64_t ring_frames =
                     static_cast<std::int64_t>(ring_bricks_) *
                     pipeline::frames_per_brick(pipeline_.brick_seconds, status_.fps);
                 start = std::max<std::int64_t>(0, *seek_frame_ - (ring_frames - 1));
-                refill = *seek_frame_ - start;
+                refill = *seek_frame_ - start + 1;
                 seek_frame_.reset();
                 control_->rearm();
             }
         }
-        const Status s = run_stream(start, refill);
+        // A fault of this source (an OpenCV exception, memory exhausted for
+        // one of its buffers) ends its stream, not the daemon.
+        Status s;
+        try {
+            s = run_stream(start, refill);
+        } catch (const std::exception& e) {
+            s = runtime_error(source_.input + ": " + e.what());
+        } catch (...) {
+            s = runtime_error(source_.input + ": unknown exception");
+        }
         std::unique_lock lock(mu_);
         if (stop_) break;
         if (seek_frame_) continue;
         start = 0;
         refill = 0;
         if (!s) {
-            spdlog::warn("source {}: {}; retrying in {} ms", source_.id, s.error().message,
-                         retry.count());
-            // A silent camera is reopened like a lost one, but says what it is.
-            set_state(s.error().kind == ErrorKind::no_signal ? SourceState::no_signal
-                                                             : SourceState::reconnecting,
-                      s.error().message);
+            set_state(failure_state(s.error().kind), s.error().message);
+            spdlog::debug("source {}: retrying in {} ms", source_.id, retry.count());
             lock.unlock();
             if (!wait_or_stop(retry)) break;
             retry = std::min(retry * 2, kMaxRetry);
             continue;
         }
         retry = kFirstRetry;
-        spdlog::info("source {}: end of {}", source_.id, source_.input);
         set_state(SourceState::ended);
         wake_.wait(lock, [this] { return stop_ || seek_frame_.has_value(); });
     }
@@ -203,10 +249,29 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
     options.pace = info.seekable ? config::Pacing::fast : source_.input_settings.pace;
     options.live_edge_hz = stream_.live_edge_hz;
     options.reference = reference_;
+    options.log_errors = false;  // set_state() logs them, once per change
     auto created = pipeline::Pipeline::create(std::move(source), options);
     if (!created) return created.error();
     pipeline::Pipeline& pipe = **created;
 
+    // However the stream ends (an exception included), the status stops
+    // reading this pipeline and keeps its counts.
+    struct Detach {
+        SourceRunner& runner;
+        pipeline::Pipeline& pipe;
+        ~Detach() {
+            pipe.stop();
+            const pipeline::PipelineStats stats = pipe.stats();
+            std::lock_guard lock(runner.mu_);
+            runner.pipeline_now_ = nullptr;
+            runner.frames_before_ += stats.frames_in;
+            runner.dropped_before_ += stats.dropped;
+            runner.corrupt_before_ += stats.corrupt;
+            runner.status_.frames = runner.frames_before_;
+            runner.status_.dropped = runner.dropped_before_;
+            runner.status_.corrupt = runner.corrupt_before_;
+        }
+    };
     std::uint64_t epoch = 0;
     {
         std::lock_guard lock(mu_);
@@ -214,7 +279,9 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
         describe_locked(info);
         set_state(SourceState::streaming);
         pipeline_now_ = &pipe;
+        if (stop_) pipe.request_stop();  // stop() came while this stream was being set up
     }
+    const Detach detach{*this, pipe};
     render_.begin_stream(index_, {epoch, pipe.working_size(), pipe.frames_per_brick(), info.fps});
     pipe.start();
     std::uint64_t frames_counted = 0;
@@ -228,21 +295,16 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
         frames_counted = stats.frames_in;
         status_.last_frame_unix_ms = unix_ms_of(newest.ingest);
         if (!(*brick)->growing) ++status_.bricks;
+        if (!logged_failure_.empty()) {
+            spdlog::info("source {}: streaming again", source_.id);
+            logged_failure_.clear();
+        }
         if (info.pass_frames && info.fps > 0.0) {
             status_.position_s = static_cast<double>(newest.seq % *info.pass_frames) / info.fps;
         }
         if (stop_ || seek_frame_) break;
     }
     pipe.stop();
-    const pipeline::PipelineStats stats = pipe.stats();
-    std::lock_guard lock(mu_);
-    pipeline_now_ = nullptr;
-    frames_before_ += stats.frames_in;
-    dropped_before_ += stats.dropped;
-    corrupt_before_ += stats.corrupt;
-    status_.frames = frames_before_;
-    status_.dropped = dropped_before_;
-    status_.corrupt = corrupt_before_;
     return pipe.status();
 }
 

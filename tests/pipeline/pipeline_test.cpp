@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
+#include <new>
+#include <thread>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -221,6 +224,85 @@ TEST(Pipeline, NoLiveEdgeByDefault) {
     ASSERT_TRUE(pipe.ok());
     for (const auto& b : run_all(**pipe)) EXPECT_FALSE(b->growing);
     EXPECT_EQ((*pipe)->stats().growing_bricks, 0u);
+}
+
+// A source that fails at frame `at` the way a library can: by throwing.
+class ThrowingSource final : public Source {
+  public:
+    ThrowingSource(std::unique_ptr<Source> inner, std::int64_t at, std::function<void()> thrower)
+        : inner_(std::move(inner)), at_(at), thrower_(std::move(thrower)) {}
+    const SourceInfo& info() const override { return inner_->info(); }
+    Result<std::optional<Frame>> next() override {
+        if (read_++ == at_) thrower_();
+        return inner_->next();
+    }
+
+  private:
+    std::unique_ptr<Source> inner_;
+    std::int64_t at_;
+    std::function<void()> thrower_;
+    std::int64_t read_ = 0;
+};
+
+// A fault on a pipeline thread ends its stream with an error naming the
+// source and the thread; it does not terminate the process.
+TEST(PipelineFaults, AnExceptionInTheSourceEndsTheStreamWithAnError) {
+    struct Case {
+        std::function<void()> thrower;
+        std::string expected;
+    };
+    const std::vector<Case> cases = {
+        {[] { throw std::bad_alloc(); }, "source thread: out of memory"},
+        {[] {
+             cv::Mat empty;
+             cv::Mat grey;
+             cv::cvtColor(empty, grey, cv::COLOR_BGR2GRAY);
+         },
+         "source thread: OpenCV"},
+        {[] { throw 42; }, "source thread: unknown exception"},
+    };
+    for (const Case& c : cases) {
+        auto o = options(config::FlowMethod::hs, 2);
+        o.pipeline.flow.iterations = 5;
+        o.pipeline.brick_seconds = 0.4;
+        o.log_errors = false;
+        auto pipe = Pipeline::create(
+            std::make_unique<ThrowingSource>(synthetic("translate?seconds=4"), 30, c.thrower), o);
+        ASSERT_TRUE(pipe.ok());
+        (*pipe)->start();
+        std::int64_t last = -1;
+        while (auto b = (*pipe)->next_brick()) {
+            for (const auto& f : (*b)->frames) {
+                EXPECT_LT(f->frame->seq, 30) << "nothing after the fault";
+                last = std::max(last, f->frame->seq);
+            }
+        }
+        (*pipe)->stop();
+        const Status status = (*pipe)->status();
+        ASSERT_FALSE(status.ok()) << c.expected;
+        EXPECT_EQ(status.error().kind, ErrorKind::runtime);
+        EXPECT_EQ(status.error().message.rfind("synthetic:translate?seconds=4: ", 0), 0u)
+            << status.error().message;
+        EXPECT_NE(status.error().message.find(c.expected), std::string::npos)
+            << status.error().message;
+        EXPECT_NE(status.error().message.back(), '\n');
+        EXPECT_LT(last, 30);
+    }
+}
+
+// Real-time pacing at a very low rate: stop() does not wait for the next frame.
+TEST(Pipeline, StopEndsARealTimeWaitAtOnce) {
+    auto o = options(config::FlowMethod::hs, 1);
+    o.pipeline.flow.iterations = 5;
+    o.pace = config::Pacing::realtime;
+    auto pipe = Pipeline::create(synthetic("translate?fps=0.2&seconds=100"), o);
+    ASSERT_TRUE(pipe.ok());
+    (*pipe)->start();
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // frame 1 is due in 5 s
+    const auto t0 = Clock::now();
+    (*pipe)->stop();
+    EXPECT_LT(Clock::now() - t0, std::chrono::seconds(1));
+    EXPECT_TRUE((*pipe)->status().ok());
 }
 
 TEST(WorkingSize, FitsKeepingAspectAndNeverUpscales) {

@@ -4,10 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <mutex>
 #include <thread>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
+#include "vvr/pipeline/pipeline.hpp"
 #include "vvr/pipeline/playback.hpp"
 #include "vvr/pipeline/source.hpp"
 
@@ -97,6 +100,7 @@ TEST(Playback, PauseHoldsFramesUntilResume) {
 TEST(Playback, CancelEndsAWaitingStreamAndRearmLetsItPlay) {
     auto control = std::make_shared<PlaybackControl>(1.0);
     PlaybackSource playback(scene(), control);
+    ASSERT_TRUE(playback.next()) << "the first frame goes at once";
     control->pause();
     std::optional<bool> ended;
     std::thread reader([&] {
@@ -112,6 +116,77 @@ TEST(Playback, CancelEndsAWaitingStreamAndRearmLetsItPlay) {
     control->resume();
     auto f = playback.next();
     ASSERT_TRUE(f && f->has_value());
+}
+
+// The pipeline finishes frame t once it has frame t+1: a paused replay must
+// hand over the frame after the position too, or the window stops short of it.
+TEST(Playback, PausedAfterASeekTheFrameAfterTheWindowGoesTooThenNoMore) {
+    auto control = std::make_shared<PlaybackControl>(1.0);
+    control->pause();
+    auto src = scene();
+    ASSERT_TRUE(src->seek(101));
+    PlaybackSource playback(std::move(src), control, 100);  // frames 101..200
+    std::atomic<std::int64_t> last{-1};
+    std::atomic<int> delivered{0};
+    std::thread reader([&] {
+        for (;;) {
+            auto f = playback.next();
+            if (!f || !f->has_value()) return;
+            last = (*f)->seq;
+            ++delivered;
+        }
+    });
+    std::this_thread::sleep_for(500ms);
+    EXPECT_EQ(delivered, 101) << "the window and the frame after it, at once";
+    EXPECT_EQ(last, 201);
+    std::this_thread::sleep_for(200ms);
+    EXPECT_EQ(delivered, 101) << "then nothing while paused";
+    control->cancel();
+    reader.join();
+}
+
+// The same through a pipeline: the ring's newest complete brick ends at the
+// position, while paused.
+TEST(Playback, APausedSeekShowsTheWindowEndingAtThePosition) {
+    auto control = std::make_shared<PlaybackControl>(1.0);
+    control->pause();
+    auto src = scene();
+    ASSERT_TRUE(src->seek(101));
+    PipelineOptions options;
+    options.pipeline.brick_seconds = 1.0;  // 25 frames: the window is 4 bricks
+    options.pipeline.flow.method = vvr::config::FlowMethod::hs;
+    options.pipeline.flow.iterations = 5;
+    auto pipe =
+        Pipeline::create(std::make_unique<PlaybackSource>(std::move(src), control, 100), options);
+    ASSERT_TRUE(pipe.ok());
+    std::mutex mu;
+    std::vector<BrickPtr> bricks;
+    (*pipe)->start();
+    std::thread reader([&] {
+        while (auto b = (*pipe)->next_brick()) {
+            std::lock_guard lock(mu);
+            bricks.push_back(*b);
+        }
+    });
+    const auto deadline = Clock::now() + 10s;
+    const auto newest = [&] {
+        std::lock_guard lock(mu);
+        return bricks.empty() ? std::int64_t{-1} : bricks.back()->frames.back()->frame->seq;
+    };
+    while (newest() < 200 && Clock::now() < deadline) std::this_thread::sleep_for(20ms);
+    std::this_thread::sleep_for(300ms);
+    const std::vector<BrickPtr> seen = [&] {
+        std::lock_guard lock(mu);
+        return bricks;
+    }();
+    EXPECT_TRUE(control->paused());
+    control->cancel();
+    reader.join();
+    (*pipe)->stop();
+    ASSERT_EQ(seen.size(), 4u);
+    EXPECT_EQ(seen.front()->frames.front()->frame->seq, 101);
+    EXPECT_EQ(seen.back()->frames.back()->frame->seq, 200) << "the position is shown";
+    EXPECT_FALSE(seen.back()->partial);
 }
 
 TEST(Playback, SpeedZeroIsAsFastAsPossible) {

@@ -10,9 +10,15 @@
 // source is live or paced at real time and the workers lag (counted as
 // dropped), and blocks for files read as fast as possible (no loss); the
 // result and brick queues block, since a gap would corrupt the volume.
+//
+// Faults stay inside the pipeline: an exception on any of its threads (an
+// OpenCV error, memory exhausted for one buffer) ends the stream with an
+// error naming the source and the stage, which status() returns.
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -41,7 +47,15 @@ struct PipelineOptions {
     // instead of the stream's first (a replay that starts mid-file keeps the
     // file's own first frame as R). At the source's size.
     FramePtr reference;
+    // Log the error that ends the stream (the command line's report); the
+    // daemon reports its sources' errors itself, once per change.
+    bool log_errors = true;
 };
+
+// True on a pipeline's source thread once that pipeline is asked to stop. A
+// source that waits long for a frame (a camera, up to its no-signal time)
+// waits in short slices and ends its stream when this says so.
+bool source_stop_requested();
 
 struct PipelineStats {
     std::uint64_t frames_in = 0;   // frames read from the source
@@ -77,6 +91,9 @@ class Pipeline {
 
     // Asks every thread to finish and joins them. Idempotent.
     void stop();
+    // Asks every thread to finish without waiting for them (a source waiting
+    // for a frame, a paced wait): next_brick() then ends soon. Thread-safe.
+    void request_stop();
 
     // The source's error, if reading failed.
     Status status() const;
@@ -98,6 +115,10 @@ class Pipeline {
     void run_source();
     void run_worker();
     void run_bricker();
+    // Runs one thread's body; an exception ends the stream with an error
+    // naming the stage (the first fault wins) and wakes every thread.
+    void guarded(const char* stage, const std::function<void()>& body);
+    void fail(Error error);
 
     std::unique_ptr<Source> source_;
     PipelineOptions options_;
@@ -113,6 +134,7 @@ class Pipeline {
     std::vector<std::thread> workers_;
     std::thread bricker_thread_;
     std::atomic<bool> stop_{false};
+    std::condition_variable stopping_;  // with mu_: wakes the source thread's pacing
     std::atomic<int> workers_running_{0};
     bool started_ = false;
 

@@ -2,8 +2,8 @@
 
 // Replay control for files and scenes (the daemon's file sources): frames
 // paced at speed × real time, pause and resume, and after a seek a refill run
-// of frames delivered at once (those before the seek position that fill the
-// ring for the new window), then paced play from the position.
+// of frames delivered at once (the window that ends at the seek position, so
+// the ring shows it), then paced play from the position.
 
 #include <condition_variable>
 #include <cstdint>
@@ -33,6 +33,7 @@ class PlaybackControl {
 
     bool paused() const;
     double speed() const;
+    bool cancelled() const;
 
     // Where a paced source is in its clock; owned by the source.
     struct Clock {
@@ -44,6 +45,8 @@ class PlaybackControl {
     // Blocks while paused and until media time `t` is due on `clock`; false
     // once cancelled. A change of speed or a resume restarts the clock at `t`.
     bool wait_until_due(Clock& clock, double t);
+    // Media time `t` is due now on `clock` (the position a seek went to).
+    void start_clock(Clock& clock, double t) const;
 
   private:
     mutable std::mutex mu_;
@@ -54,8 +57,14 @@ class PlaybackControl {
     std::uint64_t generation_ = 0;  // guarded by mu_; bumped by every change
 };
 
-// Wraps a source: the first `refill_frames` frames go out at once, the rest
-// as the control says.
+// Wraps a source: the first `refill_frames` frames (a seek's window, up to
+// and including the position) go out at once, and so does the frame after
+// them; from then on a frame goes out once the frame before it is due, as
+// the control says.
+//
+// One frame ahead, because the pipeline finishes frame t (its flow) only
+// once it has frame t+1: so each frame is shown when it is due, and a paused
+// replay shows the frame it paused at, also right after a seek.
 class PlaybackSource final : public Source {
   public:
     PlaybackSource(std::unique_ptr<Source> inner, std::shared_ptr<PlaybackControl> control,
@@ -69,6 +78,8 @@ class PlaybackSource final : public Source {
     std::unique_ptr<Source> inner_;
     std::shared_ptr<PlaybackControl> control_;
     std::int64_t refill_left_;
+    bool lead_sent_ = false;          // the frame after the refill went out
+    std::optional<double> previous_;  // media time of the frame that went out last
     PlaybackControl::Clock clock_;
 };
 

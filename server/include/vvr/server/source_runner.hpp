@@ -5,7 +5,9 @@
 // service. Files and scenes play through a PlaybackControl (pause, speed,
 // seek); a seek starts a new pipeline at the frames before the position, read
 // at once so the ring shows the window ending there, then paced. A source that
-// fails to open or fails while reading is retried with exponential backoff.
+// fails to open or fails while reading is retried with exponential backoff;
+// so is one whose pipeline faults (an exception on any of its threads), shown
+// as `error` meanwhile: a fault stays inside its source.
 //
 // Thread: its own; the public functions are thread-safe.
 
@@ -34,7 +36,7 @@ struct SourceStatus {
     std::string id;
     std::string input;
     SourceState state = SourceState::starting;
-    std::string reason;  // for reconnecting and error
+    std::string reason;  // for no_signal, reconnecting and error
     int width = 0;       // as the source delivers frames
     int height = 0;
     double fps = 0.0;                          // the source's nominal rate
@@ -102,6 +104,7 @@ class SourceRunner {
     bool stop_ = false;                           // guarded by mu_
     std::optional<std::int64_t> seek_frame_;      // guarded by mu_
     SourceStatus status_;                         // guarded by mu_
+    std::string logged_failure_;                  // guarded by mu_: until a stream delivers again
     std::uint64_t epoch_ = 0;                     // guarded by mu_
     std::uint64_t frames_before_ = 0;             // guarded by mu_: of earlier pipelines
     std::uint64_t dropped_before_ = 0;            // guarded by mu_
