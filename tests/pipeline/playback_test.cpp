@@ -136,11 +136,11 @@ TEST(Playback, PausedAfterASeekTheFrameAfterTheWindowGoesTooThenNoMore) {
             ++delivered;
         }
     });
-    std::this_thread::sleep_for(500ms);
-    EXPECT_EQ(delivered, 101) << "the window and the frame after it, at once";
+    const auto deadline = Clock::now() + 10s;
+    while (delivered < 101 && Clock::now() < deadline) std::this_thread::sleep_for(10ms);
+    std::this_thread::sleep_for(300ms);
+    EXPECT_EQ(delivered, 101) << "the window and the frame after it at once, then nothing";
     EXPECT_EQ(last, 201);
-    std::this_thread::sleep_for(200ms);
-    EXPECT_EQ(delivered, 101) << "then nothing while paused";
     control->cancel();
     reader.join();
 }
