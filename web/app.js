@@ -60,6 +60,13 @@
 
     const params = new URLSearchParams(location.search);
     const token = params.get('token');
+    if (token) {
+        // The token stays in this page (and the daemon's cookie), not in the
+        // address bar, history or a bookmark someone else might see.
+        params.delete('token');
+        const rest = params.toString();
+        history.replaceState(history.state, '', location.pathname + (rest ? '?' + rest : '') + location.hash);
+    }
 
     const state = {
         sources: [],                // [{id, input, ...}] from /api/sources or hello

@@ -71,10 +71,16 @@ int main(int argc, char** argv) {
     flow_cmd->add_option("--config", flow.config_path, "JSON config (see config/vvr.json)");
     flow_cmd->add_option("--method", flow.method, "Optical flow method")
         ->check(CLI::IsMember({"hs", "hs-pyramid", "dis", "farneback"}));
-    flow_cmd->add_option("--alpha2", flow.alpha2, "Smoothness weight α² (hs, hs-pyramid)")
+    flow_cmd
+        ->add_option("--alpha2", flow.alpha2,
+                     "Smoothness weight α²: hs's /pipeline/flow/alpha2; with hs-pyramid its "
+                     "coarse levels' /pipeline/flow/pyramid/alpha2 (finest_alpha2 stays)")
         ->check(CLI::PositiveNumber);
     flow_cmd
-        ->add_option("--iterations", flow.iterations, "Iterations (hs; per warp for hs-pyramid)")
+        ->add_option("--iterations", flow.iterations,
+                     "Iterations: hs's /pipeline/flow/iterations; with hs-pyramid per warp on "
+                     "its coarse levels, /pipeline/flow/pyramid/iterations (finest_iterations "
+                     "stays)")
         ->check(CLI::Range(1, 10000));
     flow_cmd->add_option("--presmooth", flow.presmooth, "Gaussian presmoothing σ, pixels (0: off)")
         ->check(CLI::Range(0.0, 20.0));

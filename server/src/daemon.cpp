@@ -3,10 +3,97 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
+#include <cmath>
+
+#include "vvr/pipeline/brick.hpp"
+#include "vvr/pipeline/preprocess.hpp"
 #include "vvr/pipeline/source.hpp"
+#include "vvr/render/brick_ring.hpp"
 #include "vvr/version.hpp"
 
 namespace vvr::server {
+
+namespace {
+
+// What a source's ring needs on the GPU (render/brick_ring.hpp): k·m frames
+// of the 8-bit field in one 3D texture, and the span's colour frames (every
+// span_stride-th and the newest) in a 2D array texture of RGBA8.
+struct RingNeeds {
+    cv::Size frame;
+    int frames = 0;  // k·m
+    int layers = 0;  // colour layers
+    std::uint64_t bytes = 0;
+};
+
+RingNeeds ring_needs(const config::DaemonConfig& config, cv::Size input, double fps) {
+    RingNeeds n;
+    n.frame = pipeline::working_size(input, config.pipeline.max_width, config.pipeline.max_height);
+    const int m = pipeline::frames_per_brick(config.pipeline.brick_seconds, fps);
+    n.frames = config.render.bricks * m;
+    const int stride = render::span_stride_for(
+        m, static_cast<int>(std::lround(config.render.span_interval_s * fps)));
+    n.layers = n.frames / stride + 1;
+    const auto pixels = static_cast<std::uint64_t>(n.frame.area());
+    n.bytes = pixels * static_cast<std::uint64_t>(n.frames) +
+              pixels * 4u * static_cast<std::uint64_t>(n.layers);
+    return n;
+}
+
+}  // namespace
+
+// The config as a whole against the GPU: each source's ring within the
+// context's texture limits, all of them within /server/memory_budget_mb.
+// Sizes are those the inputs report, or for those not open yet (cameras,
+// absent files) the capture settings and the working-size bound.
+Status check_gpu_memory(const config::DaemonConfig& config,
+                        const std::vector<std::optional<pipeline::SourceInfo>>& infos,
+                        const render::GlInfo& gl) {
+    std::uint64_t total = 0;
+    std::string per_source;
+    for (std::size_t i = 0; i < config.sources.size(); ++i) {
+        const auto& src = config.sources[i];
+        cv::Size input(src.input_settings.capture.width, src.input_settings.capture.height);
+        double fps = pipeline::is_device_input(src.input) ? src.input_settings.capture.fps
+                                                          : src.input_settings.fallback_fps;
+        if (i < infos.size() && infos[i]) {
+            input = {infos[i]->width, infos[i]->height};
+            if (infos[i]->fps > 0.0) fps = infos[i]->fps;
+        }
+        const RingNeeds n = ring_needs(config, input, fps);
+        const std::string at = "/sources/" + std::to_string(i) + " (" + src.id + ")";
+        if (gl.max_3d_texture_size > 0 &&
+            (n.frames > gl.max_3d_texture_size || n.frame.width > gl.max_3d_texture_size ||
+             n.frame.height > gl.max_3d_texture_size)) {
+            return usage_error(
+                at + ": its ring of " + std::to_string(n.frames) + " frames of " +
+                std::to_string(n.frame.width) + "x" + std::to_string(n.frame.height) +
+                " exceeds the GPU's 3D texture size " + std::to_string(gl.max_3d_texture_size) +
+                "; lower /render/bricks, /pipeline/brick_seconds or "
+                "/pipeline/max_width and max_height");
+        }
+        if (gl.max_array_texture_layers > 0 && n.layers > gl.max_array_texture_layers) {
+            return usage_error(at + ": its video span needs " + std::to_string(n.layers) +
+                               " colour layers, more than the GPU's " +
+                               std::to_string(gl.max_array_texture_layers) +
+                               "; raise /render/span_interval_s or lower /render/bricks");
+        }
+        total += n.bytes;
+        per_source +=
+            (per_source.empty() ? "" : ", ") + src.id + " " + std::to_string(n.bytes >> 20) + " MB";
+    }
+    const std::uint64_t budget = static_cast<std::uint64_t>(config.server.memory_budget_mb) << 20;
+    if (total > budget) {
+        return usage_error("/server/memory_budget_mb: the sources' rings need " +
+                           std::to_string(total >> 20) + " MB of GPU memory (" + per_source +
+                           "), more than the budget of " +
+                           std::to_string(config.server.memory_budget_mb) +
+                           " MB; lower /render/bricks, /pipeline/brick_seconds or "
+                           "/pipeline/max_width and max_height, or raise the budget");
+    }
+    spdlog::info("GPU rings: {} MB ({}) of a {} MB budget", total >> 20, per_source,
+                 config.server.memory_budget_mb);
+    return {};
+}
 
 Daemon::Daemon(const config::DaemonConfig& config)
     : config_(config), started_(std::chrono::steady_clock::now()) {
@@ -49,6 +136,7 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
     if (!render) return render.error();
     d->render_ = std::move(render).value();
     spdlog::info("renderer: {}", d->render_->renderer());
+    if (Status s = check_gpu_memory(config, infos, d->render_->gl_info()); !s) return s.error();
     for (std::size_t i = 0; i < config.sources.size(); ++i) {
         d->runners_.push_back(std::make_unique<SourceRunner>(i, config.sources[i], config.pipeline,
                                                              config.stream, config.render.bricks,
@@ -87,10 +175,21 @@ DaemonSnapshot Daemon::snapshot() const {
     d.uptime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
     d.renderer = render_->renderer();
     for (std::size_t i = 0; i < runners_.size(); ++i) {
-        d.sources.push_back({runners_[i]->status(), render_->stats(i)});
+        d.sources.push_back(source_snapshot(i));
     }
     if (http_) d.server = http_->counters();
     return d;
+}
+
+// The runner's state, unless the source cannot be shown (its GPU ring or
+// its renders fail): then that is its error.
+SourceSnapshot Daemon::source_snapshot(std::size_t source) const {
+    SourceSnapshot s{runners_.at(source)->status(), render_->stats(source)};
+    if (!s.render.error.empty() && s.source.state != SourceState::error) {
+        s.source.state = SourceState::error;
+        s.source.reason = s.render.error;
+    }
+    return s;
 }
 
 StreamImagePtr Daemon::latest(std::size_t source) const { return render_->latest(source); }
@@ -133,25 +232,24 @@ std::string Daemon::control(std::size_t source, const ControlMessage& message) {
             break;
     }
     nlohmann::json reply = nlohmann::json::parse(ack_reply(message.id, "playback"));
-    reply["status"] = source_json({runner.status(), render_->stats(source)});
+    reply["status"] = source_json(source_snapshot(source));
     return reply.dump();
 }
 
 std::string Daemon::hello(std::size_t source) const {
-    nlohmann::json j = {
-        {"type", "hello"},
-        {"protocol", "vvr.v1"},
-        {"version", kVersion},
-        {"source", ids_.at(source)},
-        {"sources", ids_},
-        {"renderer", render_->renderer()},
-        {"view", view_json(render_->view(source))},
-        {"status", source_json({runners_.at(source)->status(), render_->stats(source)})}};
+    nlohmann::json j = {{"type", "hello"},
+                        {"protocol", "vvr.v1"},
+                        {"version", kVersion},
+                        {"source", ids_.at(source)},
+                        {"sources", ids_},
+                        {"renderer", render_->renderer()},
+                        {"view", view_json(render_->view(source))},
+                        {"status", source_json(source_snapshot(source))}};
     return j.dump();
 }
 
 std::string Daemon::source_status(std::size_t source) const {
-    nlohmann::json j = source_json({runners_.at(source)->status(), render_->stats(source)});
+    nlohmann::json j = source_json(source_snapshot(source));
     j["type"] = "status";
     return j.dump();
 }

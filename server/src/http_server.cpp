@@ -3,6 +3,8 @@
 #include <libwebsockets.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -22,7 +24,6 @@ namespace {
 constexpr std::size_t kChunk = 64 * 1024;  // HTTP body bytes per write
 constexpr std::size_t kMaxOutbox = 64;     // queued text replies per WebSocket
 constexpr lws_usec_t kStatusPeriod = LWS_USEC_PER_SEC;
-constexpr lws_usec_t kSnapshotTimeout = 10 * LWS_USEC_PER_SEC;
 constexpr char kBoundary[] = "vvrframe";
 
 // A buffer with the LWS_PRE bytes libwebsockets writes frame headers into.
@@ -53,6 +54,8 @@ struct FramedImage {
 
 struct WsSession {
     lws* wsi = nullptr;
+    Role role = Role::none;
+    std::optional<TokenBucket> bucket;  // control messages
     std::size_t source = 0;
     bool valid_source = true;
     std::uint64_t sent_seq = 0;
@@ -75,7 +78,7 @@ struct HttpSession {
     std::size_t source = 0;
     std::uint64_t after_seq = 0;  // a snapshot waits for an image newer than this
     std::uint64_t sent_seq = 0;
-    bool timed_out = false;  // a snapshot that waited too long: send what there is
+    bool timed_out = false;  // a snapshot that waited too long: 503
     bool counted = false;    // counted as a stream client
 };
 
@@ -101,33 +104,7 @@ std::optional<std::string> url_arg(lws* wsi, const char* name_eq) {
     return std::string(v);
 }
 
-std::optional<std::string> cookie(lws* wsi, std::string_view name) {
-    const std::string all = header(wsi, WSI_TOKEN_HTTP_COOKIE);
-    std::string_view rest = all;
-    while (!rest.empty()) {
-        const auto semi = rest.find(';');
-        std::string_view item = rest.substr(0, semi);
-        rest = semi == std::string_view::npos ? std::string_view{} : rest.substr(semi + 1);
-        while (!item.empty() && item.front() == ' ') item.remove_prefix(1);
-        if (item.size() > name.size() && item.starts_with(name) && item[name.size()] == '=') {
-            return std::string(item.substr(name.size() + 1));
-        }
-    }
-    return std::nullopt;
-}
-
 }  // namespace
-
-bool token_matches(std::string_view presented, std::string_view token) {
-    if (token.empty()) return false;
-    // Time depends on the presented length only, never on where a mismatch is.
-    unsigned diff = presented.size() == token.size() ? 0u : 1u;
-    for (std::size_t i = 0; i < presented.size(); ++i) {
-        diff |= static_cast<unsigned char>(presented[i]) ^
-                static_cast<unsigned char>(token[i % token.size()]);
-    }
-    return diff == 0;
-}
 
 std::string_view mime_type(std::string_view name) {
     auto ends = [&](std::string_view ext) { return name.ends_with(ext); };
@@ -140,17 +117,9 @@ std::string_view mime_type(std::string_view name) {
     return "application/octet-stream";
 }
 
-bool unsafe_path(std::string_view path) {
-    if (path.empty() || path.front() != '/') return true;
-    if (path.find("..") != std::string_view::npos) return true;
-    if (path.find("//") != std::string_view::npos) return true;
-    return std::any_of(path.begin(), path.end(), [](char c) {
-        return c == '\\' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f;
-    });
-}
-
 struct HttpServer::Impl {
     config::ServerSettings settings;
+    AccessPolicy policy;
     StreamBackend& backend;
     lws_context* context = nullptr;
     std::set<WsSession*> ws_sessions;
@@ -163,16 +132,13 @@ struct HttpServer::Impl {
 
     Impl(const config::ServerSettings& s, StreamBackend& b)
         : settings(s),
+          policy(AccessPolicy::from(s, !s.tls_cert.empty())),
           backend(b),
           framed(b.source_ids().size()),
           new_image(b.source_ids().size(), false) {}
 
-    int clients() const {
-        return static_cast<int>(ws_sessions.size()) +
-               static_cast<int>(std::count_if(
-                   stream_sessions.begin(), stream_sessions.end(),
-                   [](const HttpSession* s) { return s->kind == HttpSession::Kind::mjpeg; }));
-    }
+    // WebSockets, MJPEG streams and snapshots waiting for their image.
+    int clients() const { return static_cast<int>(ws_sessions.size() + stream_sessions.size()); }
 
     void count(auto update) {
         std::lock_guard lock(mu);
@@ -195,22 +161,34 @@ struct HttpServer::Impl {
         return "no source \"" + url_arg(wsi, "source=").value_or("") + "\"; sources: " + known;
     }
 
-    // Token from the Authorization header, the token query parameter or the
-    // vvr_token cookie (set when a browser first presents the token).
-    bool authorized(lws* wsi, bool* via_query) {
-        *via_query = false;
-        if (settings.token.empty()) return true;
+    // The request's access (request_rules.hpp): Host, path, a WebSocket's
+    // Origin, and the token from the Authorization header, the token query
+    // parameter or the vvr_token cookie (set when a browser first presents it).
+    Access check(lws* wsi, std::string_view path, bool websocket) {
+        const std::string host = header(wsi, WSI_TOKEN_HOST);
+        const std::string origin = header(wsi, WSI_TOKEN_ORIGIN);
         const std::string auth = header(wsi, WSI_TOKEN_HTTP_AUTHORIZATION);
-        if (lower(auth.substr(0, 7)) == "bearer " &&
-            token_matches(std::string_view(auth).substr(7), settings.token)) {
-            return true;
+        const std::string cookies = header(wsi, WSI_TOKEN_HTTP_COOKIE);
+        const auto token = url_arg(wsi, "token=");
+        RequestHead head;
+        head.get = lws_hdr_total_length(wsi, WSI_TOKEN_GET_URI) > 0;
+        head.path = path;
+        head.host = host;
+        head.origin = origin;
+        head.authorization = auth;
+        head.cookie = cookies;
+        if (token) head.token_arg = *token;
+        head.websocket = websocket;
+        Access a = check_request(head, policy);
+        if (!a.allowed()) {
+            count([&](ServerCounters& c) {
+                ++c.rejected;
+                if (a.status == 421) ++c.rejected_host;
+                if (a.status == 403) ++c.rejected_origin;
+                if (a.status == 401) ++c.rejected_token;
+            });
         }
-        if (auto q = url_arg(wsi, "token="); q && token_matches(*q, settings.token)) {
-            *via_query = true;
-            return true;
-        }
-        if (auto c = cookie(wsi, "vvr_token"); c && token_matches(*c, settings.token)) return true;
-        return false;
+        return a;
     }
 
     std::shared_ptr<FramedImage> framed_latest(std::size_t source) {
@@ -287,22 +265,15 @@ struct HttpServer::Impl {
 
     int on_http(lws* wsi, HttpSession& s, std::string_view path) {
         count([](ServerCounters& c) { ++c.http_requests; });
-        if (lws_hdr_total_length(wsi, WSI_TOKEN_GET_URI) <= 0) {
-            count([](ServerCounters& c) { ++c.rejected; });
-            return respond_text(wsi, s, HTTP_STATUS_METHOD_NOT_ALLOWED, "only GET is served\n",
-                                "text/plain; charset=utf-8", {"allow: GET"});
-        }
-        if (unsafe_path(path)) {
-            count([](ServerCounters& c) { ++c.rejected; });
-            return respond_text(wsi, s, HTTP_STATUS_BAD_REQUEST, "bad path\n");
-        }
-        bool via_query = false;
-        if (!authorized(wsi, &via_query)) {
-            count([](ServerCounters& c) { ++c.rejected; });
-            return respond_text(wsi, s, HTTP_STATUS_UNAUTHORIZED,
-                                "a token is required (Authorization: Bearer TOKEN, or ?token=)\n",
-                                "text/plain; charset=utf-8",
-                                {"www-authenticate: Bearer realm=\"vvr\""});
+        const Access access = check(wsi, path, false);
+        if (!access.allowed()) {
+            spdlog::debug("HTTP {} refused: {}", std::string(path.substr(0, 200)), access.reason);
+            std::vector<std::string> extra;
+            if (access.status == HTTP_STATUS_METHOD_NOT_ALLOWED) extra.push_back("allow: GET");
+            if (access.status == HTTP_STATUS_UNAUTHORIZED)
+                extra.push_back("www-authenticate: Bearer realm=\"vvr\"");
+            return respond_text(wsi, s, access.status, access.reason + "\n",
+                                "text/plain; charset=utf-8", extra);
         }
         if (path == "/healthz") return respond_text(wsi, s, HTTP_STATUS_OK, "ok\n");
         if (path == "/api/status")
@@ -327,10 +298,10 @@ struct HttpServer::Impl {
         // The viewer.
         const std::string_view name = path == "/" ? std::string_view("index.html") : path.substr(1);
         std::vector<std::string> extra;
-        if (via_query) {
+        if (access.set_cookie_token) {
             // The page's own requests (scripts, the WebSocket) carry the token as a cookie.
-            extra.push_back("set-cookie: vvr_token=" + settings.token +
-                            "; Path=/; HttpOnly; SameSite=Strict");
+            extra.push_back("set-cookie: vvr_token=" + *access.set_cookie_token +
+                            "; Path=/; HttpOnly; SameSite=Strict" + (policy.tls ? "; Secure" : ""));
         }
         if (!settings.web_dir.empty()) {
             if (auto text = read_web_file(name)) {
@@ -362,27 +333,55 @@ struct HttpServer::Impl {
         return text;
     }
 
+    int too_many_clients(lws* wsi, HttpSession& s) {
+        count([](ServerCounters& c) { ++c.rejected; });
+        return respond_text(
+            wsi, s, HTTP_STATUS_SERVICE_UNAVAILABLE,
+            "too many clients (/server/max_clients " + std::to_string(settings.max_clients) + ")\n",
+            "text/plain; charset=utf-8", {"retry-after: 5"});
+    }
+
     int start_snapshot(lws* wsi, HttpSession& s, std::size_t source) {
         if (backend.image_current(source)) {
             if (auto img = backend.latest(source)) return respond_image(wsi, s, *img);
         }
+        if (clients() >= settings.max_clients) return too_many_clients(wsi, s);
         const auto img = backend.latest(source);
         s.kind = HttpSession::Kind::snapshot;
         s.source = source;
         s.after_seq = img ? img->seq : 0;
         stream_sessions.insert(&s);
         backend.request_image(source);
-        lws_set_timer_usecs(wsi, kSnapshotTimeout);
+        // Our deadline answers it, not the library's idle timeout (which
+        // would close the connection without a word).
+        lws_set_timeout(wsi, NO_PENDING_TIMEOUT, 0);
+        lws_set_timer_usecs(wsi, static_cast<lws_usec_t>(settings.snapshot_timeout_s *
+                                                         static_cast<double>(LWS_USEC_PER_SEC)));
         return 0;
     }
 
+    // A snapshot that was not rendered in time: 503, with when to ask again
+    // and why, never a connection closed without an answer.
+    int snapshot_unavailable(lws* wsi, HttpSession& s, bool had_image) {
+        count([](ServerCounters& c) { ++c.snapshots_unavailable; });
+        const std::string why =
+            had_image ? "the renderer did not finish an image of the current view within " +
+                            fmt_seconds(settings.snapshot_timeout_s) +
+                            " (/server/snapshot_timeout_s); it is busy with other work"
+                      : "no image yet: the source has delivered no frames within " +
+                            fmt_seconds(settings.snapshot_timeout_s);
+        return respond_text(wsi, s, HTTP_STATUS_SERVICE_UNAVAILABLE, why + "\n",
+                            "text/plain; charset=utf-8", {"retry-after: 2"});
+    }
+
+    static std::string fmt_seconds(double s) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.1f s", s);
+        return buf;
+    }
+
     int start_mjpeg(lws* wsi, HttpSession& s, std::size_t source) {
-        if (clients() >= settings.max_clients) {
-            count([](ServerCounters& c) { ++c.rejected; });
-            return respond_text(
-                wsi, s, HTTP_STATUS_SERVICE_UNAVAILABLE,
-                "too many clients (max_clients " + std::to_string(settings.max_clients) + ")\n");
-        }
+        if (clients() >= settings.max_clients) return too_many_clients(wsi, s);
         unsigned char buf[LWS_PRE + 1024];
         unsigned char* start = buf + LWS_PRE;
         unsigned char* p = start;
@@ -463,6 +462,11 @@ struct HttpServer::Impl {
         }
     }
 
+    lws_retry_bo_t retry{};  // keepalive policy; the context points here
+
+    // The role a WebSocket upgrade was granted, until it is established.
+    std::map<lws*, Role> pending_role;
+
     // Sessions remember their connection through this map (lws owns both).
     std::map<HttpSession*, lws*> wsi_of;
     lws* lws_wsi_of(HttpSession* s) { return wsi_of.at(s); }
@@ -524,6 +528,16 @@ struct HttpServer::Impl {
         return 0;
     }
 
+    static double seconds_now() {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch())
+            .count();
+    }
+    static std::string fmt_rate(double r) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%g", r);
+        return buf;
+    }
+
     void ws_receive(WsSession& ws, const char* data, std::size_t len) {
         if (ws.rx_done) {
             ws.rx.clear();
@@ -549,10 +563,26 @@ struct HttpServer::Impl {
                 ws, error_reply({nullptr, "/",
                                  "message exceeds " + std::to_string(settings.max_message_bytes) +
                                      " bytes (/server/max_message_bytes)"}));
+        } else if (!ws.bucket->take(seconds_now())) {
+            count([](ServerCounters& c) { ++c.rate_limited; });
+            queue_text(ws, error_reply({nullptr, "/",
+                                        "too many control messages: at most " +
+                                            std::to_string(settings.control_burst) +
+                                            " at once and " + fmt_rate(settings.control_rate_hz) +
+                                            " per second (/server/control_rate_hz)"},
+                                       "rate"));
         } else {
             auto parsed = parse_control(ws.rx);
             if (auto* err = std::get_if<ControlError>(&parsed)) {
                 queue_text(ws, error_reply(*err));
+            } else if (ws.role != Role::operator_) {
+                count([](ServerCounters& c) { ++c.rejected_role; });
+                queue_text(ws, error_reply({std::get<ControlMessage>(parsed).id, "/type",
+                                            "this connection's token has the role " +
+                                                std::string(role_name(ws.role)) +
+                                                ", which may watch but not control; control "
+                                                "needs an operator token"},
+                                           "role"));
             } else {
                 queue_text(ws, backend.control(ws.source, std::get<ControlMessage>(parsed)));
             }
@@ -593,9 +623,8 @@ int http_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, s
                     if (!fresh && !s.timed_out) return 0;
                     impl->end_stream(s);
                     lws_set_timer_usecs(wsi, LWS_SET_TIMER_USEC_CANCEL);
-                    if (img) return impl->respond_image(wsi, s, *img);
-                    return impl->respond_text(wsi, s, HTTP_STATUS_SERVICE_UNAVAILABLE,
-                                              "no image yet: the source has delivered no frames\n");
+                    if (fresh) return impl->respond_image(wsi, s, *img);
+                    return impl->snapshot_unavailable(wsi, s, img != nullptr);
                 }
             }
             return 0;
@@ -613,6 +642,9 @@ int http_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, s
         case LWS_CALLBACK_EVENT_WAIT_CANCELLED:
             impl->dispatch_images();
             return 0;
+        case LWS_CALLBACK_WSI_DESTROY:
+            impl->pending_role.erase(wsi);
+            break;
         case LWS_CALLBACK_HTTP_DROP_PROTOCOL:
         case LWS_CALLBACK_CLOSED_HTTP:
             if (*slot) {
@@ -633,14 +665,16 @@ int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std
     auto** slot = static_cast<WsSession**>(user);
     switch (reason) {
         case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
-            if (header(wsi, WSI_TOKEN_GET_URI) != "/ws") {
+            const std::string uri = header(wsi, WSI_TOKEN_GET_URI);
+            if (uri != "/ws") {
                 impl->count([](ServerCounters& c) { ++c.rejected; });
                 return 1;
             }
-            bool via_query = false;
-            if (!impl->authorized(wsi, &via_query)) {
-                spdlog::info("WebSocket refused: no valid token");
-                impl->count([](ServerCounters& c) { ++c.rejected; });
+            const Access access = impl->check(wsi, uri, true);
+            if (!access.allowed()) {
+                spdlog::info("WebSocket refused ({}): {}", access.status, access.reason);
+                // The upgrade is still HTTP: answer it with the status and why.
+                lws_return_http_status(wsi, access.status, access.reason.c_str());
                 return 1;
             }
             if (impl->clients() >= impl->settings.max_clients) {
@@ -649,12 +683,19 @@ int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std
                 impl->count([](ServerCounters& c) { ++c.rejected; });
                 return 1;
             }
+            // ESTABLISHED follows on the same connection: the role goes with it.
+            impl->pending_role[wsi] = access.role;
             return 0;
         }
         case LWS_CALLBACK_ESTABLISHED: {
             auto* ws = new WsSession;
             *slot = ws;
             ws->wsi = wsi;
+            if (auto it = impl->pending_role.find(wsi); it != impl->pending_role.end()) {
+                ws->role = it->second;
+                impl->pending_role.erase(it);
+            }
+            ws->bucket.emplace(impl->settings.control_rate_hz, impl->settings.control_burst);
             bool given = false;
             const auto source = impl->source_index(wsi, &given);
             impl->ws_sessions.insert(ws);
@@ -682,6 +723,9 @@ int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std
                 impl->queue_text(**slot, impl->backend.source_status((*slot)->source));
                 lws_set_timer_usecs(wsi, kStatusPeriod);
             }
+            return 0;
+        case LWS_CALLBACK_WSI_DESTROY:
+            impl->pending_role.erase(wsi);
             return 0;
         case LWS_CALLBACK_CLOSED:
             if (*slot) {
@@ -721,8 +765,17 @@ Result<std::unique_ptr<HttpServer>> HttpServer::start(const config::ServerSettin
         {"vvr.v1", ws_callback, sizeof(WsSession*), 16 * 1024, 0, nullptr, 1 << 20},
         {nullptr, nullptr, 0, 0, 0, nullptr, 0}};
 
+    // Keepalive: a WebSocket quiet for half of keepalive_s is pinged; one
+    // that has not answered by keepalive_s is closed and its slot freed.
+    const auto keepalive =
+        static_cast<std::uint16_t>(std::clamp(settings.keepalive_s, 2.0, 3600.0));
+    server->impl_->retry = lws_retry_bo_t{};
+    server->impl_->retry.secs_since_valid_ping = static_cast<std::uint16_t>(keepalive / 2);
+    server->impl_->retry.secs_since_valid_hangup = keepalive;
+
     lws_context_creation_info info;
     std::memset(&info, 0, sizeof info);
+    info.retry_and_idle_policy = &server->impl_->retry;
     info.port = settings.port;
     info.iface = settings.listen.c_str();
     info.protocols = protocols;

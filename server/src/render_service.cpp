@@ -25,8 +25,42 @@ using Clock = std::chrono::steady_clock;
 constexpr auto kRefineDelay = std::chrono::milliseconds(200);
 // While hatching strokes are being built, an image this often shows those done.
 constexpr auto kStrokePoll = std::chrono::milliseconds(250);
+// A failing render, JPEG encoding or ring is tried again after this, doubling.
+constexpr auto kFirstBackoff = std::chrono::milliseconds(500);
+constexpr auto kMaxBackoff = std::chrono::milliseconds(30000);
 
 }  // namespace
+
+// One kind of failure of a source's rendering: logged once per cause (and
+// when it ends), then tried again after a backoff that doubles, never in a
+// tight loop.
+struct RenderService::Backoff {
+    explicit Backoff(std::string what_failed) : what(std::move(what_failed)) {}
+
+    std::string what;   // "render", "GPU ring"
+    std::string cause;  // empty: not failing
+    Clock::time_point retry_at{};
+    Clock::duration delay = kFirstBackoff;
+
+    bool failing() const { return !cause.empty(); }
+    bool due(Clock::time_point now) const { return cause.empty() || now >= retry_at; }
+    void fail(const std::string& source, const std::string& message, Clock::time_point now) {
+        if (message != cause) {
+            spdlog::error("source {}: {}: {} (tried again with backoff)", source, what, message);
+            delay = kFirstBackoff;
+        } else {
+            delay = std::min<Clock::duration>(delay * 2, kMaxBackoff);
+        }
+        cause = message;
+        retry_at = now + delay;
+    }
+    void succeed(const std::string& source) {
+        if (cause.empty()) return;
+        spdlog::info("source {}: {} works again", source, what);
+        cause.clear();
+        delay = kFirstBackoff;
+    }
+};
 
 nlohmann::json view_json(const ViewState& v) {
     const auto& r = v.render;
@@ -94,6 +128,9 @@ struct RenderService::Slot {
                now - last_image >= kStrokePoll;
     }
     Clock::time_point last_image;
+    // Failures, guarded by mu_ like the rest.
+    Backoff render_failure{"render"};
+    Backoff ring_failure{"GPU ring"};
 
     bool stale() const {
         return ring_version != 0 &&
@@ -102,9 +139,13 @@ struct RenderService::Slot {
 };
 
 // The render thread's own part of a slot.
+// The render thread's own part of a slot: the source's ring and what the
+// renderer keeps of it (geometry, empty-space map, strokes), which go
+// together when the source's stream starts afresh.
 struct RenderService::Local {
     std::optional<StreamShape> shape;
     std::optional<render::BrickRing> ring;
+    render::RingRenderState state;
 };
 
 RenderService::RenderService(std::vector<std::string> ids, const config::RenderSettings& render,
@@ -243,6 +284,7 @@ bool RenderService::has_work_locked() const {
         const Slot& s = *p;
         if (s.shape || !s.pending.empty()) return true;
         if (s.ring_version == 0) continue;
+        if (!s.render_failure.due(now)) continue;
         if (s.requests > 0) return true;
         if (s.watchers > 0 && (s.stale() || s.refine_due(now))) return true;
         if (s.animation_due(now, animate_period())) return true;
@@ -262,13 +304,15 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
         started(renderer.error());
         return;
     }
-    renderer->set_asynchronous_strokes(true);  // a stroke build never holds up an image
+    // A stroke build never holds up an image; a few run at once for all sources.
+    renderer->set_asynchronous_strokes(true, stream_.stroke_builds);
     auto encoder = JpegEncoder::create();
     if (!encoder) {
         started(encoder.error());
         return;
     }
     renderer_ = context->info().gl_renderer + " (" + context->info().platform + ")";
+    gl_info_ = context->info();
     started(Status{});
     started = nullptr;  // the promise it refers to is gone once start() returns
 
@@ -304,6 +348,10 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                         const auto t = p->last_image + kStrokePoll;
                         if (!deadline || t < *deadline) deadline = t;
                     }
+                    if (p->render_failure.failing() && (p->watchers > 0 || p->requests > 0)) {
+                        const auto t = p->render_failure.retry_at;
+                        if (!deadline || t < *deadline) deadline = t;
+                    }
                 }
                 if (deadline)
                     wake_.wait_until(lock, *deadline);
@@ -335,9 +383,14 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
             if (j.shape) {
                 L.shape = j.shape;
                 L.ring.reset();
+                L.state = {};
             }
             for (const auto& brick : j.bricks) {
                 if (!L.ring && L.shape) {
+                    {
+                        std::lock_guard lock(mu_);
+                        if (!slot.ring_failure.due(Clock::now())) break;  // backing off
+                    }
                     render::RingSettings ring;
                     ring.bricks = rs.bricks;
                     ring.frames_per_brick = L.shape->frames_per_brick;
@@ -347,10 +400,15 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                     ring.field = rs.field;
                     ring.flow_max = rs.flow_max;
                     auto created = render::BrickRing::create(L.shape->frame_size, ring);
+                    std::lock_guard lock(mu_);
                     if (!created) {
-                        spdlog::error("source {}: {}", slot.id, created.error().message);
+                        slot.ring_failure.fail(slot.id, created.error().message, Clock::now());
+                        slot.stats.error = "GPU ring: " + created.error().message;
+                        ++slot.stats.failures;
                         break;
                     }
+                    slot.ring_failure.succeed(slot.id);
+                    slot.stats.error.clear();
                     L.ring.emplace(std::move(created).value());
                 }
                 if (!L.ring) break;
@@ -379,6 +437,7 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                 const auto now = Clock::now();
                 const bool refine = slot.refine_due(now);
                 render_now = j.wanted && L.ring && L.ring->end_frame() > 0 &&
+                             slot.render_failure.due(now) &&
                              (slot.stale() || refine || slot.requests > 0 ||
                               slot.animation_due(now, animate_period()) || slot.strokes_due(now));
             }
@@ -394,13 +453,24 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                     std::fmod(std::chrono::duration<double>(Clock::now() - started_at_).count(),
                               3600.0));
             }
-            auto image = renderer->render(*L.ring, settings, std::nullopt, scale);
-            if (!image) {
-                spdlog::error("source {}: render: {}", slot.id, image.error().message);
+            // A failure is this image's: the source keeps its last image, is
+            // tried again after a backoff, and the other sources go on.
+            const auto failed = [&](const std::string& message) {
                 std::lock_guard lock(mu_);
-                slot.requests = 0;
+                slot.render_failure.fail(slot.id, message, Clock::now());
+                slot.stats.error = "render: " + message;
+                ++slot.stats.failures;
                 slot.rendered_ring_version = slot.ring_version;
                 slot.rendered_view_version = j.view_version;
+            };
+            Result<cv::Mat> image = usage_error("not rendered");
+            try {
+                image = renderer->render(*L.ring, L.state, settings, std::nullopt, scale);
+            } catch (const std::exception& e) {  // out of memory for one buffer, an OpenCV error
+                image = runtime_error(e.what());
+            }
+            if (!image) {
+                failed(image.error().message);
                 continue;
             }
             const auto t0 = Clock::now();
@@ -408,7 +478,7 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
             const double encode_ms =
                 std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
             if (!jpeg) {
-                spdlog::error("source {}: JPEG: {}", slot.id, jpeg.error().message);
+                failed("JPEG: " + jpeg.error().message);
                 continue;
             }
             const auto& resident = L.ring->resident();
@@ -452,6 +522,10 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                                        {"dropped", j.dropped},
                                        {"view", view_json(j.view)}};
                 out->metadata = meta.dump();
+                if (slot.render_failure.failing()) {
+                    slot.render_failure.succeed(slot.id);
+                    slot.stats.error.clear();
+                }
                 slot.latest = out;
                 slot.requests = 0;
                 slot.rendered_ring_version = slot.ring_version;

@@ -92,7 +92,13 @@ nlohmann::json status_json(const DaemonSnapshot& d) {
               {"images_sent", c.images_sent},
               {"images_skipped", c.images_skipped},
               {"bytes_sent", c.bytes_sent},
-              {"rejected", c.rejected}}},
+              {"rejected", c.rejected},
+              {"rejected_host", c.rejected_host},
+              {"rejected_origin", c.rejected_origin},
+              {"rejected_token", c.rejected_token},
+              {"rejected_role", c.rejected_role},
+              {"rate_limited", c.rate_limited},
+              {"snapshots_unavailable", c.snapshots_unavailable}}},
             {"sources", sources}};
 }
 
@@ -142,6 +148,19 @@ std::string prometheus_text(const DaemonSnapshot& d) {
     single(out, "vvr_sent_bytes_total", "counter", "Bytes sent to clients.", Value{c.bytes_sent});
     single(out, "vvr_rejected_requests_total", "counter",
            "Requests refused (no token, bad path, too many clients).", Value{c.rejected});
+    single(out, "vvr_rejected_host_total", "counter",
+           "Requests for a host name the daemon does not answer to (421).", Value{c.rejected_host});
+    single(out, "vvr_rejected_origin_total", "counter",
+           "WebSockets refused for their page's origin (403).", Value{c.rejected_origin});
+    single(out, "vvr_rejected_token_total", "counter", "Requests without a valid token (401).",
+           Value{c.rejected_token});
+    single(out, "vvr_control_refused_role_total", "counter",
+           "Control messages of viewers (the role may not control).", Value{c.rejected_role});
+    single(out, "vvr_control_rate_limited_total", "counter",
+           "Control messages over the per-connection rate.", Value{c.rate_limited});
+    single(out, "vvr_snapshots_unavailable_total", "counter",
+           "Snapshots answered 503: not rendered within /server/snapshot_timeout_s.",
+           Value{c.snapshots_unavailable});
     return out;
 }
 

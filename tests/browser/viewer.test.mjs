@@ -69,6 +69,9 @@ function check(condition, message) {
 
 // --- vvrd --------------------------------------------------------------
 
+// The daemon runs with a token, as on a LAN; the page is opened with it once.
+const TOKEN = 'browser-test-token-0123456789';
+
 let vvrd = null;
 const vvrdLog = [];
 let vvrdExit = null;  // resolves to {code, signal}
@@ -81,6 +84,7 @@ function startVvrd() {
     const asan = process.env.ASAN_OPTIONS;
     const env = {
         ...process.env,
+        VVR_TOKEN: TOKEN,
         LD_PRELOAD: fakeCameraLib,
         VVR_V4L2FAKE: 'width=320;height=240;fps=25;stall_after=10',
         // ASan wants its runtime first in the preload order; the fake comes first here.
@@ -205,7 +209,7 @@ async function main() {
         };
 
         await step('the viewer loads, connects and shows updating images', async () => {
-            const response = await page.goto(url, { waitUntil: 'load' });
+            const response = await page.goto(url + '?token=' + TOKEN, { waitUntil: 'load' });
             check(response && response.ok(), `GET ${url}: HTTP ${response && response.status()}`);
             const canvas = await page.$('canvas#view');
             check(canvas, 'the page has no <canvas id="view"> (is the built-in viewer a placeholder?)');
@@ -225,6 +229,47 @@ async function main() {
             check(img && img.type === 'image' && img.source === 'left-box',
                 `window.vvr.lastImage is not left-box image metadata: ${JSON.stringify(img)}`);
             return `${await page.evaluate(() => document.body.dataset.images)} images, seq ${img.seq}`;
+        });
+
+        await step('the token leaves the address bar and the viewer stays connected', async () => {
+            const address = page.url();
+            check(!address.includes(TOKEN) && !address.includes('token='),
+                `the address bar still shows the token: ${address}`);
+            const shown = Number(await page.evaluate(() => document.body.dataset.images));
+            await page.waitForFunction(
+                (n) => Number(document.body.dataset.images) > n, shown, { timeout: STEP_MS, polling: 100 },
+            ).catch(() => { throw new Error(`no new image after the address changed (${shown})`); });
+            return address;
+        });
+
+        await step('a page on another site cannot open the daemon\'s WebSocket', async () => {
+            const port = new URL(url).port;
+            const status = async () => {
+                const r = await fetch(`${url}api/status`, { headers: { Authorization: `Bearer ${TOKEN}` } });
+                return (await r.json()).server;
+            };
+            const before = await status();
+            const evil = await browser.newPage();
+            // Another site's page, served by the browser's own router: it knows
+            // the address and even the token, but not the daemon's origin.
+            await evil.route('http://evil.example/**', (route) => route.fulfill({
+                contentType: 'text/html',
+                body: `<!doctype html><script>
+                    const ws = new WebSocket('ws://127.0.0.1:${port}/ws?token=${TOKEN}', 'vvr.v1');
+                    ws.onopen = () => { document.title = 'open'; ws.send('{"type":"playback","action":"pause"}'); };
+                    ws.onclose = () => { if (document.title !== 'open') document.title = 'refused'; };
+                    </script>`,
+            }));
+            await evil.goto('http://evil.example/');
+            await evil.waitForFunction(() => document.title === 'open' || document.title === 'refused',
+                null, { timeout: STEP_MS, polling: 100 });
+            const title = await evil.title();
+            await evil.close();
+            check(title === 'refused', `the other site's page opened the WebSocket (${title})`);
+            const after = await status();
+            check(after.rejected_origin === before.rejected_origin + 1,
+                `the daemon did not refuse it by origin: ${JSON.stringify(after)}`);
+            return `refused, rejected_origin ${after.rejected_origin}`;
         });
 
         await step('dragging orbits the view', async () => {

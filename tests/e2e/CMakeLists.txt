@@ -12,3 +12,17 @@ target_link_libraries(e2e_vvrd PRIVATE ${OpenCV_LIBS})
 target_compile_definitions(e2e_vvrd PRIVATE VVRD_EXE="$<TARGET_FILE:vvrd>")
 add_dependencies(e2e_vvrd vvrd v4l2fake)
 target_compile_definitions(e2e_vvrd PRIVATE VVR_V4L2FAKE_LIB="$<TARGET_FILE:v4l2fake>")
+
+# The daemon on a LAN: hosts, origins, roles and limits.
+vvr_add_test(e2e_vvrd_access integration vvrd_access_test.cpp)
+target_link_libraries(e2e_vvrd_access PRIVATE ${OpenCV_LIBS})
+target_compile_definitions(e2e_vvrd_access PRIVATE VVRD_EXE="$<TARGET_FILE:vvrd>"
+                                                   VVR_V4L2FAKE_LIB="$<TARGET_FILE:v4l2fake>")
+add_dependencies(e2e_vvrd_access vvrd v4l2fake)
+
+# Several sources in one daemon, each rendered as if alone.
+vvr_add_test(e2e_vvrd_sources integration vvrd_sources_test.cpp)
+target_link_libraries(e2e_vvrd_sources PRIVATE ${OpenCV_LIBS})
+target_compile_definitions(e2e_vvrd_sources PRIVATE VVRD_EXE="$<TARGET_FILE:vvrd>"
+                                                    VVR_V4L2FAKE_LIB="$<TARGET_FILE:v4l2fake>")
+add_dependencies(e2e_vvrd_sources vvrd v4l2fake)

@@ -171,14 +171,23 @@ inline HttpResponse parse_head(const std::string& head) {
     return r;
 }
 
+// The Host line of a request: a "Host: ..." among `headers` replaces the
+// default (the loopback address and port).
+inline std::string host_line(int port, const std::vector<std::string>& headers) {
+    for (const auto& h : headers) {
+        if (lower(h.substr(0, 5)) == "host:") return {};
+    }
+    return "Host: 127.0.0.1:" + std::to_string(port) + "\r\n";
+}
+
 // GET `target` exactly as given (no normalisation), Connection: close.
 inline HttpResponse http_get(int port, const std::string& target,
                              const std::vector<std::string>& headers = {},
                              std::chrono::milliseconds timeout = std::chrono::seconds(20)) {
     auto s = Socket::connect(port);
     if (!s) return {};
-    std::string req = "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port) +
-                      "\r\nConnection: close\r\n";
+    std::string req =
+        "GET " + target + " HTTP/1.1\r\n" + host_line(port, headers) + "Connection: close\r\n";
     for (const auto& h : headers) req += h + "\r\n";
     req += "\r\n";
     if (!s->send_all(req)) return {};
@@ -211,8 +220,8 @@ class WsClient {
                                            int receive_buffer = 0, int* status = nullptr) {
         auto s = Socket::connect(port, receive_buffer);
         if (!s) return std::nullopt;
-        std::string req = "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port) +
-                          "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+        std::string req = "GET " + target + " HTTP/1.1\r\n" + host_line(port, headers) +
+                          "Upgrade: websocket\r\nConnection: Upgrade\r\n"
                           "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
                           "Sec-WebSocket-Version: 13\r\n";
         if (!protocol.empty()) req += "Sec-WebSocket-Protocol: " + protocol + "\r\n";
@@ -228,9 +237,12 @@ class WsClient {
         return c;
     }
 
-    bool send_text(const std::string& text) {
+    bool send_text(const std::string& text) { return send_frame(0x1, text); }
+
+    // One masked frame, as clients send them (0x1 text, 0xA pong).
+    bool send_frame(int opcode, const std::string& text) {
         std::string frame;
-        frame.push_back(static_cast<char>(0x81));
+        frame.push_back(static_cast<char>(0x80 | opcode));
         const std::size_t n = text.size();
         if (n < 126) {
             frame.push_back(static_cast<char>(0x80 | n));
@@ -277,7 +289,12 @@ class WsClient {
                 closed_ = true;
                 return std::nullopt;
             }
-            if (opcode == 0x9 || opcode == 0xa) continue;  // ping, pong
+            if (opcode == 0x9) {  // ping: answered, as browsers do
+                if (answer_pings_ && !send_frame(0xa, *payload)) return std::nullopt;
+                ++pings_;
+                continue;
+            }
+            if (opcode == 0xa) continue;  // pong
             if (!started) {
                 message.binary = opcode == 0x2;
                 started = true;
@@ -288,11 +305,16 @@ class WsClient {
     }
 
     bool closed() const { return closed_ || socket_.closed(); }
+    // A dead client's stand-in: pings are read but not answered.
+    void answer_pings(bool answer) { answer_pings_ = answer; }
+    int pings() const { return pings_; }
     Socket& socket() { return socket_; }
 
   private:
     WsClient() = default;
 
+    bool answer_pings_ = true;
+    int pings_ = 0;
     Socket socket_;
     std::string close_payload_;
     bool closed_ = false;

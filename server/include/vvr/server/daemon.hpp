@@ -7,11 +7,13 @@
 #include <atomic>
 #include <chrono>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "vvr/config/daemon.hpp"
 #include "vvr/config/result.hpp"
+#include "vvr/pipeline/source.hpp"
 #include "vvr/render/egl_context.hpp"
 #include "vvr/server/http_server.hpp"
 #include "vvr/server/render_service.hpp"
@@ -19,6 +21,14 @@
 #include "vvr/server/status.hpp"
 
 namespace vvr::server {
+
+// The config as a whole against the GPU (at start): every source's ring
+// within the context's texture limits (`gl`), all together within
+// /server/memory_budget_mb; an error names the keys to change. `infos`: what
+// each input reported when opened (nullopt: not open yet).
+Status check_gpu_memory(const config::DaemonConfig& config,
+                        const std::vector<std::optional<pipeline::SourceInfo>>& infos,
+                        const render::GlInfo& gl);
 
 class Daemon final : public StreamBackend {
   public:
@@ -49,6 +59,7 @@ class Daemon final : public StreamBackend {
     std::string metrics() const override;
 
   private:
+    SourceSnapshot source_snapshot(std::size_t source) const;
     explicit Daemon(const config::DaemonConfig& config);
 
     config::DaemonConfig config_;

@@ -18,6 +18,7 @@
 #include "vvr/config/daemon.hpp"
 #include "vvr/config/result.hpp"
 #include "vvr/server/control.hpp"
+#include "vvr/server/request_rules.hpp"
 #include "vvr/server/stream_image.hpp"
 
 struct lws_context;
@@ -52,7 +53,13 @@ struct ServerCounters {
     std::uint64_t images_sent = 0;     // WebSocket and MJPEG
     std::uint64_t images_skipped = 0;  // newer images came before a client could take one
     std::uint64_t bytes_sent = 0;
-    std::uint64_t rejected = 0;  // unauthorised, over the client limit, bad request
+    std::uint64_t rejected = 0;               // unauthorised, over the client limit, bad request
+    std::uint64_t rejected_host = 0;          // of which: a Host the daemon does not answer to
+    std::uint64_t rejected_origin = 0;        // a WebSocket from another site's page
+    std::uint64_t rejected_token = 0;         // no valid token
+    std::uint64_t rejected_role = 0;          // control messages of viewers (connections stay)
+    std::uint64_t rate_limited = 0;           // control messages over the rate
+    std::uint64_t snapshots_unavailable = 0;  // snapshots answered 503: not rendered in time
 };
 
 class HttpServer {
@@ -90,14 +97,7 @@ class HttpServer {
     std::thread thread_;
 };
 
-// Constant-time comparison of a presented token with the configured one.
-bool token_matches(std::string_view presented, std::string_view token);
-
 // The content type for a file name, by extension.
 std::string_view mime_type(std::string_view name);
-
-// A request path that could leave the web root or is malformed: "..", "\",
-// "//", NUL or control characters.
-bool unsafe_path(std::string_view path);
 
 }  // namespace vvr::server

@@ -54,6 +54,8 @@ struct RenderStats {
     double encode_ms = 0.0;
     std::size_t jpeg_bytes = 0;
     int watchers = 0;
+    std::string error;           // why the source cannot be shown now ("" when it can)
+    std::uint64_t failures = 0;  // renders (or encodings) that failed, and GPU rings not made
 };
 
 // What a source's clients see of its view state.
@@ -83,7 +85,8 @@ class RenderService {
     RenderService(const RenderService&) = delete;
     RenderService& operator=(const RenderService&) = delete;
 
-    std::string renderer() const { return renderer_; }  // GL renderer, platform
+    std::string renderer() const { return renderer_; }          // GL renderer, platform
+    const render::GlInfo& gl_info() const { return gl_info_; }  // the context's limits
     std::size_t source_count() const { return slots_.size(); }
 
     // From a source's thread.
@@ -107,6 +110,7 @@ class RenderService {
   private:
     struct Slot;
     struct Local;
+    struct Backoff;
 
     RenderService(std::vector<std::string> ids, const config::RenderSettings& render,
                   const config::StreamSettings& stream, ImageCallback on_image);
@@ -120,6 +124,7 @@ class RenderService {
     config::StreamSettings stream_;
     ImageCallback on_image_;
     std::string renderer_;
+    render::GlInfo gl_info_;
     std::chrono::steady_clock::time_point started_at_ = std::chrono::steady_clock::now();
 
     mutable std::mutex mu_;

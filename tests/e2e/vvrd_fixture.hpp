@@ -1,0 +1,149 @@
+#pragma once
+
+// The vvrd test fixture: a daemon started on a free loopback port with a
+// small synthetic scene, and helpers to take its images (e2e tests).
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "daemon_process.hpp"
+#include "fake_camera.hpp"
+#include "net_client.hpp"
+
+namespace vvr::test::vvrd {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using nlohmann::json;
+using vvr::test::DaemonProcess;
+using vvr::test::fake_camera_env;
+using vvr::test::http_get;
+using vvr::test::WsClient;
+
+constexpr int kWidth = 480;
+constexpr int kHeight = 360;
+
+// Small images and 1 s bricks keep the tests quick; the live edge at 4 Hz.
+inline const char* kConfig = R"({
+  "server": {"port": 0, "max_message_bytes": 1024},
+  "stream": {"live_edge_hz": 4},
+  "sources": [{"id": "test", "input": "synthetic:left-box"}],
+  "pipeline": {"brick_seconds": 1.0},
+  "render": {"width": 480, "height": 360, "bricks": 4}
+})";
+
+// Sanitizer builds run several times slower; their test presets say by how
+// much (VVR_TEST_TIME_SCALE), and time limits stretch by that factor.
+inline double time_scale() {
+    const char* s = std::getenv("VVR_TEST_TIME_SCALE");
+    return s && std::atof(s) >= 1.0 ? std::atof(s) : 1.0;
+}
+
+inline std::chrono::milliseconds scaled(std::chrono::milliseconds t) {
+    return std::chrono::milliseconds(
+        static_cast<long>(static_cast<double>(t.count()) * time_scale()));
+}
+
+inline cv::Mat decode(const std::string& bytes) {
+    std::vector<unsigned char> buf(bytes.begin(), bytes.end());
+    return cv::imdecode(buf, cv::IMREAD_COLOR);
+}
+
+inline double mean_abs_diff(const cv::Mat& a, const cv::Mat& b) {
+    cv::Mat d;
+    cv::absdiff(a, b, d);
+    const cv::Scalar m = cv::mean(d);
+    return (m[0] + m[1] + m[2]) / 3.0;
+}
+
+struct Image {
+    json meta;
+    cv::Mat pixels;
+};
+
+class Vvrd : public ::testing::Test {
+  protected:
+    void SetUp() override {
+        dir_ = fs::temp_directory_path() /
+               (std::string("vvrd_test_") +
+                ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(dir_);
+        fs::create_directories(dir_);
+        std::ofstream(path("vvrd.json")) << kConfig;
+    }
+    void TearDown() override {
+        if (HasFailure() && daemon_)
+            std::cerr << "vvrd log (" << path("vvrd.log") << "):\n" << daemon_->log();
+        daemon_.reset();
+        fs::remove_all(dir_);
+    }
+
+    std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+    // Starts vvrd with the test config and these extra arguments; the port.
+    int start(std::vector<std::string> args = {}, std::vector<std::string> env = {}) {
+        args.insert(args.begin(), {"--config", path("vvrd.json"), "--log-level", "debug"});
+        daemon_ = std::make_unique<DaemonProcess>(VVRD_EXE, args, env, path("vvrd.log"));
+        const auto url = daemon_->wait_for_url();
+        if (!url) {
+            ADD_FAILURE() << "vvrd printed no URL";
+            return 0;
+        }
+        EXPECT_EQ(url->rfind("http://127.0.0.1:", 0), 0u) << *url;
+        return DaemonProcess::port_of(*url);
+    }
+
+    // The next text message of `type`, skipping others (status, images).
+    static std::optional<json> next_of_type(WsClient& ws, const std::string& type,
+                                            std::chrono::milliseconds timeout = 20s) {
+        const auto deadline = vvr::test::Clock::now() + timeout;
+        while (vvr::test::Clock::now() < deadline) {
+            auto m = ws.receive(std::chrono::duration_cast<std::chrono::milliseconds>(
+                deadline - vvr::test::Clock::now()));
+            if (!m) return std::nullopt;
+            if (m->binary) continue;
+            json j = json::parse(m->data);
+            if (j["type"] == type) return j;
+        }
+        return std::nullopt;
+    }
+
+    // The next image: its metadata and the JPEG message right after it.
+    static std::optional<Image> next_image(WsClient& ws, std::chrono::milliseconds timeout = 20s) {
+        auto meta = next_of_type(ws, "image", timeout);
+        if (!meta) return std::nullopt;
+        auto jpeg = ws.receive(timeout);
+        EXPECT_TRUE(jpeg && jpeg->binary) << "an image message is followed by its JPEG";
+        if (!jpeg || !jpeg->binary) return std::nullopt;
+        EXPECT_EQ(jpeg->data.size(), (*meta)["bytes"].get<std::size_t>());
+        return Image{*meta, decode(jpeg->data)};
+    }
+
+    static std::optional<Image> next_image_where(WsClient& ws, auto predicate,
+                                                 std::chrono::milliseconds timeout = 30s) {
+        const auto deadline = vvr::test::Clock::now() + timeout;
+        while (vvr::test::Clock::now() < deadline) {
+            auto img = next_image(ws, 20s);
+            if (!img) return std::nullopt;
+            if (predicate(img->meta)) return img;
+        }
+        return std::nullopt;
+    }
+
+    fs::path dir_;
+    std::unique_ptr<DaemonProcess> daemon_;
+};
+
+}  // namespace vvr::test::vvrd

@@ -1,0 +1,96 @@
+// The render thread's handling of failures: a source whose images cannot be
+// made is in error with the reason and is tried again with a backoff, never
+// in a tight loop, while other sources go on.
+
+#include "vvr/server/render_service.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+#include "../render/render_test_support.hpp"
+
+namespace vvr::server {
+namespace {
+
+using namespace std::chrono_literals;
+
+std::unique_ptr<RenderService> start_service(const config::RenderSettings& render,
+                                             std::atomic<int>& images) {
+    auto service = RenderService::start({"good", "bad"}, render, config::StreamSettings{}, {},
+                                        [&images](std::size_t) { ++images; });
+    EXPECT_TRUE(service.ok()) << (service.ok() ? "" : service.error().message);
+    return service.ok() ? std::move(service).value() : nullptr;
+}
+
+pipeline::BrickPtr brick(std::int64_t index, cv::Size size) {
+    return render::testing::make_brick(
+        index, 5, size, [](std::int64_t, int x, int) -> std::uint8_t { return x < 8 ? 220 : 10; });
+}
+
+// A ring the GPU cannot hold (wider than its largest texture) for one
+// source; the other source's images go on.
+TEST(RenderService, ASourceWhoseRingCannotBeMadeIsInErrorAndBacksOff) {
+    config::RenderSettings render;
+    render.width = 160;
+    render.height = 120;
+    render.bricks = 2;
+    std::atomic<int> images{0};
+    auto service = start_service(render, images);
+    ASSERT_TRUE(service);
+    const cv::Size fine(32, 24);
+    const cv::Size huge(70000, 2);  // beyond any GPU's 3D texture width
+    service->begin_stream(0, {1, fine, 5, 25.0});
+    service->begin_stream(1, {1, huge, 5, 25.0});
+    service->watch(0, +1);
+    service->watch(1, +1);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < 40; ++i) {  // a brick every 50 ms for both, for 2 s
+        service->submit(0, 1, brick(i, fine), 0);
+        service->submit(1, 1, brick(i, huge), 0);
+        std::this_thread::sleep_for(50ms);
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const RenderStats good = service->stats(0);
+    const RenderStats bad = service->stats(1);
+    EXPECT_GE(good.images, 5u) << "the other source goes on";
+    EXPECT_TRUE(good.error.empty()) << good.error;
+    EXPECT_EQ(bad.images, 0u);
+    EXPECT_NE(bad.error.find("GPU ring"), std::string::npos) << bad.error;
+    // 40 bricks in about 2 s: with the backoff (0.5 s, doubling) only a few tries.
+    EXPECT_GE(bad.failures, 1u);
+    EXPECT_LE(bad.failures, 4u) << "tries in " << seconds << " s";
+    EXPECT_FALSE(service->latest(1));
+    EXPECT_TRUE(service->latest(0));
+}
+
+// Images of a size the GPU cannot render: every render fails; it is tried
+// again after a backoff, not at every new brick.
+TEST(RenderService, AFailingRenderIsTriedAgainWithBackoff) {
+    config::RenderSettings render;
+    render.width = 70000;  // beyond any GPU's framebuffer
+    render.height = 8;
+    render.bricks = 2;
+    std::atomic<int> images{0};
+    auto service = start_service(render, images);
+    ASSERT_TRUE(service);
+    const cv::Size size(32, 24);
+    service->begin_stream(0, {1, size, 5, 25.0});
+    service->watch(0, +1);
+    for (int i = 0; i < 40; ++i) {
+        service->submit(0, 1, brick(i, size), 0);
+        std::this_thread::sleep_for(50ms);
+    }
+    const RenderStats s = service->stats(0);
+    EXPECT_EQ(s.images, 0u);
+    EXPECT_NE(s.error.find("render"), std::string::npos) << s.error;
+    EXPECT_GE(s.failures, 1u);
+    EXPECT_LE(s.failures, 4u);
+    EXPECT_EQ(images.load(), 0);
+}
+
+}  // namespace
+}  // namespace vvr::server
