@@ -35,9 +35,11 @@ using vvr::test::WsClient;
 constexpr int kWidth = 480;
 constexpr int kHeight = 360;
 
-// Small images and 1 s bricks keep the tests quick; the live edge at 4 Hz.
+// Small images and 1 s bricks keep the tests quick; the live edge at 4 Hz. Test
+// clients answer pings only while they read: a long keepalive spares those
+// that wait on another client for a while.
 inline const char* kConfig = R"({
-  "server": {"port": 0, "max_message_bytes": 1024},
+  "server": {"port": 0, "max_message_bytes": 1024, "keepalive_s": 120},
   "stream": {"live_edge_hz": 4},
   "sources": [{"id": "test", "input": "synthetic:left-box"}],
   "pipeline": {"brick_seconds": 1.0},

@@ -12,9 +12,10 @@ using nlohmann::json;
 using vvr::test::DaemonProcess;
 using vvr::test::WsClient;
 
-// Two scenes that differ everywhere: a rotating and a translating texture.
-const std::vector<std::pair<std::string, std::string>> kSources = {{"rot", "synthetic:rotate"},
-                                                                   {"tr", "synthetic:translate"}};
+// Two scenes that differ everywhere: a rotating and a translating texture
+// (20 s long, so a seek to 6 s leaves a full ring before it).
+const std::vector<std::pair<std::string, std::string>> kSources = {
+    {"rot", "synthetic:rotate?seconds=20"}, {"tr", "synthetic:translate?seconds=20"}};
 
 struct Mode {
     std::string name;
@@ -70,7 +71,9 @@ class VvrdSources : public Vvrd {
         json last;
         auto seeked = next_image_where(ws, [&](const json& m) {
             last = m;
-            return m["frames"][1].get<int>() >= 150 && m["frames"][1].get<int>() <= 151;
+            // The ring full (4 bricks of 25 frames), ending at frame 150 of the scene.
+            return m["newest_frame"].get<int>() == 150 &&
+                   m["frames"][1].get<int>() - m["frames"][0].get<int>() == 100;
         });
         ASSERT_TRUE(seeked) << "no image of the window ending at 6 s; the last: " << last.dump();
     }
