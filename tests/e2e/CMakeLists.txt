@@ -20,6 +20,13 @@ target_compile_definitions(e2e_vvrd_access PRIVATE VVRD_EXE="$<TARGET_FILE:vvrd>
                                                    VVR_V4L2FAKE_LIB="$<TARGET_FILE:v4l2fake>")
 add_dependencies(e2e_vvrd_access vvrd v4l2fake)
 
+# Faults that stay inside their source, stops that never wait, seeks while paused.
+vvr_add_test(e2e_vvrd_faults integration vvrd_faults_test.cpp)
+target_link_libraries(e2e_vvrd_faults PRIVATE ${OpenCV_LIBS})
+target_compile_definitions(e2e_vvrd_faults PRIVATE VVRD_EXE="$<TARGET_FILE:vvrd>"
+                                                   VVR_V4L2FAKE_LIB="$<TARGET_FILE:v4l2fake>")
+add_dependencies(e2e_vvrd_faults vvrd v4l2fake)
+
 # Several sources in one daemon, each rendered as if alone.
 vvr_add_test(e2e_vvrd_sources integration vvrd_sources_test.cpp)
 target_link_libraries(e2e_vvrd_sources PRIVATE ${OpenCV_LIBS})
