@@ -27,6 +27,12 @@ vvr_add_fuzzer(control
     LIBS vvr::config)
 target_include_directories(fuzz_control PRIVATE ${PROJECT_SOURCE_DIR}/server/include)
 
+# The request checks (Host, Origin, path, tokens) are pure functions of the request head too.
+vvr_add_fuzzer(request
+    SOURCES request_fuzzer.cpp ${PROJECT_SOURCE_DIR}/server/src/request_rules.cpp
+    LIBS vvr::config)
+target_include_directories(fuzz_request PRIVATE ${PROJECT_SOURCE_DIR}/server/include)
+
 # The pipeline's readers alone, for the same reason, and because its Horn–Schunck kernels are
 # written for g++ (per-function vector widths and inline-asm operand sizes clang rejects).
 add_library(vvr_fuzz_pipeline STATIC

@@ -11,14 +11,15 @@ cd "$(dirname "$0")/../.."
 
 seconds=${FUZZ_SECONDS:-60}
 build=build/fuzz
-all=(config control flo mjpeg)
+all=(config control flo mjpeg request)
 targets=("${@:-${all[@]}}")
 
 # Longest input per target: a config file, a control message (the daemon's default limit is
 # far larger, but the parser's paths are all reached with short ones), a .flo of up to 512
-# vectors, a small camera frame.
-declare -A max_len=([config]=8192 [control]=2048 [flo]=4108 [mjpeg]=16384)
-declare -A dict=([config]=tests/fuzz/config.dict [control]=tests/fuzz/control.dict)
+# vectors, a small camera frame, a request head's fields.
+declare -A max_len=([config]=8192 [control]=2048 [flo]=4108 [mjpeg]=16384 [request]=1024)
+declare -A dict=([config]=tests/fuzz/config.dict [control]=tests/fuzz/control.dict
+                 [request]=tests/fuzz/request.dict)
 
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 
