@@ -584,7 +584,15 @@ struct HttpServer::Impl {
                                                 "needs an operator token"},
                                            "role"));
             } else {
-                queue_text(ws, backend.control(ws.source, std::get<ControlMessage>(parsed)));
+                // The service thread serves every client: a failure in one
+                // message's handling is that message's error reply.
+                try {
+                    queue_text(ws, backend.control(ws.source, std::get<ControlMessage>(parsed)));
+                } catch (const std::exception& e) {
+                    spdlog::error("control message: {}", e.what());
+                    queue_text(ws, error_reply({std::get<ControlMessage>(parsed).id, "/",
+                                                std::string("not applied: ") + e.what()}));
+                }
             }
         }
         ws.rx.clear();
@@ -595,9 +603,13 @@ namespace {
 
 int http_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std::size_t len) {
     auto* impl = static_cast<HttpServer::Impl*>(lws_context_user(lws_get_context(wsi)));
-    auto** slot = static_cast<HttpSession**>(user);
+    // No session storage on a connection that never became ours (a refused
+    // WebSocket upgrade closes through here without it).
+    HttpSession* none = nullptr;
+    auto** slot = user ? static_cast<HttpSession**>(user) : &none;
     switch (reason) {
         case LWS_CALLBACK_HTTP: {
+            if (!user) return -1;
             if (!*slot) {
                 *slot = new HttpSession;
                 impl->wsi_of[*slot] = wsi;
@@ -662,7 +674,8 @@ int http_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, s
 
 int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std::size_t len) {
     auto* impl = static_cast<HttpServer::Impl*>(lws_context_user(lws_get_context(wsi)));
-    auto** slot = static_cast<WsSession**>(user);
+    WsSession* none = nullptr;
+    auto** slot = user ? static_cast<WsSession**>(user) : &none;
     switch (reason) {
         case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
             const std::string uri = header(wsi, WSI_TOKEN_GET_URI);

@@ -14,6 +14,7 @@
 // CHROMIUM overrides /usr/bin/chromium.
 
 import { spawn } from 'node:child_process';
+import http from 'node:http';
 import { mkdirSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import path from 'node:path';
@@ -245,31 +246,41 @@ async function main() {
         await step('a page on another site cannot open the daemon\'s WebSocket', async () => {
             const port = new URL(url).port;
             const status = async () => {
-                const r = await fetch(`${url}api/status`, { headers: { Authorization: `Bearer ${TOKEN}` } });
-                return (await r.json()).server;
+                try {
+                    const r = await fetch(`${url}api/status`, { headers: { Authorization: `Bearer ${TOKEN}` } });
+                    return (await r.json()).server;
+                } catch (e) {
+                    throw new Error(`GET ${url}api/status: ${e.message} (${e.cause && e.cause.message})`);
+                }
             };
             const before = await status();
             const evil = await browser.newPage();
-            // Another site's page, served by the browser's own router: it knows
-            // the address and even the token, but not the daemon's origin.
-            await evil.route('http://evil.example/**', (route) => route.fulfill({
-                contentType: 'text/html',
-                body: `<!doctype html><script>
-                    const ws = new WebSocket('ws://127.0.0.1:${port}/ws?token=${TOKEN}', 'vvr.v1');
-                    ws.onopen = () => { document.title = 'open'; ws.send('{"type":"playback","action":"pause"}'); };
-                    ws.onclose = () => { if (document.title !== 'open') document.title = 'refused'; };
-                    </script>`,
-            }));
-            await evil.goto('http://evil.example/');
+            // Another site's page (served here from another port of this
+            // machine: the browser's own rules keep public sites off loopback,
+            // so only the daemon stands between a local page and it). It knows
+            // the address and even the token, but it is not the daemon's origin.
+            const page_html = `<!doctype html><script>
+                const ws = new WebSocket('ws://127.0.0.1:${port}/ws?token=${TOKEN}', 'vvr.v1');
+                ws.onopen = () => { document.title = 'open'; ws.send('{"type":"playback","action":"pause"}'); };
+                ws.onclose = () => { if (document.title !== 'open') document.title = 'refused'; };
+                </script>`;
+            const site = http.createServer((req, res) => {
+                res.writeHead(200, { 'content-type': 'text/html' });
+                res.end(page_html);
+            });
+            await new Promise((resolve) => site.listen(0, '127.0.0.1', resolve));
+            const evilUrl = `http://127.0.0.1:${site.address().port}/`;
+            await evil.goto(evilUrl);
             await evil.waitForFunction(() => document.title === 'open' || document.title === 'refused',
                 null, { timeout: STEP_MS, polling: 100 });
             const title = await evil.title();
             await evil.close();
+            site.close();
             check(title === 'refused', `the other site's page opened the WebSocket (${title})`);
             const after = await status();
             check(after.rejected_origin === before.rejected_origin + 1,
                 `the daemon did not refuse it by origin: ${JSON.stringify(after)}`);
-            return `refused, rejected_origin ${after.rejected_origin}`;
+            return `${evilUrl} refused, rejected_origin ${after.rejected_origin}`;
         });
 
         await step('dragging orbits the view', async () => {

@@ -258,4 +258,32 @@ TEST_F(Vvrd, RingsThatCannotFitTheGpuRefuseToStartNamingTheKeys) {
     EXPECT_NE(deep.log().find("/sources/0 (left-box)"), std::string::npos) << deep.log();
 }
 
+// Connections that never become a request, or whose upgrade is refused and
+// dropped at once, close without a session of ours: the daemon goes on.
+TEST_F(Vvrd, ConnectionsThatCloseWithoutARequestDoNotHurtIt) {
+    const int port = start();
+    for (int i = 0; i < 5; ++i) {
+        { auto s = vvr::test::Socket::connect(port); }  // nothing sent
+        {
+            auto s = vvr::test::Socket::connect(port);
+            ASSERT_TRUE(s);
+            s->send_all("GET /api/sta");  // half a request line
+        }
+        {
+            auto s = vvr::test::Socket::connect(port);
+            ASSERT_TRUE(s);
+            s->send_all(
+                "GET /ws HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
+                "Connection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+                "Sec-WebSocket-Version: 13\r\nSec-WebSocket-Protocol: vvr.v1\r\n"
+                "Origin: http://evil.example\r\n\r\n");
+        }
+    }
+    std::this_thread::sleep_for(500ms);
+    EXPECT_EQ(http_get(port, "/healthz").status, 200);
+    auto ws = WsClient::connect(port, "/ws");
+    ASSERT_TRUE(ws);
+    EXPECT_TRUE(next_image(*ws));
+}
+
 }  // namespace
