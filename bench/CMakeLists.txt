@@ -10,6 +10,13 @@ target_include_directories(vvrd_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/e2e)
 target_link_libraries(vvrd_bench PRIVATE nlohmann_json::nlohmann_json Threads::Threads vvr_warnings)
 add_dependencies(vvrd_bench vvrd)
 
+# vvrd_soak VVRD [SECONDS] [--sources N] [--ws N] [--mjpeg N]: the daemon for minutes under
+# churning WebSocket and MJPEG clients (RSS trend, images/s per client, replies, errors, CPU).
+add_executable(vvrd_soak service/vvrd_soak.cpp)
+target_include_directories(vvrd_soak PRIVATE ${PROJECT_SOURCE_DIR}/tests/e2e)
+target_link_libraries(vvrd_soak PRIVATE nlohmann_json::nlohmann_json Threads::Threads vvr_warnings)
+add_dependencies(vvrd_soak vvrd)
+
 # illustration_bench: SPEC §4 on a 256³ volume (preprocessing, strokes, rendering on EGL).
 add_executable(illustration_bench illustration/illustration_bench.cpp)
 target_link_libraries(illustration_bench PRIVATE vvr::pipeline vvr::render benchmark::benchmark
