@@ -217,4 +217,39 @@ TEST_F(Vvrd, StopsWithinTwoSecondsWhilePacingWaits) {
     EXPECT_LT(took.count(), limit.count()) << "stopped after " << took.count() << " ms";
 }
 
+// Hatching strokes being built for large bricks, and superseded again and
+// again by new iso-values: SIGTERM does not wait for the builds.
+TEST_F(Vvrd, StopsWithinTwoSecondsWhileStrokeBuildsRun) {
+    std::ofstream(path("vvrd.json")) << R"({
+      "server": {"port": 0},
+      "sources": [{"id": "big", "input": "synthetic:left-box?width=768&height=576"}],
+      "pipeline": {"brick_seconds": 1.0, "max_width": 768, "max_height": 576},
+      "render": {"width": 320, "height": 240, "bricks": 4}
+    })";
+    const int port = start();
+    ASSERT_GT(port, 0);
+    auto ws = WsClient::connect(port, "/ws?source=big");
+    ASSERT_TRUE(ws);
+    // Frames 100 to 200 hold the figure walking in (the scene's first seconds are empty).
+    ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"pause"})"));
+    ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"seek","position_s":8})"));
+    ASSERT_TRUE(next_image_where(
+        *ws, [](const json& m) { return m["newest_frame"] == 200; }, scaled(60s)));
+    ASSERT_TRUE(ws->send_text(R"({"type":"render","illustration":"hatching","iso":0.3})"));
+    auto hatched = next_image_where(
+        *ws, [](const json& m) { return m["strokes"].get<int>() > 0; }, scaled(60s));
+    ASSERT_TRUE(hatched) << "no strokes were built";
+    for (int i = 0; i < 5; ++i) {  // each iso-value supersedes the builds of the one before
+        ASSERT_TRUE(
+            ws->send_text(R"({"type":"render","iso":)" + std::to_string(0.3 + 0.05 * i) + "}"));
+    }
+    std::this_thread::sleep_for(200ms);
+    std::chrono::milliseconds took{};
+    const auto limit = scaled(2000ms);
+    const auto rc = daemon_->stop(SIGTERM, scaled(15s), &took);
+    ASSERT_TRUE(rc) << "vvrd did not stop";
+    EXPECT_EQ(*rc, 0);
+    EXPECT_LT(took.count(), limit.count()) << "stopped after " << took.count() << " ms";
+}
+
 }  // namespace
