@@ -55,6 +55,7 @@
 
 #include "daemon_process.hpp"
 #include "net_client.hpp"
+#include "process_stats.hpp"
 
 namespace {
 
@@ -160,23 +161,7 @@ json soak_config(int sources, int max_clients) {
 
 // --- The daemon's process ------------------------------------------------
 
-// User + system CPU seconds of a process.
-double cpu_seconds(pid_t pid) {
-    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    const auto paren = text.rfind(')');
-    if (paren == std::string::npos) return 0.0;
-    // Fields after the command name (which may hold spaces) start after ')'.
-    std::istringstream rest(text.substr(paren + 2));
-    std::string field;
-    unsigned long utime = 0;
-    unsigned long stime = 0;
-    for (int i = 3; i <= 15 && rest >> field; ++i) {
-        if (i == 14) utime = std::stoul(field);
-        if (i == 15) stime = std::stoul(field);
-    }
-    return static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
-}
+using vvr::bench::cpu_seconds;
 
 // A number from /proc/PID/status ("VmRSS:" in kB, "Threads:").
 long proc_status(pid_t pid, const std::string& key) {

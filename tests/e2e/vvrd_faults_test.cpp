@@ -170,12 +170,7 @@ TEST_F(Vvrd, StopsWithinTwoSecondsWhileACameraWaitsForAFrame) {
                                     [](const json& s) { return s["state"] == "streaming"; });
     ASSERT_EQ(st["state"], "streaming") << "the camera opened: " << st.dump();
     std::this_thread::sleep_for(1s);  // well inside the 10 s wait for its first frame
-    std::chrono::milliseconds took{};
-    const auto limit = scaled(2000ms);
-    const auto rc = daemon_->stop(SIGTERM, scaled(15s), &took);
-    ASSERT_TRUE(rc) << "vvrd did not stop";
-    EXPECT_EQ(*rc, 0);
-    EXPECT_LT(took.count(), limit.count()) << "stopped after " << took.count() << " ms";
+    expect_stops_within(2000ms);
 }
 
 // Real-time pacing at very low rates (an image sequence at 0.2 fps, a scene
@@ -209,12 +204,7 @@ TEST_F(Vvrd, StopsWithinTwoSecondsWhilePacingWaits) {
                                       [](const json& s) { return s["frames"].get<int>() >= 1; });
     ASSERT_EQ(slow["state"], "streaming") << slow.dump();
     std::this_thread::sleep_for(1s);  // the next frame is seconds away for both
-    std::chrono::milliseconds took{};
-    const auto limit = scaled(2000ms);
-    const auto rc = daemon_->stop(SIGTERM, scaled(15s), &took);
-    ASSERT_TRUE(rc) << "vvrd did not stop";
-    EXPECT_EQ(*rc, 0);
-    EXPECT_LT(took.count(), limit.count()) << "stopped after " << took.count() << " ms";
+    expect_stops_within(2000ms);
 }
 
 // Hatching strokes being built for large bricks, and superseded again and
@@ -244,12 +234,7 @@ TEST_F(Vvrd, StopsWithinTwoSecondsWhileStrokeBuildsRun) {
             ws->send_text(R"({"type":"render","iso":)" + std::to_string(0.3 + 0.05 * i) + "}"));
     }
     std::this_thread::sleep_for(200ms);
-    std::chrono::milliseconds took{};
-    const auto limit = scaled(2000ms);
-    const auto rc = daemon_->stop(SIGTERM, scaled(15s), &took);
-    ASSERT_TRUE(rc) << "vvrd did not stop";
-    EXPECT_EQ(*rc, 0);
-    EXPECT_LT(took.count(), limit.count()) << "stopped after " << took.count() << " ms";
+    expect_stops_within(2000ms);
 }
 
 }  // namespace

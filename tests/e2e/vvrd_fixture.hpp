@@ -144,6 +144,15 @@ class Vvrd : public ::testing::Test {
         return std::nullopt;
     }
 
+    // SIGTERM: the daemon must exit with 0 within `limit` (scaled).
+    void expect_stops_within(std::chrono::milliseconds limit) {
+        std::chrono::milliseconds took{};
+        const auto rc = daemon_->stop(SIGTERM, scaled(15s), &took);
+        ASSERT_TRUE(rc) << "vvrd did not stop";
+        EXPECT_EQ(*rc, 0);
+        EXPECT_LT(took.count(), scaled(limit).count()) << "stopped after " << took.count() << " ms";
+    }
+
     fs::path dir_;
     std::unique_ptr<DaemonProcess> daemon_;
 };
