@@ -380,6 +380,10 @@ void V4l2Device::stop() {
     buffers_.clear();
 }
 
+namespace {
+constexpr int kMaxCaptureSide = 16384;  // no camera's frame is larger; a bogus driver's may be
+}  // namespace
+
 Status convert_capture(const CaptureFormat& f, const std::uint8_t* data, std::size_t bytes,
                        cv::Mat& bgr) {
     const auto need = [&](std::size_t n, const char* what) -> Status {
@@ -392,6 +396,18 @@ Status convert_capture(const CaptureFormat& f, const std::uint8_t* data, std::si
     const auto h = static_cast<std::size_t>(f.height);
     const auto bpl = static_cast<std::size_t>(f.bytes_per_line);
     auto* p = const_cast<std::uint8_t*>(data);  // cv::Mat headers over read-only data
+    if (f.width <= 0 || f.height <= 0 || f.width > kMaxCaptureSide || f.height > kMaxCaptureSide) {
+        return input_error("frame size " + std::to_string(f.width) + "x" +
+                           std::to_string(f.height) + " from the driver is out of range");
+    }
+    // A driver's line length shorter than a row would have rows overlap (and
+    // OpenCV refuse the image); it is the driver's error, not a crash.
+    const std::size_t row = f.fourcc == V4L2_PIX_FMT_YUYV ? 2 * w : w;
+    if (f.fourcc != V4L2_PIX_FMT_MJPEG && bpl < row) {
+        return input_error("the driver's bytes per line " + std::to_string(bpl) +
+                           " is less than a " + std::to_string(f.width) + "-pixel row needs (" +
+                           std::to_string(row) + ")");
+    }
     switch (f.fourcc) {
         case V4L2_PIX_FMT_YUYV: {
             if (Status s = need(bpl * (h - 1) + 2 * w, "YUYV"); !s) return s;

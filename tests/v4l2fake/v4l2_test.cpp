@@ -223,6 +223,33 @@ TEST(V4l2, AStalledDeviceDeliversNothingAndSpuriousEagainIsNotAnError) {
     EXPECT_FALSE(capture(d, 300ms)) << "stalled after two frames";
 }
 
+// What a driver sets is not trusted: a line length shorter than a row, or a
+// frame size no camera has, is an error naming it, never a crash.
+TEST(V4l2, ABogusLineLengthOrFrameSizeIsAnError) {
+    std::vector<std::uint8_t> bytes(640 * 480 * 2, 128);
+    cv::Mat bgr;
+    vvr::pipeline::CaptureFormat f;
+    f.width = 640;
+    f.height = 480;
+    for (const char* name : {"YUYV", "GREY", "NV12"}) {
+        f.fourcc = vvr::pipeline::fourcc_of(name);
+        f.bytes_per_line = 100;
+        const vvr::Status s = vvr::pipeline::convert_capture(f, bytes.data(), bytes.size(), bgr);
+        ASSERT_FALSE(s) << name;
+        EXPECT_NE(s.error().message.find("bytes per line 100"), std::string::npos)
+            << s.error().message;
+        f.bytes_per_line = std::string(name) == "YUYV" ? 1280 : 640;
+        EXPECT_TRUE(vvr::pipeline::convert_capture(f, bytes.data(), bytes.size(), bgr)) << name;
+    }
+    f.fourcc = vvr::pipeline::fourcc_of("GREY");
+    f.width = 100000;
+    f.height = 2;
+    f.bytes_per_line = 100000;
+    const vvr::Status huge = vvr::pipeline::convert_capture(f, bytes.data(), bytes.size(), bgr);
+    ASSERT_FALSE(huge);
+    EXPECT_NE(huge.error().message.find("out of range"), std::string::npos);
+}
+
 TEST(V4l2, ACorruptMjpegFrameIsAnErrorOfThatFrameOnly) {
     configure_fake("formats=MJPG;width=160;height=120;fps=100;corrupt_at=1");
     V4l2Device d = open_device();
