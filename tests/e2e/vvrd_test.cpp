@@ -706,7 +706,7 @@ TEST_F(Vvrd, ServesHttpsWhenACertificateIsConfigured) {
     ASSERT_TRUE(fs::exists(path("cert.pem")));
     std::ofstream(path("tls.json")) << R"({"server": {"port": 0, "tls_cert": ")" +
                                            path("cert.pem") + R"(", "tls_key": ")" +
-                                           path("key.pem") + R"("}})";
+                                           path("key.pem") + R"(", "token": "tls-token-1"}})";
     daemon_ = std::make_unique<DaemonProcess>(
         VVRD_EXE, std::vector<std::string>{"--config", path("tls.json")},
         std::vector<std::string>{}, path("vvrd.log"));
@@ -715,11 +715,20 @@ TEST_F(Vvrd, ServesHttpsWhenACertificateIsConfigured) {
     EXPECT_EQ(url->rfind("https://127.0.0.1:", 0), 0u) << *url;
     const int port = DaemonProcess::port_of(*url);
     const std::string reply = shell(
-        "printf 'GET /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n' | "
-        "timeout 10 openssl s_client -quiet -connect 127.0.0.1:" +
+        "printf 'GET /healthz?token=tls-token-1 HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: "
+        "close\r\n\r\n' | timeout 10 openssl s_client -quiet -connect 127.0.0.1:" +
         std::to_string(port) + " 2>/dev/null");
     EXPECT_EQ(reply.rfind("HTTP/1.1 200", 0), 0u) << reply;
     EXPECT_NE(reply.find("\r\n\r\nok\n"), std::string::npos) << reply;
+    // The viewer's page gets the token as a cookie, which under TLS is Secure.
+    const std::string page = shell(
+        "printf 'GET /?token=tls-token-1 HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: "
+        "close\r\n\r\n' | timeout 10 openssl s_client -quiet -connect 127.0.0.1:" +
+        std::to_string(port) + " 2>/dev/null");
+    EXPECT_NE(
+        page.find("set-cookie: vvr_token=tls-token-1; Path=/; HttpOnly; SameSite=Strict; Secure"),
+        std::string::npos)
+        << page.substr(0, 2000);
     EXPECT_EQ(http_get(port, "/healthz", {}, 3s).status, 0) << "no plain HTTP on a TLS port";
 
     std::ofstream(path("missing.json"))
