@@ -18,7 +18,9 @@ class FlowEstimator {
     virtual ~FlowEstimator() = default;
 
     // Flow from `prev` to `next` (same size, CV_8UC1), anchored at `prev`'s
-    // pixels, in pixels per frame: `flow` becomes CV_32FC2.
+    // pixels (for `hs`, at the centre of the 2×2×2 cube whose corner is the
+    // pixel: half a pixel right and down, midway in time; horn_schunck.hpp),
+    // in pixels per frame: `flow` becomes CV_32FC2.
     virtual void compute(const cv::Mat& prev, const cv::Mat& next, cv::Mat& flow) = 0;
 };
 
