@@ -108,7 +108,8 @@ CurvatureField compute_curvature(const Volume& volume, const CurvatureSettings& 
     cv::parallel_for_(cv::Range(0, d[2]), [&](const cv::Range& zs) {
         std::uint64_t wide = 0, umb = 0;
         for (int z = zs.start; z < zs.end; ++z)
-            for (int y = 0; y < d[1]; ++y)
+            for (int y = 0; y < d[1]; ++y) {
+                if (settings.cancel && settings.cancel->load(std::memory_order_relaxed)) return;
                 for (int x = 0; x < d[0]; ++x) {
                     const std::size_t i = f.index(x, y, z);
                     const cv::Vec3f g = gradient_of(f, x, y, z);
@@ -125,6 +126,7 @@ CurvatureField compute_curvature(const Volume& volume, const CurvatureSettings& 
                     out.max_direction[i] = pc.max_direction;
                     out.curvature[i] = {pc.kappa_max, pc.kappa_min};
                 }
+            }
         widened += wide;
         umbilics += umb;
     });

@@ -302,6 +302,7 @@ Strokes trace_strokes(const CurvatureField& field, const std::vector<cv::Vec3f>&
             const std::size_t begin = seeds.size() * static_cast<std::size_t>(c) / chunks;
             const std::size_t end = seeds.size() * static_cast<std::size_t>(c + 1) / chunks;
             for (std::size_t i = begin; i < end; ++i) {
+                if (settings.cancel && settings.cancel->load(std::memory_order_relaxed)) break;
                 for (int pass = 0; pass < (settings.cross_hatches ? 2 : 1); ++pass) {
                     auto points = trace_stroke(field, seeds[i], settings, pass == 1, &st);
                     if (points.empty()) continue;

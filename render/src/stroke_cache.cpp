@@ -36,6 +36,7 @@ std::shared_ptr<const BrickStrokes> StrokeCache::build(const pipeline::Brick& br
                         std::max(1, frame.height / out->downsample));
     pipeline::Volume volume({half.width, half.height, out->frames});
     for (int z = 0; z < out->frames; ++z) {
+        if (cancelled()) return nullptr;
         cv::Mat slice;
         cv::resize(
             scalar_slice(*brick.frames[static_cast<std::size_t>(z)], params.field, params.flow_max),
@@ -47,7 +48,9 @@ std::shared_ptr<const BrickStrokes> StrokeCache::build(const pipeline::Brick& br
     }
     out->dims = volume.dims;
     if (cancelled()) return nullptr;
-    const pipeline::CurvatureField field = pipeline::compute_curvature(volume);
+    pipeline::CurvatureSettings curvature;
+    curvature.cancel = cancel;  // stops at the next row, not at the end of the stage
+    const pipeline::CurvatureField field = pipeline::compute_curvature(volume, curvature);
     if (cancelled()) return nullptr;
     const pipeline::Pyramid pyramid = pipeline::build_pyramid(field);
     pipeline::SeedingSettings seeding;
@@ -59,9 +62,11 @@ std::shared_ptr<const BrickStrokes> StrokeCache::build(const pipeline::Brick& br
     strokes.iso = params.iso;
     strokes.max_length = 8.0f;
     strokes.cross_hatches = params.cross_hatches;
+    strokes.cancel = cancel;
     // Around the time axis: a tube's strokes circle it the same way.
     strokes.reference = *pipeline::parse_reference_field("cylindrical:z", volume.dims);
     const pipeline::Strokes traced = pipeline::trace_strokes(field, seeds, strokes);
+    if (cancelled()) return nullptr;
     out->packed = pipeline::pack_strokes(traced, volume.dims);
     for (const pipeline::Stroke& s : traced.strokes) {
         out->firsts.push_back(static_cast<int>(s.first));

@@ -15,6 +15,7 @@
 // field that picks a stroke's way (cylindrical about an axis by default).
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -32,6 +33,9 @@ struct CurvatureSettings {
     // An umbilic: |κ₁ − κ₂| at most this fraction of |κ₁| + |κ₂|.
     float umbilic_ratio = 0.02f;
     float min_gradient = 1e-5f;  // |∇F| below this: no surface, no curvature
+    // Set by another thread, ends the computation at the next slice (the
+    // field is then incomplete: the caller drops it).
+    const std::atomic<bool>* cancel = nullptr;
 };
 
 struct CurvatureField {

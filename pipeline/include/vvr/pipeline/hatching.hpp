@@ -6,6 +6,7 @@
 // maximum-curvature direction with an adaptive RK4(3) integrator.
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <vector>
 
@@ -96,6 +97,9 @@ struct StrokeSettings {
     float cross_length = 0.5f;   // its length, as a fraction of max_length
     bool adaptive = true;        // false: fixed-step classic RK4 at initial_step
     ReferenceField reference;    // orients each stroke's start
+    // Set by another thread, ends the tracing at the next seed (the strokes
+    // are then incomplete: the caller drops them).
+    const std::atomic<bool>* cancel = nullptr;
 };
 
 struct StrokePoint {
