@@ -97,7 +97,7 @@ PrincipalCurvature principal_curvature(const cv::Vec3f& gradient, const cv::Matx
 CurvatureField compute_curvature(const Volume& volume, const CurvatureSettings& settings) {
     CurvatureField out;
     out.dims = volume.dims;
-    out.smoothed = gaussian_smooth(volume, settings.presmooth_sigma);
+    out.smoothed = gaussian_smooth(volume, settings.presmooth_sigma, settings.cancel);
     const std::size_t n = volume.voxels();
     out.gradient.assign(n, cv::Vec3f(0, 0, 0));
     out.max_direction.assign(n, cv::Vec3f(0, 0, 0));

@@ -32,7 +32,7 @@ void smooth_axis(const Volume& in, Volume& out, int axis, const std::vector<floa
 
 }  // namespace
 
-Volume gaussian_smooth(const Volume& v, float sigma) {
+Volume gaussian_smooth(const Volume& v, float sigma, const std::atomic<bool>* cancel) {
     if (sigma < 1e-3f) return v;  // less is no smoothing (and σ² would underflow)
     const int radius = std::max(1, static_cast<int>(std::ceil(3.0f * sigma)));
     std::vector<float> kernel(static_cast<std::size_t>(2 * radius + 1));
@@ -43,9 +43,12 @@ Volume gaussian_smooth(const Volume& v, float sigma) {
         total += w;
     }
     for (float& w : kernel) w /= total;
+    const auto cancelled = [cancel] { return cancel && cancel->load(std::memory_order_relaxed); };
     Volume a(v.dims), b(v.dims);
     smooth_axis(v, a, 0, kernel);
+    if (cancelled()) return a;
     smooth_axis(a, b, 1, kernel);
+    if (cancelled()) return b;
     smooth_axis(b, a, 2, kernel);
     return a;
 }

@@ -156,10 +156,20 @@ Daemon::~Daemon() { stop(); }
 void Daemon::stop() {
     if (stopped_) return;
     stopped_ = true;
+    using Clock = std::chrono::steady_clock;
+    const auto ms = [](Clock::time_point since) {
+        return std::chrono::duration<double, std::milli>(Clock::now() - since).count();
+    };
+    auto t = Clock::now();
     for (auto& r : runners_) r->stop();
+    spdlog::debug("sources stopped in {:.0f} ms", ms(t));
     notify_ = nullptr;
+    t = Clock::now();
     if (render_) render_->stop();
+    spdlog::debug("render thread stopped in {:.0f} ms", ms(t));
+    t = Clock::now();
     if (http_) http_->stop();
+    spdlog::debug("server stopped in {:.0f} ms", ms(t));
 }
 
 std::string Daemon::url() const {

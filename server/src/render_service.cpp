@@ -546,8 +546,13 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
         }
         next_first = (next_first + 1) % slots_.size();
     }
-    // GL objects go before the context, on this thread.
+    // GL objects go before the context, on this thread; the renderer's
+    // stroke builds stop at their next row or seed.
+    const auto t0 = Clock::now();
     locals.clear();
+    renderer = Result<render::VolumeRenderer>(usage_error("stopped"));
+    spdlog::debug("renderer released in {:.0f} ms",
+                  std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
 }
 
 }  // namespace vvr::server

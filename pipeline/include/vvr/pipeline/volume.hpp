@@ -6,6 +6,7 @@
 // front of a surface has values below it.
 
 #include <array>
+#include <atomic>
 #include <cstddef>
 #include <functional>
 #include <string>
@@ -48,7 +49,9 @@ struct Volume {
 
 // A separable Gaussian of σ voxels (3σ each side), border values repeated;
 // σ below 0.001 gives the volume as it is.
-Volume gaussian_smooth(const Volume& v, float sigma);
+// `cancel`, set by another thread, ends it after the current axis (the result
+// is then only partly smoothed: the caller drops it).
+Volume gaussian_smooth(const Volume& v, float sigma, const std::atomic<bool>* cancel = nullptr);
 
 enum class VoxelType { u8, u16 };
 Result<VoxelType> parse_voxel_type(std::string_view text);
