@@ -193,13 +193,6 @@ void StrokeCache::set_asynchronous(bool asynchronous, int max_builds) {
     max_builds_ = std::max(1, max_builds);
 }
 
-bool StrokeCache::holds(std::uint64_t version) const {
-    for (const auto& [key, e] : entries_) {
-        if (e.strokes && e.strokes->version == version) return true;
-    }
-    return false;
-}
-
 int StrokeCache::pending() const {
     int n = 0;
     for (const auto& [key, e] : entries_) n += e.building != nullptr;

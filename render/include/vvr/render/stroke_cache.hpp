@@ -69,10 +69,6 @@ class StrokeCache {
     int peak_running() const;
     int builds_started() const;  // by the threads (superseded ones that waited never start)
 
-    // Whether some brick's current strokes have this version (what a renderer
-    // keeps uploaded, for every ring that shares the cache).
-    bool holds(std::uint64_t version) const;
-
     // The strokes of the resident complete bricks, oldest first, for
     // `params`; builds what is missing. Entries are per brick object, so
     // several rings (sources) share one cache without evicting each other;
