@@ -2,7 +2,8 @@
 # <area>/<method>/<W>x<H> so runs compare with --benchmark_filter.
 file(GLOB VVR_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(vvr_bench ${VVR_BENCH_SOURCES})
-target_link_libraries(vvr_bench PRIVATE vvr::pipeline vvr::render benchmark::benchmark benchmark::benchmark_main vvr_warnings)
+target_link_libraries(vvr_bench PRIVATE vvr::pipeline::volume vvr::pipeline::illustration vvr::render
+                                        benchmark::benchmark benchmark::benchmark_main vvr_warnings)
 
 # vvrd_bench VVRD [SECONDS]: the daemon end to end (latency, images/s, CPU with 1 and 20 clients).
 add_executable(vvrd_bench service/vvrd_bench.cpp)
@@ -19,13 +20,13 @@ add_dependencies(vvrd_soak vvrd)
 
 # illustration_bench: SPEC §4 on a 256³ volume (preprocessing, strokes, rendering on EGL).
 add_executable(illustration_bench illustration/illustration_bench.cpp)
-target_link_libraries(illustration_bench PRIVATE vvr::pipeline vvr::render benchmark::benchmark
-                                                 vvr_warnings)
+target_link_libraries(illustration_bench PRIVATE vvr::pipeline::illustration vvr::render
+                                                 benchmark::benchmark vvr_warnings)
 
 # capture_bench: camera capture latency and CPU per frame against the fake V4L2 driver (tests/).
 if(TARGET v4l2fake)
     add_executable(capture_bench capture/capture_bench.cpp)
-    target_link_libraries(capture_bench PRIVATE vvr::pipeline benchmark::benchmark vvr_warnings)
+    target_link_libraries(capture_bench PRIVATE vvr::pipeline::source benchmark::benchmark vvr_warnings)
     target_compile_definitions(capture_bench PRIVATE VVR_V4L2FAKE_LIB="$<TARGET_FILE:v4l2fake>")
     add_dependencies(capture_bench v4l2fake)
 endif()

@@ -37,10 +37,10 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
-#include "vvr/pipeline/flow.hpp"
-#include "vvr/pipeline/flow_io.hpp"
-#include "vvr/pipeline/horn_schunck.hpp"
-#include "vvr/pipeline/synthetic.hpp"
+#include "vvr/pipeline/flow/estimator.hpp"
+#include "vvr/pipeline/flow/flow_io.hpp"
+#include "vvr/pipeline/flow/horn_schunck.hpp"
+#include "vvr/pipeline/source/synthetic.hpp"
 
 namespace {
 

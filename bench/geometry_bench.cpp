@@ -14,8 +14,8 @@
 #include <string>
 #include <vector>
 
-#include "vvr/pipeline/seeds.hpp"
-#include "vvr/pipeline/synthetic.hpp"
+#include "vvr/pipeline/source/synthetic.hpp"
+#include "vvr/pipeline/volume/seeds.hpp"
 #include "vvr/render/flow_geometry.hpp"
 
 namespace {

@@ -8,8 +8,8 @@
 
 #include <opencv2/videoio.hpp>
 
-#include "vvr/pipeline/pipeline.hpp"
-#include "vvr/pipeline/synthetic.hpp"
+#include "vvr/pipeline/source/synthetic.hpp"
+#include "vvr/pipeline/volume/pipeline.hpp"
 
 namespace {
 

@@ -33,7 +33,7 @@
 #include <opencv2/core.hpp>
 
 #include "vvr/config/names.hpp"
-#include "vvr/pipeline/pipeline.hpp"
+#include "vvr/pipeline/volume/pipeline.hpp"
 #include "vvr/render/brick_ring.hpp"
 #include "vvr/render/egl_context.hpp"
 #include "vvr/render/flow_geometry.hpp"

@@ -1,9 +1,31 @@
-# pipeline: sources, filters, optical flow, seeds, bricks and the threads that
-# run them. OpenCV and the C++ library only: no GL, no network.
-file(GLOB VVR_PIPELINE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(vvr_pipeline STATIC ${VVR_PIPELINE_SOURCES})
-add_library(vvr::pipeline ALIAS vvr_pipeline)
-target_include_directories(vvr_pipeline PUBLIC include PRIVATE src)
-target_link_libraries(vvr_pipeline
-    PUBLIC vvr::config ${OpenCV_LIBS} Threads::Threads
-    PRIVATE vvr_warnings spdlog::spdlog PkgConfig::TURBOJPEG)
+# pipeline: everything between a video source and the bricks the renderer draws, and the
+# preprocessing of scalar volumes for illustration. OpenCV and the C++ library only: no GL,
+# no network. One library per concern; a part sees the headers of the parts it depends on and
+# no others, so a wrong-way include fails to compile.
+#
+#   source        files, synthetic scenes, V4L2 cameras, playback control
+#   flow          optical flow: Horn–Schunck, hs-pyramid, the OpenCV references, .flo files
+#   analysis      per-frame fields of what is in the scene: the object field
+#   volume        preprocessing, seeds, bricks and the threads that build them  → source, flow, analysis
+#   illustration  scalar volumes, curvature, the pyramid, hatching strokes
+
+# vvr_pipeline_part(NAME [DEPENDS part...] [PUBLIC lib...] [PRIVATE lib...]): the library
+# vvr::pipeline::NAME from NAME/src/*.cpp, its public headers in NAME/include/vvr/pipeline/NAME/.
+function(vvr_pipeline_part name)
+    cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "DEPENDS;PUBLIC;PRIVATE")
+    file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/src/*.cpp)
+    set(target vvr_pipeline_${name})
+    add_library(${target} STATIC ${sources})
+    add_library(vvr::pipeline::${name} ALIAS ${target})
+    target_include_directories(${target} PUBLIC ${name}/include PRIVATE ${name}/src)
+    list(TRANSFORM arg_DEPENDS PREPEND vvr_pipeline_)
+    target_link_libraries(${target}
+        PUBLIC ${arg_DEPENDS} vvr::config ${OpenCV_LIBS} ${arg_PUBLIC}
+        PRIVATE vvr_warnings spdlog::spdlog ${arg_PRIVATE})
+endfunction()
+
+vvr_pipeline_part(source PRIVATE PkgConfig::TURBOJPEG)
+vvr_pipeline_part(flow)
+vvr_pipeline_part(analysis)
+vvr_pipeline_part(volume DEPENDS source flow analysis PUBLIC Threads::Threads)
+vvr_pipeline_part(illustration)

@@ -19,7 +19,8 @@ add_library(vvr_render STATIC ${VVR_RENDER_SOURCES})
 add_library(vvr::render ALIAS vvr_render)
 target_include_directories(vvr_render PUBLIC include PRIVATE src)
 target_link_libraries(vvr_render
-    PUBLIC vvr_render_shaders vvr::pipeline vvr::config OpenGL::OpenGL OpenGL::EGL glm::glm
+    PUBLIC vvr_render_shaders vvr::pipeline::volume vvr::pipeline::illustration vvr::config
+           OpenGL::OpenGL OpenGL::EGL glm::glm
     PRIVATE vvr_warnings spdlog::spdlog ${CMAKE_DL_LIBS})
 # GL debug output (a debug context, messages through spdlog) by default in Debug and
 # RelWithDebInfo builds; EglOptions::debug overrides it.

@@ -1,6 +1,7 @@
 # vvr: the offline command-line tool.
 add_executable(vvr main.cpp process_command.cpp flow_command.cpp render_command.cpp devices_command.cpp
                    illustrate_command.cpp)
-target_link_libraries(vvr PRIVATE vvr::render vvr::pipeline vvr::config CLI11::CLI11 spdlog::spdlog
-                                  nlohmann_json::nlohmann_json
-                                  vvr_warnings)
+target_link_libraries(vvr PRIVATE
+    vvr::render vvr::pipeline::source vvr::pipeline::flow vvr::pipeline::volume
+    vvr::pipeline::illustration vvr::config CLI11::CLI11 spdlog::spdlog nlohmann_json::nlohmann_json
+    vvr_warnings)

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
-#include "vvr/pipeline/v4l2.hpp"
+#include "vvr/pipeline/source/v4l2.hpp"
 
 namespace vvr::app {
 namespace {

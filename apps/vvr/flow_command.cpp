@@ -5,8 +5,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "commands.hpp"
-#include "vvr/pipeline/flow.hpp"
-#include "vvr/pipeline/flow_io.hpp"
+#include "vvr/pipeline/flow/estimator.hpp"
+#include "vvr/pipeline/flow/flow_io.hpp"
 
 namespace vvr::app {
 namespace {

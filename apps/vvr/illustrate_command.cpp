@@ -10,9 +10,9 @@
 
 #include "commands.hpp"
 #include "vvr/config/names.hpp"
-#include "vvr/pipeline/curvature.hpp"
-#include "vvr/pipeline/hatching.hpp"
-#include "vvr/pipeline/volume.hpp"
+#include "vvr/pipeline/illustration/curvature.hpp"
+#include "vvr/pipeline/illustration/hatching.hpp"
+#include "vvr/pipeline/illustration/scalar_volume.hpp"
 #include "vvr/render/illustration_renderer.hpp"
 
 namespace vvr::app {

@@ -1,4 +1,4 @@
-// Camera capture cost (pipeline/src/v4l2.cpp) against the fake V4L2 driver,
+// Camera capture cost (pipeline/source/src/v4l2_device.cpp) against the fake V4L2 driver,
 // which this executable preloads into itself: for YUYV and MJPEG at 640×480,
 // 30 fps, the latency from the driver's timestamp to a BGR frame in memory
 // (poll wake-up, DQBUF, conversion, QBUF) and the capture thread's CPU time
@@ -21,7 +21,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "vvr/pipeline/v4l2.hpp"
+#include "vvr/pipeline/source/v4l2.hpp"
 
 namespace {
 

@@ -20,9 +20,9 @@
 #include <string>
 
 #include "vvr/config/names.hpp"
-#include "vvr/pipeline/curvature.hpp"
-#include "vvr/pipeline/hatching.hpp"
-#include "vvr/pipeline/volume.hpp"
+#include "vvr/pipeline/illustration/curvature.hpp"
+#include "vvr/pipeline/illustration/hatching.hpp"
+#include "vvr/pipeline/illustration/scalar_volume.hpp"
 #include "vvr/render/egl_context.hpp"
 #include "vvr/render/illustration_renderer.hpp"
 

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <tuple>
 
-#include "vvr/pipeline/seeds.hpp"
+#include "vvr/pipeline/volume/seeds.hpp"
 
 namespace vvr::render {
 

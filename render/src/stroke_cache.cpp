@@ -10,7 +10,7 @@
 #include <spdlog/spdlog.h>
 #include <opencv2/imgproc.hpp>
 
-#include "vvr/pipeline/curvature.hpp"
+#include "vvr/pipeline/illustration/curvature.hpp"
 #include "vvr/render/brick_ring.hpp"
 
 namespace vvr::render {

@@ -5,9 +5,9 @@
 
 #include <cmath>
 
-#include "vvr/pipeline/brick.hpp"
-#include "vvr/pipeline/preprocess.hpp"
-#include "vvr/pipeline/source.hpp"
+#include "vvr/pipeline/source/source.hpp"
+#include "vvr/pipeline/volume/brick.hpp"
+#include "vvr/pipeline/volume/preprocess.hpp"
 #include "vvr/render/brick_ring.hpp"
 #include "vvr/version.hpp"
 

@@ -1,5 +1,5 @@
 # End-to-end tests run the built executables as a user would.
-set(VVR_TEST_LIBS vvr::pipeline nlohmann_json::nlohmann_json)
+set(VVR_TEST_LIBS vvr::pipeline::source nlohmann_json::nlohmann_json)
 vvr_add_test(e2e_vvr_cli integration vvr_cli_test.cpp)
 target_compile_definitions(e2e_vvr_cli PRIVATE VVR_EXE="$<TARGET_FILE:vvr>")
 add_dependencies(e2e_vvr_cli vvr)

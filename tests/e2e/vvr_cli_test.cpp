@@ -17,7 +17,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "fake_camera.hpp"
-#include "vvr/pipeline/synthetic.hpp"
+#include "vvr/pipeline/source/synthetic.hpp"
 
 namespace {
 

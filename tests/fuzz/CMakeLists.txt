@@ -36,9 +36,10 @@ target_include_directories(fuzz_request PRIVATE ${PROJECT_SOURCE_DIR}/server/inc
 # The pipeline's readers alone, for the same reason, and because its Horn–Schunck kernels are
 # written for g++ (per-function vector widths and inline-asm operand sizes clang rejects).
 add_library(vvr_fuzz_pipeline STATIC
-    ${PROJECT_SOURCE_DIR}/pipeline/src/flow_io.cpp
-    ${PROJECT_SOURCE_DIR}/pipeline/src/v4l2.cpp)
-target_include_directories(vvr_fuzz_pipeline PUBLIC ${PROJECT_SOURCE_DIR}/pipeline/include)
+    ${PROJECT_SOURCE_DIR}/pipeline/flow/src/flow_io.cpp
+    ${PROJECT_SOURCE_DIR}/pipeline/source/src/v4l2_device.cpp)
+target_include_directories(vvr_fuzz_pipeline PUBLIC
+    ${PROJECT_SOURCE_DIR}/pipeline/flow/include ${PROJECT_SOURCE_DIR}/pipeline/source/include)
 target_link_libraries(vvr_fuzz_pipeline
     PUBLIC vvr::config ${OpenCV_LIBS}
     PRIVATE vvr_warnings PkgConfig::TURBOJPEG)

@@ -1,4 +1,4 @@
-// Fuzzes the Middlebury .flo reader (pipeline/include/vvr/pipeline/flow_io.hpp) on bytes in
+// Fuzzes the Middlebury .flo reader (vvr/pipeline/flow/flow_io.hpp) on bytes in
 // memory: any input is a CV_32FC2 field of the size its header gives, or an input error that
 // names the file. A field that reads back is written and read again, and coloured, so the
 // colour wheel sees arbitrary floats (NaN, infinities, "unknown" vectors).
@@ -10,7 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "vvr/config/result.hpp"
-#include "vvr/pipeline/flow_io.hpp"
+#include "vvr/pipeline/flow/flow_io.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     const auto flow = vvr::pipeline::read_flo_bytes(std::span(data, size), "fuzz.flo");

@@ -1,5 +1,5 @@
 // Fuzzes the MJPEG path of the V4L2 capture (convert_capture in
-// pipeline/include/vvr/pipeline/v4l2.hpp): a camera's buffer holds arbitrary bytes (a torn
+// vvr/pipeline/source/v4l2.hpp): a camera's buffer holds arbitrary bytes (a torn
 // frame, a driver bug, a hostile device), converted for a stream of a size negotiated
 // beforehand. The first input byte picks that size; the rest is the buffer. Any buffer is a
 // BGR image of the stream's size or an input error; nothing may crash, read out of bounds or
@@ -14,7 +14,7 @@
 #include <opencv2/core.hpp>
 
 #include "vvr/config/result.hpp"
-#include "vvr/pipeline/v4l2.hpp"
+#include "vvr/pipeline/source/v4l2.hpp"
 
 namespace {
 

@@ -12,9 +12,9 @@
 #include <glm/glm.hpp>
 
 #include "gl_test_support.hpp"
-#include "vvr/pipeline/curvature.hpp"
-#include "vvr/pipeline/hatching.hpp"
-#include "vvr/pipeline/volume.hpp"
+#include "vvr/pipeline/illustration/curvature.hpp"
+#include "vvr/pipeline/illustration/hatching.hpp"
+#include "vvr/pipeline/illustration/scalar_volume.hpp"
 #include "vvr/render/illustration_renderer.hpp"
 
 namespace vvr::render {

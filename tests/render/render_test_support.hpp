@@ -10,7 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "vvr/pipeline/brick.hpp"
+#include "vvr/pipeline/volume/brick.hpp"
 
 namespace vvr::render::testing {
 

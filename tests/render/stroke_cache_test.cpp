@@ -10,7 +10,7 @@
 #include <thread>
 
 #include "render_test_support.hpp"
-#include "vvr/pipeline/volume.hpp"
+#include "vvr/pipeline/illustration/scalar_volume.hpp"
 #include "vvr/render/stroke_cache.hpp"
 
 namespace vvr::render {

@@ -3,7 +3,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "vvr/pipeline/synthetic.hpp"
+#include "vvr/pipeline/source/synthetic.hpp"
 #include "vvr/server/jpeg.hpp"
 
 namespace vvr::server {

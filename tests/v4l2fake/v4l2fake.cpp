@@ -54,7 +54,7 @@
 #include <turbojpeg.h>
 #include <opencv2/imgproc.hpp>
 
-#include "vvr/pipeline/synthetic.hpp"
+#include "vvr/pipeline/source/synthetic.hpp"
 
 namespace {
 

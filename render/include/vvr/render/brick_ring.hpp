@@ -17,7 +17,7 @@
 
 #include "vvr/config/result.hpp"
 #include "vvr/config/settings.hpp"
-#include "vvr/pipeline/brick.hpp"
+#include "vvr/pipeline/volume/brick.hpp"
 #include "vvr/render/gl.hpp"
 #include "vvr/render/macro_cells.hpp"
 

@@ -23,7 +23,7 @@
 #include <glm/gtc/type_precision.hpp>
 
 #include "vvr/config/settings.hpp"
-#include "vvr/pipeline/brick.hpp"
+#include "vvr/pipeline/volume/brick.hpp"
 #include "vvr/render/geometry.hpp"
 
 namespace vvr::render {

@@ -16,8 +16,8 @@
 
 #include "vvr/config/result.hpp"
 #include "vvr/config/settings.hpp"
-#include "vvr/pipeline/hatching.hpp"
-#include "vvr/pipeline/volume.hpp"
+#include "vvr/pipeline/illustration/hatching.hpp"
+#include "vvr/pipeline/illustration/scalar_volume.hpp"
 #include "vvr/render/geometry.hpp"
 #include "vvr/render/gl.hpp"
 

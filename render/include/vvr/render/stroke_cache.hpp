@@ -24,8 +24,8 @@
 #include <vector>
 
 #include "vvr/config/settings.hpp"
-#include "vvr/pipeline/brick.hpp"
-#include "vvr/pipeline/hatching.hpp"
+#include "vvr/pipeline/illustration/hatching.hpp"
+#include "vvr/pipeline/volume/brick.hpp"
 
 namespace vvr::render {
 

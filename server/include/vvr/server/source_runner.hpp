@@ -22,8 +22,8 @@
 
 #include "vvr/config/daemon.hpp"
 #include "vvr/config/result.hpp"
-#include "vvr/pipeline/pipeline.hpp"
-#include "vvr/pipeline/playback.hpp"
+#include "vvr/pipeline/source/playback.hpp"
+#include "vvr/pipeline/volume/pipeline.hpp"
 #include "vvr/server/rate_meter.hpp"
 #include "vvr/server/render_service.hpp"
 

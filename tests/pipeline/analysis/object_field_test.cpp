@@ -1,0 +1,94 @@
+#include "vvr/pipeline/analysis/object_field.hpp"
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace vvr::pipeline {
+namespace {
+
+std::string temp_png(const char* name) {
+    return (std::filesystem::temp_directory_path() / name).string();
+}
+
+TEST(ObjectFieldTest, FirstFrameIsTheReference) {
+    auto field = ObjectField::create({}, 0.0f, {40, 30});
+    ASSERT_TRUE(field.ok()) << field.error().message;
+    EXPECT_EQ(field->size(), cv::Size(40, 30));
+    EXPECT_TRUE(field->ignore_mask().empty());
+
+    const cv::Mat empty(30, 40, CV_8UC1, cv::Scalar(60));
+    EXPECT_EQ(cv::countNonZero(field->update(empty)), 0);
+    cv::Mat person = empty.clone();
+    person(cv::Rect(10, 5, 4, 12)).setTo(200);
+    const cv::Mat object = field->update(person);
+    ASSERT_EQ(object.type(), CV_8UC1);
+    EXPECT_EQ(object.at<std::uint8_t>(8, 11), 140);
+    EXPECT_EQ(cv::countNonZero(object), 4 * 12);
+    // First-frame mode never adapts: the person standing still stays in the field.
+    for (int i = 0; i < 20; ++i) field->update(person);
+    EXPECT_EQ(field->update(person).at<std::uint8_t>(8, 11), 140);
+}
+
+TEST(ObjectFieldTest, ReferenceImageIsScaledAndPresmoothedLikeTheFrames) {
+    // An empty scene saved at twice the working size, with a bright square.
+    cv::Mat reference(60, 80, CV_8UC1, cv::Scalar(90));
+    reference(cv::Rect(20, 20, 20, 20)).setTo(170);
+    const std::string path = temp_png("vvr_object_field_reference.png");
+    ASSERT_TRUE(cv::imwrite(path, reference));
+
+    config::ObjectFieldSettings settings;
+    settings.reference = config::ReferenceMode::image;
+    settings.reference_image = path;
+    const float sigma = 1.5f;
+    auto field = ObjectField::create(settings, sigma, {40, 30});
+    ASSERT_TRUE(field.ok()) << field.error().message;
+
+    // The same scene as a frame: scaled and smoothed as the preprocessing does, it matches R
+    // but for rounding (a reference without the smoothing would differ by tens at the edges).
+    cv::Mat frame;
+    cv::resize(reference, frame, {40, 30}, 0, 0, cv::INTER_AREA);
+    cv::GaussianBlur(frame, frame, {0, 0}, sigma);
+    double max_difference = 0.0;
+    cv::minMaxLoc(field->update(frame), nullptr, &max_difference);
+    EXPECT_LE(max_difference, 1.0);
+    std::filesystem::remove(path);
+}
+
+TEST(ObjectFieldTest, IgnoreMaskIsScaledAndZeroesTheField) {
+    cv::Mat mask = cv::Mat::zeros(60, 80, CV_8UC1);
+    mask(cv::Rect(0, 0, 40, 60)).setTo(7);  // any non-zero value ignores: the left half
+    const std::string path = temp_png("vvr_object_field_mask.png");
+    ASSERT_TRUE(cv::imwrite(path, mask));
+    config::ObjectFieldSettings settings;
+    settings.ignore_mask = path;
+    auto field = ObjectField::create(settings, 0.0f, {40, 30});
+    ASSERT_TRUE(field.ok()) << field.error().message;
+    ASSERT_EQ(field->ignore_mask().size(), cv::Size(40, 30));
+    EXPECT_EQ(field->ignore_mask().at<std::uint8_t>(10, 5), 255);
+    EXPECT_EQ(field->ignore_mask().at<std::uint8_t>(10, 35), 0);
+
+    field->update(cv::Mat(30, 40, CV_8UC1, cv::Scalar(0)));
+    const cv::Mat object = field->update(cv::Mat(30, 40, CV_8UC1, cv::Scalar(50)));
+    EXPECT_EQ(object.at<std::uint8_t>(10, 5), 0);
+    EXPECT_EQ(object.at<std::uint8_t>(10, 35), 50);
+    EXPECT_EQ(cv::countNonZero(object), 20 * 30);
+    std::filesystem::remove(path);
+}
+
+TEST(ObjectFieldTest, UnreadableIgnoreMaskNamesKeyAndFile) {
+    config::ObjectFieldSettings settings;
+    settings.ignore_mask = "/nonexistent/mask.png";
+    auto field = ObjectField::create(settings, 1.0f, {40, 30});
+    ASSERT_FALSE(field.ok());
+    EXPECT_EQ(field.error().kind, ErrorKind::input);
+    EXPECT_NE(field.error().message.find("/pipeline/object_field/ignore_mask"), std::string::npos);
+    EXPECT_NE(field.error().message.find("/nonexistent/mask.png"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vvr::pipeline
