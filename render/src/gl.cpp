@@ -407,6 +407,20 @@ const Framebuffer::Attachment& Framebuffer::colour(int index) const {
     return colour_[static_cast<std::size_t>(index)];
 }
 
+Result<ColourDepthTarget> ColourDepthTarget::create(glm::ivec2 size) {
+    auto colour = Texture::create(TextureTarget::tex_2d, GL_RGBA8, {size, 1});
+    if (!colour) return colour.error();
+    auto depth = Texture::create(TextureTarget::tex_2d, GL_DEPTH_COMPONENT24, {size, 1});
+    if (!depth) return depth.error();
+    ColourDepthTarget t{std::move(colour).value(), std::move(depth).value(), Framebuffer::create()};
+    t.colour.set_filter(GL_NEAREST, GL_NEAREST);
+    t.depth.set_filter(GL_NEAREST, GL_NEAREST);
+    t.framebuffer.attach_colour(0, t.colour);
+    t.framebuffer.attach_depth(t.depth);
+    if (Status s = t.framebuffer.check_complete(); !s) return s.error();
+    return t;
+}
+
 // --- VertexArray, Shader, Program, TimerQuery --------------------------------------------------
 
 VertexArray VertexArray::create() {

@@ -13,8 +13,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-glm::vec3 rgb(const std::array<float, 3>& c) { return {c[0], c[1], c[2]}; }
-
 }  // namespace
 
 Result<IllustrationRenderer> IllustrationRenderer::create() {
@@ -82,28 +80,15 @@ Status IllustrationRenderer::set_strokes(const pipeline::Strokes& strokes) {
 
 Status IllustrationRenderer::ensure_targets(int width, int height) {
     if (width == width_ && height == height_) return {};
-    const auto make = [&](GLenum format) {
-        return Texture::create(TextureTarget::tex_2d, format, {width, height, 1});
-    };
-    auto sc = make(GL_RGBA8);
-    auto sd = make(GL_DEPTH_COMPONENT24);
-    auto oc = make(GL_RGBA8);
-    for (const auto* t : {&sc, &sd, &oc}) {
-        if (!*t) return t->error();
-    }
-    stroke_colour_ = std::move(sc).value();
-    stroke_depth_ = std::move(sd).value();
+    auto st = ColourDepthTarget::create({width, height});
+    if (!st) return st.error();
+    auto oc = Texture::create(TextureTarget::tex_2d, GL_RGBA8, {width, height, 1});
+    if (!oc) return oc.error();
+    stroke_ = std::move(st).value();
     out_colour_ = std::move(oc).value();
-    stroke_colour_.set_filter(GL_NEAREST, GL_NEAREST);
-    stroke_depth_.set_filter(GL_NEAREST, GL_NEAREST);
-    stroke_fb_ = Framebuffer::create();
-    stroke_fb_.attach_colour(0, stroke_colour_);
-    stroke_fb_.attach_depth(stroke_depth_);
     out_fb_ = Framebuffer::create();
     out_fb_.attach_colour(0, out_colour_);
-    for (const auto* fb : {&stroke_fb_, &out_fb_}) {
-        if (Status s = fb->check_complete(); !s) return s;
-    }
+    if (Status s = out_fb_.check_complete(); !s) return s;
     width_ = width;
     height_ = height;
     return {};
@@ -139,7 +124,7 @@ Result<cv::Mat> IllustrationRenderer::render(const config::IllustrationSettings&
                          s.mode == config::IllustrationMode::hatching_surface;
 
     // Pass 1: the strokes, with depth, over the paper.
-    stroke_fb_.bind();
+    stroke_.framebuffer.bind();
     glViewport(0, 0, width, height);
     const glm::vec3 paper = rgb(s.paper);
     glClearColor(paper.r, paper.g, paper.b, 1.0f);
@@ -175,7 +160,7 @@ Result<cv::Mat> IllustrationRenderer::render(const config::IllustrationSettings&
     }
 
     // Pass 2: the surface (not for strokes alone).
-    const Framebuffer* result = &stroke_fb_;
+    const Framebuffer* result = &stroke_.framebuffer;
     if (s.mode != config::IllustrationMode::hatching) {
         const char* name = s.mode == config::IllustrationMode::toon         ? "iso_toon"
                            : s.mode == config::IllustrationMode::silhouette ? "iso_silhouette"
@@ -202,8 +187,8 @@ Result<cv::Mat> IllustrationRenderer::render(const config::IllustrationSettings&
         p.set("u_skip_cells", static_cast<float>(skip_cells_));
         p.set("u_skip_range", skip_range_);
         volume_.bind(0);
-        stroke_colour_.bind(1);
-        stroke_depth_.bind(2);
+        stroke_.colour.bind(1);
+        stroke_.depth.bind(2);
         skip_.bind(3);
         draw_fullscreen_triangle(vao_);
         result = &out_fb_;

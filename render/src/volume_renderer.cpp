@@ -235,10 +235,9 @@ Status VolumeRenderer::draw_strokes(const BrickRing& ring, RingRenderState& stat
     p.set("u_frames", static_cast<float>(window.end - window.first));
     const config::IllustrationSettings& ill = s.illustration;
     // Ink that shows on the background: over a dark one the paper's colour.
-    const glm::vec3 background(s.background[0], s.background[1], s.background[2]);
+    const glm::vec3 background = rgb(s.background);
     const bool dark = glm::dot(background, glm::vec3(0.299f, 0.587f, 0.114f)) < 0.5f;
     const bool over_surface = ill.mode == config::IllustrationMode::hatching_surface;
-    const auto rgb = [](const std::array<float, 3>& c) { return glm::vec3(c[0], c[1], c[2]); };
     p.set("u_light", headlight(camera_));
     p.set("u_ink_front", dark && !over_surface ? rgb(ill.paper) : rgb(ill.ink_front));
     p.set("u_ink_back", rgb(ill.ink_back));
@@ -324,30 +323,24 @@ const Program& VolumeRenderer::program(const std::string& name) const {
 
 Status VolumeRenderer::ensure_targets(cv::Size render_size, cv::Size output_size) {
     if (render_size == render_size_ && output_size == output_size_) return {};
-    auto make = [](GLenum format, cv::Size s) {
-        return Texture::create(TextureTarget::tex_2d, format, {s.width, s.height, 1});
+    auto geom = ColourDepthTarget::create({render_size.width, render_size.height});
+    if (!geom) return geom.error();
+    auto make = [](cv::Size s) {
+        return Texture::create(TextureTarget::tex_2d, GL_RGBA8, {s.width, s.height, 1});
     };
-    auto gc = make(GL_RGBA8, render_size);
-    auto gd = make(GL_DEPTH_COMPONENT24, render_size);
-    auto rc = make(GL_RGBA8, render_size);
-    auto oc = make(GL_RGBA8, output_size);
-    for (const auto* t : {&gc, &gd, &rc, &oc}) {
+    auto rc = make(render_size);
+    auto oc = make(output_size);
+    for (const auto* t : {&rc, &oc}) {
         if (!*t) return t->error();
     }
-    geom_colour_ = std::move(gc).value();
-    geom_depth_ = std::move(gd).value();
+    geom_ = std::move(geom).value();
     ray_colour_ = std::move(rc).value();
     out_colour_ = std::move(oc).value();
-    geom_colour_.set_filter(GL_NEAREST, GL_NEAREST);
-    geom_depth_.set_filter(GL_NEAREST, GL_NEAREST);
-    geom_fb_ = Framebuffer::create();
-    geom_fb_.attach_colour(0, geom_colour_);
-    geom_fb_.attach_depth(geom_depth_);
     ray_fb_ = Framebuffer::create();
     ray_fb_.attach_colour(0, ray_colour_);
     out_fb_ = Framebuffer::create();
     out_fb_.attach_colour(0, out_colour_);
-    for (const auto* fb : {&geom_fb_, &ray_fb_, &out_fb_}) {
+    for (const auto* fb : {&ray_fb_, &out_fb_}) {
         if (Status s = fb->check_complete(); !s) return s;
     }
     render_size_ = render_size;
@@ -409,7 +402,7 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, RingRenderState& s
     const std::string layout_key = box ? "_box" : "";
 
     // Pass 1: the opaque video span, with depth.
-    geom_fb_.bind();
+    geom_.framebuffer.bind();
     glClearColor(s.background[0], s.background[1], s.background[2], 1.0f);
     glClearDepth(1.0);
     glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
@@ -490,8 +483,8 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, RingRenderState& s
     tf_texture_.upload({0, 0, 0}, {TransferFunction::kSize, 1, 1}, GL_RGBA, GL_UNSIGNED_BYTE,
                        texels.data());
 
-    glBlitNamedFramebuffer(geom_fb_.id(), ray_fb_.id(), 0, 0, size.width, size.height, 0, 0,
-                           size.width, size.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
+    glBlitNamedFramebuffer(geom_.framebuffer.id(), ray_fb_.id(), 0, 0, size.width, size.height, 0,
+                           0, size.width, size.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
     ray_fb_.bind();
     const cv::Rect scissor = screen_bounds(camera_, geometry_, size);
     glEnable(GL_SCISSOR_TEST);
@@ -522,8 +515,8 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, RingRenderState& s
     ray.set("u_geom_depth", 3);
     ring.volume().bind(0);
     tf_texture_.bind(1);
-    geom_colour_.bind(2);
-    geom_depth_.bind(3);
+    geom_.colour.bind(2);
+    geom_.depth.bind(3);
     if (skip) {
         const MacroCells& cells = ring.cells();
         ray.set("u_skip", 4);

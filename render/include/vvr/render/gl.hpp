@@ -207,6 +207,18 @@ class Framebuffer {
     glm::ivec2 size_{0};
 };
 
+// The target of a pass whose colour and depth a later pass samples: GL_RGBA8 colour and
+// GL_DEPTH_COMPONENT24 depth textures of one size, both filtered nearest so that the later pass
+// reads each pixel's own texel, attached to one framebuffer.
+struct ColourDepthTarget {
+    // Errors are Texture::create's, or the framebuffer's being incomplete.
+    static Result<ColourDepthTarget> create(glm::ivec2 size);
+
+    Texture colour;
+    Texture depth;
+    Framebuffer framebuffer;
+};
+
 // Binds nothing but is required for any draw call in a core profile, e.g. the full-screen
 // triangle of shaders/fullscreen.vert.glsl.
 class VertexArray {

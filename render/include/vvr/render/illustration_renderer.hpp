@@ -8,6 +8,7 @@
 //
 // Thread: the render thread (the EglContext's).
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -22,6 +23,9 @@
 #include "vvr/render/gl.hpp"
 
 namespace vvr::render {
+
+// A colour of the settings (RGB in [0, 1]) as the shaders take it.
+inline glm::vec3 rgb(const std::array<float, 3>& c) { return {c[0], c[1], c[2]}; }
 
 // The uniforms of shaders/illustration.glsl: tones, silhouette threshold and
 // the light (silhouette alone and hatching over the surface: paper instead
@@ -74,8 +78,9 @@ class IllustrationRenderer {
     std::size_t stroke_bytes_ = 0;
     std::vector<GLint> firsts_;
     std::vector<GLsizei> counts_;
-    Texture stroke_colour_, stroke_depth_, out_colour_;
-    Framebuffer stroke_fb_, out_fb_;
+    ColourDepthTarget stroke_;  // pass 1, sampled by pass 2
+    Texture out_colour_;
+    Framebuffer out_fb_;
     int width_ = 0, height_ = 0;
     Camera camera_;
     Stats stats_;

@@ -172,11 +172,9 @@ class VolumeRenderer {
 
     cv::Size render_size_;
     cv::Size output_size_;
-    Texture geom_colour_;
-    Texture geom_depth_;
+    ColourDepthTarget geom_;  // the opaque pass, sampled by the ray caster
     Texture ray_colour_;
     Texture out_colour_;
-    Framebuffer geom_fb_;
     Framebuffer ray_fb_;
     Framebuffer out_fb_;
 
