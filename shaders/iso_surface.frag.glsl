@@ -5,17 +5,12 @@
 // (colour and depth) show where they are in front of the surface, or where
 // no surface is.
 
+#include "pixel_ray.glsl"
 #include "illustration.glsl"
 
-uniform mat4 u_inv_view_proj;
-uniform vec3 u_eye;
-uniform vec4 u_viewport;  // x, y, width, height of the pass, pixels
-
 uniform sampler3D u_volume;
-uniform vec3 u_dims;    // voxels per axis
-uniform float u_voxel;  // P-space length of a voxel
-uniform float u_iso;
-uniform float u_step;   // along the ray, P-space
+uniform vec3 u_dims;   // voxels per axis
+uniform float u_step;  // along the ray, P-space
 
 // Empty-space skipping with the pyramid (SPEC §4): per region of
 // u_skip_cells³ cells its quantised min and max; a region whose max is below
@@ -35,15 +30,10 @@ vec3 to_texture(vec3 p) { return (p / u_voxel + 0.5) / u_dims; }
 float value_at(vec3 p) { return texture(u_volume, to_texture(p)).r; }
 
 void main() {
-    vec2 uv = (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw;
-    vec2 ndc = uv * 2.0 - 1.0;
-    vec4 far_point = u_inv_view_proj * vec4(ndc, 1.0, 1.0);
-    vec3 dir = normalize(far_point.xyz / far_point.w - u_eye);
-
-    vec3 stroke = texture(u_stroke_colour, uv).rgb;
-    float depth = texture(u_stroke_depth, uv).r;
-    vec4 at_stroke = u_inv_view_proj * vec4(ndc, depth * 2.0 - 1.0, 1.0);
-    float t_stroke = depth < 1.0 ? dot(at_stroke.xyz / at_stroke.w - u_eye, dir) : 1e30;
+    PixelRay ray = pixel_ray();
+    vec3 dir = ray.dir;
+    vec3 stroke = texture(u_stroke_colour, ray.uv).rgb;
+    float t_stroke = depth_to_t(ray, texture(u_stroke_depth, ray.uv).r);
 
     // The box from voxel 0 to voxel n − 1.
     vec3 box = (u_dims - 1.0) * u_voxel;
@@ -83,17 +73,5 @@ void main() {
         frag_colour = vec4(stroke, 1.0);
         return;
     }
-    // Bisection between the last sample below and the first at or above
-    // (after the loop: llvmpipe would run it for every lane of every step).
-    float lo = t_prev;
-    for (int i = 0; i < 6; ++i) {
-        float mid = 0.5 * (lo + hit);
-        if (value_at(u_eye + mid * dir) >= u_iso) hit = mid; else lo = mid;
-    }
-    vec3 p = u_eye + hit * dir;
-    vec3 e = vec3(u_voxel, 0.0, 0.0);
-    vec3 g = vec3(value_at(p + e.xyy) - value_at(p - e.xyy), value_at(p + e.yxy) - value_at(p - e.yxy),
-                  value_at(p + e.yyx) - value_at(p - e.yyx));
-    vec3 n = length(g) > 0.0 ? -normalize(g) : -dir;
-    frag_colour = vec4(illustrate(n, -dir), 1.0);
+    frag_colour = vec4(illustrate_crossing(u_eye, dir, t_prev, hit), 1.0);
 }

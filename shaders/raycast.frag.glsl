@@ -12,15 +12,10 @@
 // branch around the sampling.
 
 #include "volume_space.glsl"
+#include "pixel_ray.glsl"
 #ifdef ISO_SURFACE
 #include "illustration.glsl"
-uniform float u_iso;
-uniform float u_voxel;  // P-space length of a voxel, for the gradient
 #endif
-
-uniform mat4 u_inv_view_proj;
-uniform vec3 u_eye;
-uniform vec4 u_viewport;  // x, y, width, height of the pass, pixels
 
 uniform sampler3D u_volume;  // scalar field; frames along z as a ring (REPEAT)
 uniform float u_z0;          // texture z of the newest frame's newer edge (t_C = 0)
@@ -53,15 +48,10 @@ vec3 to_texture(vec3 c) {
 float value_at(vec3 p) { return texture(u_volume, to_texture(p_to_c(p))).r; }
 
 void main() {
-    vec2 uv = (gl_FragCoord.xy - u_viewport.xy) / u_viewport.zw;
-    vec2 ndc = uv * 2.0 - 1.0;
-    vec4 far_point = u_inv_view_proj * vec4(ndc, 1.0, 1.0);
-    vec3 dir = normalize(far_point.xyz / far_point.w - u_eye);
-
-    vec3 behind = texture(u_geom_colour, uv).rgb;
-    float depth = texture(u_geom_depth, uv).r;
-    vec4 hit = u_inv_view_proj * vec4(ndc, depth * 2.0 - 1.0, 1.0);
-    float t_geometry = depth < 1.0 ? dot(hit.xyz / hit.w - u_eye, dir) : 1e30;
+    PixelRay ray = pixel_ray();
+    vec3 dir = ray.dir;
+    vec3 behind = texture(u_geom_colour, ray.uv).rgb;
+    float t_geometry = depth_to_t(ray, texture(u_geom_depth, ray.uv).r);
 
     vec2 parts[2];
     shell_intervals(u_eye, dir, parts[0], parts[1]);
@@ -84,19 +74,7 @@ void main() {
         frag_colour = vec4(behind, 1.0);
         return;
     }
-    // After the march: llvmpipe would run the refinement for every lane of every step.
-    float lo = t_prev;
-    for (int k = 0; k < 6; ++k) {
-        float mid = 0.5 * (lo + t_hit);
-        if (value_at(u_eye + mid * dir) >= u_iso) t_hit = mid;
-        else lo = mid;
-    }
-    vec3 p = u_eye + t_hit * dir;
-    vec3 e = vec3(u_voxel, 0.0, 0.0);
-    vec3 g = vec3(value_at(p + e.xyy) - value_at(p - e.xyy), value_at(p + e.yxy) - value_at(p - e.yxy),
-                  value_at(p + e.yyx) - value_at(p - e.yyx));
-    vec3 n = length(g) > 0.0 ? -normalize(g) : -dir;
-    frag_colour = vec4(illustrate(n, -dir), 1.0);
+    frag_colour = vec4(illustrate_crossing(u_eye, dir, t_prev, t_hit), 1.0);
     return;
 #endif
 
