@@ -2,6 +2,10 @@
 # vvr::render's ShaderLibrary::embedded(). Every *.glsl below this folder is embedded under
 # its path relative to it. *.vert.glsl, *.frag.glsl and *.comp.glsl are stages; the other
 # files are include-only and are validated through the stages that include them.
+# Folders by concern: common/ (used across the others), volume/ (the video volume's space, ray
+# caster and span), flow/ (glyphs and streamlines), illustration/ (iso-surface shading and
+# hatching strokes), test/ (the render tests' own). Includes spell the path from this folder
+# ("volume/volume_space.glsl"), which the expander tries after the including file's folder.
 file(GLOB_RECURSE VVR_SHADER_FILES CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} *.glsl)
 list(SORT VVR_SHADER_FILES)
 set(VVR_SHADER_FILES ${VVR_SHADER_FILES} PARENT_SCOPE)

@@ -12,10 +12,11 @@ namespace {
 
 using Programs = testing::GlTest;
 
-// The embedded fullscreen.vert.glsl plus `files`: for shaders with deliberate errors, which
+// The embedded common/fullscreen.vert.glsl plus `files`: for shaders with deliberate errors, which
 // must not live in shaders/ (glslangValidator checks every file there).
 ShaderLibrary with_fullscreen(std::map<std::string, std::string, std::less<>> files) {
-    files.emplace("fullscreen.vert.glsl", *ShaderLibrary::embedded().find("fullscreen.vert.glsl"));
+    files.emplace("fullscreen.vert.glsl",
+                  *ShaderLibrary::embedded().find("common/fullscreen.vert.glsl"));
     return ShaderLibrary(std::move(files));
 }
 

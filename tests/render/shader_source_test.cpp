@@ -188,8 +188,8 @@ TEST(ShaderSource, MapsDriverLogsBackToFiles) {
 
 TEST(ShaderSource, EmbeddedFilesMatchTheSourceTree) {
     const ShaderLibrary& embedded = ShaderLibrary::embedded();
-    EXPECT_TRUE(embedded.contains("fullscreen.vert.glsl"));
-    EXPECT_TRUE(embedded.contains("common.glsl"));
+    EXPECT_TRUE(embedded.contains("common/fullscreen.vert.glsl"));
+    EXPECT_TRUE(embedded.contains("common/common.glsl"));
     const auto on_disk = ShaderLibrary::from_directory(VVR_SOURCE_DIR "/shaders");
     ASSERT_TRUE(on_disk.ok()) << on_disk.error().message;
     ASSERT_EQ(embedded.names(), on_disk->names());

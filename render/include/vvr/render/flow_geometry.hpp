@@ -9,7 +9,7 @@
 // The GPU geometry is kept in frame space: (x_C, y_C) on the frame and φ, the
 // frame number. It does not change when the horseshoe advances (t_C does),
 // so each brick's geometry is built once and the shaders map it to C- and
-// P-space with the window (shaders/flow_space.glsl). FlowGeometryCache keeps
+// P-space with the window (shaders/flow/flow_space.glsl). FlowGeometryCache keeps
 // it per brick, following the ring.
 //
 // Thread-compatible; reads the frames' flow, which is immutable.
@@ -140,7 +140,7 @@ class SeedTable {
     std::vector<std::uint32_t> free_;
 };
 
-// The GPU records (std430, see shaders/flow_space.glsl). φ is relative to
+// The GPU records (std430, see shaders/flow/flow_space.glsl). φ is relative to
 // FlowGeometry::base.
 struct GlyphRecord {
     std::uint32_t seed = 0;  // in FlowGeometry::seed_points

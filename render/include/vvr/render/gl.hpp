@@ -220,7 +220,7 @@ struct ColourDepthTarget {
 };
 
 // Binds nothing but is required for any draw call in a core profile, e.g. the full-screen
-// triangle of shaders/fullscreen.vert.glsl.
+// triangle of shaders/common/fullscreen.vert.glsl.
 class VertexArray {
   public:
     static VertexArray create();

@@ -27,9 +27,9 @@ namespace vvr::render {
 // A colour of the settings (RGB in [0, 1]) as the shaders take it.
 inline glm::vec3 rgb(const std::array<float, 3>& c) { return {c[0], c[1], c[2]}; }
 
-// The uniforms of shaders/illustration.glsl: tones, silhouette threshold and
-// the light (silhouette alone and hatching over the surface: paper instead
-// of the light tone).
+// The uniforms of shaders/illustration/illustration.glsl: tones, silhouette
+// threshold and the light (silhouette alone and hatching over the surface:
+// paper instead of the light tone).
 void set_illustration_uniforms(const Program& p, const config::IllustrationSettings& s,
                                const glm::vec3& light);
 

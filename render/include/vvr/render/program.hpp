@@ -2,7 +2,8 @@
 
 // Building GL programs from the .glsl files (shader_source.hpp): expand the stages, compile,
 // link. A compile error names the original file and line, also inside an included file:
-//   "fragment shader raycast.frag.glsl failed to compile:\n  volume_space.glsl:42(7): error: ..."
+//   "fragment shader volume/raycast.frag.glsl failed to compile:\n"
+//   "  volume/volume_space.glsl:42(7): error: ..."
 //
 // Thread: the thread where the EglContext is current.
 

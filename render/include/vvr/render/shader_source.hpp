@@ -1,6 +1,6 @@
 #pragma once
 
-// GLSL sources with #include (STYLE.md "GPU resources"): the shaders/*.glsl files embedded at
+// GLSL sources with #include (STYLE.md "GPU resources"): the .glsl files below shaders/ embedded at
 // build time, expanded into one string per stage with a line map back to the original files,
 // so that a driver's compile log can name the file and line where the error really is.
 //

@@ -6,7 +6,7 @@
 //
 // VIDEO (with LAYOUT_BOX or not): the strokes of one brick of the video
 // volume, in its voxels (x, y: pixels / downsample, z: the brick's frame);
-// they go to C-space with the window (flow_space.glsl's frame_to_c) and on
+// they go to C-space with the window (flow/flow_space.glsl's frame_to_c) and on
 // to P-space by Eq. 1, normals by the inverse transpose of its Jacobian.
 // Their cones are in voxel space, so they are not culled.
 
@@ -34,8 +34,8 @@ uniform vec3 u_eye;
 uniform bool u_cull;  // back-face culling by the cone of normals
 
 #ifdef VIDEO
-#include "volume_space.glsl"
-#include "flow_space.glsl"
+#include "volume/volume_space.glsl"
+#include "flow/flow_space.glsl"
 uniform vec2 u_cell;  // a voxel's size in x_C, y_C
 
 out float v_t;  // t_C: outside [0, 1] the frame is not in the window

@@ -4,8 +4,8 @@
 // points are pulled from storage buffers by gl_VertexID (the index) and
 // gl_InstanceID. Compiled with LAYOUT_BOX for the box layout.
 
-#include "volume_space.glsl"
-#include "flow_space.glsl"
+#include "volume/volume_space.glsl"
+#include "flow/flow_space.glsl"
 
 // The mesh along +z from 0 to 1: position then normal, both as vec4.
 layout(std430, binding = 0) readonly buffer ArrowMesh { vec4 u_mesh[]; };

@@ -1,6 +1,7 @@
 // The ray of a full-screen pass's pixel, from the eye through the pixel in
 // P-space, and where the geometry an earlier pass drew there stops it. Shared
-// by the ray casters (raycast.frag.glsl, iso_surface.frag.glsl).
+// by the ray casters (volume/raycast.frag.glsl and
+// illustration/iso_surface.frag.glsl).
 
 uniform mat4 u_inv_view_proj;
 uniform vec3 u_eye;

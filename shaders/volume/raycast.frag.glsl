@@ -7,14 +7,15 @@
 // ISO_SURFACE (with TOON and/or SILHOUETTE): instead of the transfer
 // function's volume, the field's iso-surface (SPEC §4) — the first sample at
 // or above u_iso, refined by bisection, its normal the negated P-space
-// gradient (central differences through p_to_c), shaded by illustration.glsl.
+// gradient (central differences through p_to_c), shaded by
+// illustration/illustration.glsl.
 // llvmpipe evaluates both sides of an if, so skipping is a step length, not a
 // branch around the sampling.
 
-#include "volume_space.glsl"
-#include "pixel_ray.glsl"
+#include "volume/volume_space.glsl"
+#include "common/pixel_ray.glsl"
 #ifdef ISO_SURFACE
-#include "illustration.glsl"
+#include "illustration/illustration.glsl"
 #endif
 
 uniform sampler3D u_volume;  // scalar field; frames along z as a ring (REPEAT)

@@ -2,7 +2,7 @@
 // green = pixel y mod 256 (y counted from the bottom), blue and alpha from u_colour. With SOLID
 // defined: u_colour everywhere.
 
-#include "common.glsl"
+#include "common/common.glsl"
 
 uniform vec4 u_colour;
 

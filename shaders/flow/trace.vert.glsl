@@ -3,8 +3,8 @@
 // line strips (one multi-draw), each vertex pulled by gl_VertexID. Compiled
 // with LAYOUT_BOX for the box layout.
 
-#include "volume_space.glsl"
-#include "flow_space.glsl"
+#include "volume/volume_space.glsl"
+#include "flow/flow_space.glsl"
 
 // render/flow_geometry.hpp's TraceVertex.
 struct TraceVertex {

@@ -5,8 +5,8 @@
 // (colour and depth) show where they are in front of the surface, or where
 // no surface is.
 
-#include "pixel_ray.glsl"
-#include "illustration.glsl"
+#include "common/pixel_ray.glsl"
+#include "illustration/illustration.glsl"
 
 uniform sampler3D u_volume;
 uniform vec3 u_dims;   // voxels per axis

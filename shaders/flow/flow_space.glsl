@@ -1,7 +1,7 @@
 // Flow geometry from frame space to P-space (SPEC §3 "Flow in space-time"):
 // records hold (x_C, y_C) and φ, the frame relative to the geometry's base
 // frame; the window maps φ to t_C, so geometry built for a brick stays valid
-// while the horseshoe advances. Include after volume_space.glsl. The
+// while the horseshoe advances. Include after volume/volume_space.glsl. The
 // conventions match render/geometry.hpp (c_to_p_basis, flow_to_c).
 
 uniform float u_end;        // the window's end frame, relative to the base

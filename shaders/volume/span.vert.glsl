@@ -2,7 +2,7 @@
 // given t_C, drawn before the volume with depth. One instance per slice, a
 // unit quad from gl_VertexID (triangle strip).
 
-#include "volume_space.glsl"
+#include "volume/volume_space.glsl"
 
 const int kMaxSpans = 64;
 

@@ -2,7 +2,7 @@
 // expander keeps (only comments may come before it).
 #version 450 core
 
-#include "common.glsl"
+#include "common/common.glsl"
 
 #ifndef OFFSET
 #define OFFSET 0u
