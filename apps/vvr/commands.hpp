@@ -1,31 +1,15 @@
 #pragma once
 
-// The subcommands of `vvr`. Each returns the process exit code:
-// 0 success, 1 input or runtime error, 2 usage or config error.
+// The subcommands of `vvr`, which main() wires to the command line. Each
+// returns the process exit code: 0 success, 1 input or runtime error, 2 usage
+// or config error. What the commands share is in command_support.hpp.
 
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <opencv2/core/mat.hpp>
-
-#include "vvr/config/result.hpp"
-#include "vvr/config/settings.hpp"
-#include "vvr/render/egl_context.hpp"
-
 namespace vvr::app {
-
-int exit_code(const Error& error);
-
-// Shared by the commands that render: --size WxH, the EGL context for
-// --egl, and writing the image (1 and a logged error when that fails).
-Result<cv::Size> parse_image_size(const std::string& text);
-Result<render::EglContext> make_context(const std::string& platform);
-int write_image(const std::string& path, const cv::Mat& image);
-
-// Reads --config FILE, or the built-in defaults (the same as config/vvr.json).
-Result<config::VvrConfig> load_config(const std::string& path);
 
 struct ProcessArgs {
     std::string input;

@@ -4,6 +4,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "command_support.hpp"
 #include "commands.hpp"
 #include "vvr/pipeline/flow/estimator.hpp"
 #include "vvr/pipeline/flow/flow_io.hpp"

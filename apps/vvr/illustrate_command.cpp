@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
+#include "command_support.hpp"
 #include "commands.hpp"
 #include "vvr/config/names.hpp"
 #include "vvr/pipeline/illustration/curvature.hpp"

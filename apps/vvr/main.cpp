@@ -10,19 +10,7 @@
 #include "../common/logging.hpp"
 
 #include "commands.hpp"
-#include "vvr/config/config.hpp"
 #include "vvr/version.hpp"
-
-namespace vvr::app {
-
-int exit_code(const Error& error) { return error.kind == ErrorKind::usage ? 2 : 1; }
-
-Result<config::VvrConfig> load_config(const std::string& path) {
-    if (path.empty()) return config::VvrConfig{};
-    return config::load_config_file(path);
-}
-
-}  // namespace vvr::app
 
 int main(int argc, char** argv) {
     using namespace vvr::app;

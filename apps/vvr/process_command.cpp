@@ -13,6 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "command_support.hpp"
 #include "commands.hpp"
 #include "vvr/pipeline/flow/estimator.hpp"
 #include "vvr/pipeline/flow/flow_io.hpp"
@@ -100,16 +101,11 @@ int run_process(const ProcessArgs& args) {
         }
     }
 
-    auto source = pipeline::open_source(args.input, config->input);
-    if (!source) {
-        spdlog::error("{}", source.error().message);
-        return exit_code(source.error());
-    }
     pipeline::PipelineOptions options;
     options.pipeline = config->pipeline;
     options.pace = config->input.pace;
     options.max_frames = args.max_frames.value_or(0);
-    auto created = pipeline::Pipeline::create(std::move(source).value(), options);
+    auto created = open_pipeline(args.input, config->input, options);
     if (!created) {
         spdlog::error("{}", created.error().message);
         return exit_code(created.error());

@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "command_support.hpp"
 #include "commands.hpp"
 #include "vvr/config/config.hpp"
 #include "vvr/config/names.hpp"
@@ -83,38 +84,6 @@ Result<config::VvrConfig> effective_config(const RenderArgs& a) {
 
 }  // namespace
 
-Result<cv::Size> parse_image_size(const std::string& text) {
-    int w = 0;
-    int h = 0;
-    char tail = 0;
-    if (std::sscanf(text.c_str(), "%dx%d%c", &w, &h, &tail) != 2 || w < 16 || h < 16 || w > 8192 ||
-        h > 8192) {
-        return usage_error("--size " + text + ": expected WxH with 16 <= W, H <= 8192");
-    }
-    return cv::Size(w, h);
-}
-
-Result<render::EglContext> make_context(const std::string& platform) {
-    auto p = render::parse_egl_platform(platform);
-    if (!p) return p.error();
-    render::EglOptions options;
-    options.platform = *p;
-    return render::EglContext::create(options);
-}
-
-int write_image(const std::string& path, const cv::Mat& image) {
-    try {
-        if (!cv::imwrite(path, image)) {
-            spdlog::error("{}: cannot write image", path);
-            return 1;
-        }
-    } catch (const cv::Exception& e) {
-        spdlog::error("{}: {}", path, e.what());
-        return 1;
-    }
-    return 0;
-}
-
 int run_render(const RenderArgs& args) {
     auto config = effective_config(args);
     if (!config) {
@@ -141,18 +110,13 @@ int run_render(const RenderArgs& args) {
     }
     const config::RenderSettings& rs = config->render;
 
-    auto source = pipeline::open_source(args.input, config->input);
-    if (!source) {
-        spdlog::error("{}", source.error().message);
-        return exit_code(source.error());
-    }
     pipeline::PipelineOptions options;
     options.pipeline = config->pipeline;
     options.pace = config::Pacing::fast;  // a still image: every frame, as fast as possible
     options.compute_flow =
         rs.field == config::RenderField::flow || render::FlowGeometryParams::from(rs).any();
     if (args.to) options.max_frames = *args.to;
-    auto created = pipeline::Pipeline::create(std::move(source).value(), options);
+    auto created = open_pipeline(args.input, config->input, options);
     if (!created) {
         spdlog::error("{}", created.error().message);
         return exit_code(created.error());
