@@ -639,6 +639,16 @@ int open_fake(int device, int flags) {
     return fd;
 }
 
+// The body of open and openat: a fake device's path opens the fake; any other
+// goes to real(mode), the C library's call. ap holds the call's variadic part,
+// where the mode stands only when the flags create a file.
+template <typename Real>
+int open_or_pass(const char* path, int flags, va_list ap, Real real) {
+    if (const int device = device_of(path); device >= 0) return open_fake(device, flags);
+    const mode_t mode = (flags & (O_CREAT | O_TMPFILE)) ? va_arg(ap, mode_t) : 0;
+    return real(mode);
+}
+
 }  // namespace
 
 // --- The interposed calls -------------------------------------------------
@@ -646,16 +656,14 @@ int open_fake(int device, int flags) {
 extern "C" {
 
 __attribute__((visibility("default"))) int open(const char* path, int flags, ...) {
-    mode_t mode = 0;
-    if (flags & (O_CREAT | O_TMPFILE)) {
-        va_list ap;
-        va_start(ap, flags);
-        mode = va_arg(ap, mode_t);
-        va_end(ap);
-    }
-    if (const int device = device_of(path); device >= 0) return open_fake(device, flags);
-    static const auto real = next_symbol<OpenFn>("open");
-    return real(path, flags, mode);
+    va_list ap;
+    va_start(ap, flags);
+    const int fd = open_or_pass(path, flags, ap, [&](mode_t mode) {
+        static const auto real = next_symbol<OpenFn>("open");
+        return real(path, flags, mode);
+    });
+    va_end(ap);
+    return fd;
 }
 
 __attribute__((visibility("default"))) int __open_2(const char* path, int flags) {
@@ -667,16 +675,14 @@ __attribute__((visibility("default"))) int __open64_2(const char* path, int flag
 }
 
 __attribute__((visibility("default"))) int openat(int dir, const char* path, int flags, ...) {
-    mode_t mode = 0;
-    if (flags & (O_CREAT | O_TMPFILE)) {
-        va_list ap;
-        va_start(ap, flags);
-        mode = va_arg(ap, mode_t);
-        va_end(ap);
-    }
-    if (const int device = device_of(path); device >= 0) return open_fake(device, flags);
-    static const auto real = next_symbol<OpenAtFn>("openat");
-    return real(dir, path, flags, mode);
+    va_list ap;
+    va_start(ap, flags);
+    const int fd = open_or_pass(path, flags, ap, [&](mode_t mode) {
+        static const auto real = next_symbol<OpenAtFn>("openat");
+        return real(dir, path, flags, mode);
+    });
+    va_end(ap);
+    return fd;
 }
 
 // With a 64-bit off_t the 64-bit forms are the same calls (glibc makes them
