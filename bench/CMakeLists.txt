@@ -26,7 +26,6 @@ target_link_libraries(illustration_bench PRIVATE vvr::pipeline::illustration vvr
 # capture_bench: camera capture latency and CPU per frame against the fake V4L2 driver (tests/).
 if(TARGET v4l2fake)
     add_executable(capture_bench capture/capture_bench.cpp)
-    target_link_libraries(capture_bench PRIVATE vvr::pipeline::source benchmark::benchmark vvr_warnings)
-    target_compile_definitions(capture_bench PRIVATE VVR_V4L2FAKE_LIB="$<TARGET_FILE:v4l2fake>")
-    add_dependencies(capture_bench v4l2fake)
+    target_link_libraries(capture_bench PRIVATE vvr::pipeline::source fake_camera benchmark::benchmark
+                                                vvr_warnings)
 endif()

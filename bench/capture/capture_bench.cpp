@@ -11,16 +11,14 @@
 
 #include <linux/videodev2.h>
 #include <time.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <cstdlib>
-#include <cstring>
 #include <string>
 #include <vector>
 
 #include <opencv2/core.hpp>
 
+#include "fake_camera.hpp"
 #include "vvr/pipeline/source/v4l2.hpp"
 
 namespace {
@@ -34,9 +32,9 @@ double now_s(clockid_t clock) {
 }
 
 void BM_capture(benchmark::State& state, const char* format) {
-    setenv("VVR_V4L2FAKE",
-           (std::string("formats=") + format + ";width=640;height=480;fps=30").c_str(), 1);
-    auto device = V4l2Device::open("/dev/video-fake0");
+    vvr::test::configure_fake_camera(std::string("formats=") + format +
+                                     ";width=640;height=480;fps=30");
+    auto device = V4l2Device::open(vvr::test::kFakeCamera);
     if (!device) {
         state.SkipWithError(device.error().message.c_str());
         return;
@@ -90,13 +88,7 @@ const int registered = [] {
 
 // Runs itself again with the fake camera preloaded, unless it already is.
 int main(int argc, char** argv) {
-    const char* preload = std::getenv("LD_PRELOAD");
-    if (preload == nullptr || std::strstr(preload, VVR_V4L2FAKE_LIB) == nullptr) {
-        setenv("LD_PRELOAD", VVR_V4L2FAKE_LIB, 1);
-        execv("/proc/self/exe", argv);
-        std::perror("execv /proc/self/exe");
-        return 1;
-    }
+    if (!vvr::test::preload_fake_camera(argv)) return 1;
     benchmark::Initialize(&argc, argv);
     benchmark::RunSpecifiedBenchmarks();
     benchmark::Shutdown();

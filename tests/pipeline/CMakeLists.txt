@@ -15,7 +15,6 @@ endforeach()
 # The camera tests run the production V4L2 code against the fake driver (tests/v4l2fake): the
 # test re-executes itself with the fake preloaded (see its main()).
 add_executable(pipeline_v4l2_test source/v4l2_test.cpp)
-target_link_libraries(pipeline_v4l2_test PRIVATE GTest::gtest vvr::pipeline::volume vvr_warnings)
-target_compile_definitions(pipeline_v4l2_test PRIVATE VVR_V4L2FAKE_LIB="$<TARGET_FILE:v4l2fake>")
-add_dependencies(pipeline_v4l2_test v4l2fake)
+target_link_libraries(pipeline_v4l2_test PRIVATE GTest::gtest vvr::pipeline::volume fake_camera
+                                                 vvr_warnings)
 gtest_discover_tests(pipeline_v4l2_test PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)

@@ -3,11 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <chrono>
-#include <cstdlib>
-#include <cstring>
 #include <string>
 #include <thread>
 
@@ -15,6 +11,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "fake_camera.hpp"
 #include "vvr/pipeline/source/synthetic.hpp"
 #include "vvr/pipeline/source/v4l2.hpp"
 #include "vvr/pipeline/volume/pipeline.hpp"
@@ -26,14 +23,11 @@ using vvr::pipeline::CaptureFormat;
 using vvr::pipeline::V4l2Buffer;
 using vvr::pipeline::V4l2Device;
 using vvr::pipeline::V4l2Request;
-
-constexpr const char* kDevice = "/dev/video-fake0";
-
-// The fake's configuration for the next open.
-void configure_fake(const std::string& config) { setenv("VVR_V4L2FAKE", config.c_str(), 1); }
+using vvr::test::configure_fake_camera;
+using vvr::test::kFakeCamera;
 
 V4l2Device open_device() {
-    auto d = V4l2Device::open(kDevice);
+    auto d = V4l2Device::open(kFakeCamera);
     if (!d) ADD_FAILURE() << d.error().message;
     return std::move(d).value();
 }
@@ -85,7 +79,7 @@ class EachFormat : public ::testing::TestWithParam<FormatCase> {};
 
 TEST_P(EachFormat, CapturedFramesMatchTheScene) {
     const FormatCase c = GetParam();
-    configure_fake(std::string("formats=") + c.name + ";width=320;height=240;fps=60");
+    configure_fake_camera(std::string("formats=") + c.name + ";width=320;height=240;fps=60");
     V4l2Device d = open_device();
     auto info = d.describe();
     ASSERT_TRUE(info) << info.error().message;
@@ -133,7 +127,7 @@ INSTANTIATE_TEST_SUITE_P(V4l2, EachFormat,
 
 // The driver decides: a size it substitutes, a format it will not set.
 TEST(V4l2, UsesWhatTheDriverSet) {
-    configure_fake("formats=MJPG,YUYV;width=320;height=240;substitute=160x120;refuse=MJPG");
+    configure_fake_camera("formats=MJPG,YUYV;width=320;height=240;substitute=160x120;refuse=MJPG");
     V4l2Device d = open_device();
     V4l2Request request;
     request.width = 640;
@@ -156,22 +150,22 @@ TEST(V4l2, UsesWhatTheDriverSet) {
 }
 
 TEST(V4l2, ErrorsNameTheDeviceAndTheProblem) {
-    configure_fake("devices=1");
+    configure_fake_camera("devices=1");
     auto missing = V4l2Device::open("/dev/video-fake3");
     ASSERT_FALSE(missing);
     EXPECT_EQ(missing.error().message, "/dev/video-fake3: no such device");
-    configure_fake("deny=1");
-    auto denied = V4l2Device::open(kDevice);
+    configure_fake_camera("deny=1");
+    auto denied = V4l2Device::open(kFakeCamera);
     ASSERT_FALSE(denied);
     EXPECT_NE(denied.error().message.find("/dev/video-fake0: permission denied"), std::string::npos)
         << denied.error().message;
-    configure_fake("not_capture=1");
-    auto output = V4l2Device::open(kDevice);
+    configure_fake_camera("not_capture=1");
+    auto output = V4l2Device::open(kFakeCamera);
     ASSERT_FALSE(output);
     EXPECT_NE(output.error().message.find("/dev/video-fake0: not a capture device"),
               std::string::npos)
         << output.error().message;
-    configure_fake("formats=GREY");
+    configure_fake_camera("formats=GREY");
     V4l2Device d = open_device();
     V4l2Request request;
     request.fourccs = {V4L2_PIX_FMT_MJPEG};
@@ -184,7 +178,7 @@ TEST(V4l2, ErrorsNameTheDeviceAndTheProblem) {
 }
 
 TEST(V4l2, AnUnpluggedDeviceIsLostAndComesBack) {
-    configure_fake("width=160;height=120;fps=100;unplug_after=3;replug_after_ms=300");
+    configure_fake_camera("width=160;height=120;fps=100;unplug_after=3;replug_after_ms=300");
     {
         V4l2Device d = open_device();
         ASSERT_TRUE(d.configure({160, 120, 100, {V4L2_PIX_FMT_YUYV}, 4}));
@@ -202,7 +196,7 @@ TEST(V4l2, AnUnpluggedDeviceIsLostAndComesBack) {
         }
         EXPECT_EQ(frames, 3);
         EXPECT_NE(error.find("/dev/video-fake0: device lost"), std::string::npos) << error;
-        auto gone = V4l2Device::open(kDevice);
+        auto gone = V4l2Device::open(kFakeCamera);
         ASSERT_FALSE(gone);
         EXPECT_NE(gone.error().message.find("no such device"), std::string::npos);
     }  // closed while lost
@@ -214,7 +208,7 @@ TEST(V4l2, AnUnpluggedDeviceIsLostAndComesBack) {
 }
 
 TEST(V4l2, AStalledDeviceDeliversNothingAndSpuriousEagainIsNotAnError) {
-    configure_fake("width=160;height=120;fps=100;stall_after=2;eagain_every=2");
+    configure_fake_camera("width=160;height=120;fps=100;stall_after=2;eagain_every=2");
     V4l2Device d = open_device();
     ASSERT_TRUE(d.configure({160, 120, 100, {V4L2_PIX_FMT_GREY}, 4}));
     ASSERT_TRUE(d.start(4));
@@ -251,7 +245,7 @@ TEST(V4l2, ABogusLineLengthOrFrameSizeIsAnError) {
 }
 
 TEST(V4l2, ACorruptMjpegFrameIsAnErrorOfThatFrameOnly) {
-    configure_fake("formats=MJPG;width=160;height=120;fps=100;corrupt_at=1");
+    configure_fake_camera("formats=MJPG;width=160;height=120;fps=100;corrupt_at=1");
     V4l2Device d = open_device();
     auto format = d.configure({160, 120, 100, {V4L2_PIX_FMT_MJPEG}, 4});
     ASSERT_TRUE(format);
@@ -274,7 +268,7 @@ TEST(V4l2, ACorruptMjpegFrameIsAnErrorOfThatFrameOnly) {
 }
 
 TEST(V4l2, StopAndStartAgainOnTheSameDevice) {
-    configure_fake("width=160;height=120;fps=100");
+    configure_fake_camera("width=160;height=120;fps=100");
     V4l2Device d = open_device();
     ASSERT_TRUE(d.configure({160, 120, 100, {V4L2_PIX_FMT_NV12}, 4}));
     ASSERT_TRUE(d.start(3));
@@ -290,10 +284,10 @@ TEST(V4l2, StopAndStartAgainOnTheSameDevice) {
 // The camera as a pipeline source: frames with the driver's size and
 // timestamps, corrupt frames skipped, silence an error that says so.
 TEST(V4l2Source, SkipsCorruptFramesAndReportsSilence) {
-    configure_fake("formats=MJPG;width=320;height=240;fps=50;corrupt_at=1;stall_after=4");
+    configure_fake_camera("formats=MJPG;width=320;height=240;fps=50;corrupt_at=1;stall_after=4");
     vvr::config::CaptureSettings settings;
     settings.no_signal_s = 0.4;
-    auto source = vvr::pipeline::open_v4l2_source(kDevice, settings);
+    auto source = vvr::pipeline::open_v4l2_source(kFakeCamera, settings);
     ASSERT_TRUE(source) << source.error().message;
     const auto& info = (*source)->info();
     EXPECT_EQ(info.name, "v4l2:/dev/video-fake0");
@@ -318,8 +312,8 @@ TEST(V4l2Source, SkipsCorruptFramesAndReportsSilence) {
 }
 
 TEST(V4l2Source, ALostCameraIsAnInputErrorNamingIt) {
-    configure_fake("width=160;height=120;fps=100;unplug_after=2");
-    auto source = vvr::pipeline::open_v4l2_source(kDevice, {});
+    configure_fake_camera("width=160;height=120;fps=100;unplug_after=2");
+    auto source = vvr::pipeline::open_v4l2_source(kFakeCamera, {});
     ASSERT_TRUE(source) << source.error().message;
     EXPECT_TRUE((*source)->next());
     EXPECT_TRUE((*source)->next());
@@ -334,12 +328,12 @@ TEST(V4l2Source, ALostCameraIsAnInputErrorNamingIt) {
 // bricks are not taken for a while) the oldest frames waiting for flow are
 // dropped and counted, and the camera keeps being read at its own rate.
 TEST(V4l2Source, APipelineThatFallsBehindDropsTheOldestFramesAndCountsThem) {
-    configure_fake("width=160;height=120;fps=200;formats=YUYV");
+    configure_fake_camera("width=160;height=120;fps=200;formats=YUYV");
     vvr::config::CaptureSettings capture;
     capture.width = 160;
     capture.height = 120;
     capture.fps = 200.0;
-    auto source = vvr::pipeline::open_v4l2_source(kDevice, capture);
+    auto source = vvr::pipeline::open_v4l2_source(kFakeCamera, capture);
     ASSERT_TRUE(source) << source.error().message;
     vvr::pipeline::PipelineOptions options;
     options.pipeline.brick_seconds = 0.1;  // 20 frames
@@ -373,21 +367,7 @@ TEST(V4l2Source, APipelineThatFallsBehindDropsTheOldestFramesAndCountsThem) {
 
 // Runs itself again with the fake camera preloaded, unless it already is.
 int main(int argc, char** argv) {
-    const char* preload = std::getenv("LD_PRELOAD");
-    if (preload == nullptr || std::strstr(preload, VVR_V4L2FAKE_LIB) == nullptr) {
-        std::string p = VVR_V4L2FAKE_LIB;
-        if (preload != nullptr && *preload != 0) p += std::string(":") + preload;
-        setenv("LD_PRELOAD", p.c_str(), 1);
-#if defined(__SANITIZE_ADDRESS__)
-        // The fake comes before the sanitizer's runtime in the preload order.
-        std::string asan = std::getenv("ASAN_OPTIONS") ? std::getenv("ASAN_OPTIONS") : "";
-        setenv("ASAN_OPTIONS",
-               (asan + (asan.empty() ? "" : ":") + "verify_asan_link_order=0").c_str(), 1);
-#endif
-        execv("/proc/self/exe", argv);
-        std::perror("execv /proc/self/exe");
-        return 1;
-    }
+    if (!vvr::test::preload_fake_camera(argv)) return 1;
     ::testing::InitGoogleTest(&argc, argv);
     return RUN_ALL_TESTS();
 }
