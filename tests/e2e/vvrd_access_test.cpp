@@ -7,12 +7,6 @@
 namespace {
 
 using namespace vvr::test::vvrd;
-namespace fs = std::filesystem;
-using namespace std::chrono_literals;
-using nlohmann::json;
-using vvr::test::DaemonProcess;
-using vvr::test::http_get;
-using vvr::test::WsClient;
 
 json server_counters(int port) {
     const auto r = http_get(port, "/api/status", {"Authorization: Bearer op-secret-1"});

@@ -12,13 +12,6 @@
 namespace {
 
 using namespace vvr::test::vvrd;
-namespace fs = std::filesystem;
-using namespace std::chrono_literals;
-using nlohmann::json;
-using vvr::test::DaemonProcess;
-using vvr::test::fake_camera_env;
-using vvr::test::http_get;
-using vvr::test::WsClient;
 
 json source_status(int port, const std::string& id) {
     const json st = json::parse(http_get(port, "/api/status").body);
@@ -38,6 +31,16 @@ json wait_for_status(int port, const std::string& id, std::chrono::milliseconds 
         st = source_status(port, id);
     }
     return st;
+}
+
+// The config of a daemon serving `source` beside the synthetic scene "scene",
+// whose images show that the daemon goes on whatever `source` does.
+json beside_a_scene(json source) {
+    return {{"server", {{"port", 0}}},
+            {"sources",
+             json::array({std::move(source), {{"id", "scene"}, {"input", "synthetic:left-box"}}})},
+            {"pipeline", {{"brick_seconds", 1.0}}},
+            {"render", {{"width", 480}, {"height", 360}, {"bricks", 4}}}};
 }
 
 // Scrubbing while paused shows the moment scrubbed to: the ring refills
@@ -96,15 +99,10 @@ TEST_F(Vvrd, AFileTruncatedWhileReadFailsAloneAndTheOtherSourceStreams) {
             writer.write(frame);
         }
     }
-    std::ofstream(path("vvrd.json")) << R"({
-      "server": {"port": 0},
-      "stream": {"live_edge_hz": 4},
-      "sources": [{"id": "clip", "input": ")" +
-                                            clip + R"(", "loop": false, "pace": "realtime"},
-                  {"id": "scene", "input": "synthetic:left-box"}],
-      "pipeline": {"brick_seconds": 1.0},
-      "render": {"width": 480, "height": 360, "bricks": 4}
-    })";
+    json config =
+        beside_a_scene({{"id", "clip"}, {"input", clip}, {"loop", false}, {"pace", "realtime"}});
+    config["stream"] = {{"live_edge_hz", 4}};
+    std::ofstream(path("vvrd.json")) << config;
     const int port = start();
     ASSERT_GT(port, 0);
     auto clip_ws = WsClient::connect(port, "/ws?source=clip");
@@ -183,16 +181,10 @@ TEST_F(Vvrd, StopsWithinTwoSecondsWhilePacingWaits) {
         std::snprintf(name, sizeof name, "frame_%04d.png", i);
         ASSERT_TRUE(cv::imwrite((dir_ / "seq" / name).string(), frame));
     }
-    std::ofstream(path("vvrd.json")) << R"({
-      "server": {"port": 0},
-      "sources": [{"id": "slow", "input": ")" +
-                                            (dir_ / "seq").string() +
-                                            R"(/frame_%04d.png",
-                   "fallback_fps": 0.2, "pace": "realtime"},
-                  {"id": "scene", "input": "synthetic:left-box"}],
-      "pipeline": {"brick_seconds": 1.0},
-      "render": {"width": 480, "height": 360, "bricks": 4}
-    })";
+    std::ofstream(path("vvrd.json")) << beside_a_scene({{"id", "slow"},
+                                                        {"input", path("seq/frame_%04d.png")},
+                                                        {"fallback_fps", 0.2},
+                                                        {"pace", "realtime"}});
     const int port = start();
     ASSERT_GT(port, 0);
     auto ws = WsClient::connect(port, "/ws?source=scene");

@@ -24,6 +24,8 @@
 
 namespace vvr::test::vvrd {
 
+// What the tests use besides the fixture; `using namespace vvr::test::vvrd`
+// brings these too.
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 using nlohmann::json;

@@ -7,10 +7,6 @@
 namespace {
 
 using namespace vvr::test::vvrd;
-using namespace std::chrono_literals;
-using nlohmann::json;
-using vvr::test::DaemonProcess;
-using vvr::test::WsClient;
 
 // Two scenes that differ everywhere: a rotating and a translating texture
 // (20 s long, so a seek to 6 s leaves a full ring before it).

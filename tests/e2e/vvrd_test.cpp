@@ -6,13 +6,6 @@
 namespace {
 
 using namespace vvr::test::vvrd;
-namespace fs = std::filesystem;
-using namespace std::chrono_literals;
-using nlohmann::json;
-using vvr::test::DaemonProcess;
-using vvr::test::fake_camera_env;
-using vvr::test::http_get;
-using vvr::test::WsClient;
 
 TEST_F(Vvrd, HelpAndVersion) {
     DaemonProcess version(VVRD_EXE, {"--version"}, {}, path("version.log"));
