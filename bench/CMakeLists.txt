@@ -1,7 +1,9 @@
 # vvr_bench: Google Benchmark executable. Benchmarks are named
-# <area>/<method>/<W>x<H> so runs compare with --benchmark_filter.
+# <area>/<method>/<W>x<H> so runs compare with --benchmark_filter. What benchmarks share is in
+# common/ (bench_support.hpp).
 file(GLOB VVR_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(vvr_bench ${VVR_BENCH_SOURCES})
+target_include_directories(vvr_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_link_libraries(vvr_bench PRIVATE vvr::pipeline::volume vvr::pipeline::illustration vvr::render
                                         benchmark::benchmark benchmark::benchmark_main vvr_warnings)
 
@@ -20,6 +22,7 @@ add_dependencies(vvrd_soak vvrd)
 
 # illustration_bench: SPEC §4 on a 256³ volume (preprocessing, strokes, rendering on EGL).
 add_executable(illustration_bench illustration/illustration_bench.cpp)
+target_include_directories(illustration_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
 target_link_libraries(illustration_bench PRIVATE vvr::pipeline::illustration vvr::render
                                                  benchmark::benchmark vvr_warnings)
 

@@ -32,6 +32,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "bench_support.hpp"
 #include "vvr/config/names.hpp"
 #include "vvr/pipeline/volume/pipeline.hpp"
 #include "vvr/render/brick_ring.hpp"
@@ -42,20 +43,12 @@
 namespace {
 
 using namespace vvr;
+using vvr::bench::check;
+using vvr::bench::take;
 using Clock = std::chrono::steady_clock;
 
 constexpr int kBricks = 5;
 constexpr int kPoolBricks = 7;  // bricks 0..6 of left-box: the whole story and the left box
-
-void check(const Status& s) {
-    if (!s) throw std::runtime_error(s.error().message);
-}
-
-template <typename T>
-T take(Result<T> r) {
-    if (!r) throw std::runtime_error(r.error().message);
-    return std::move(r).value();
-}
 
 // The GL context, the scene's bricks and one ring per field, made once on the
 // benchmark thread (which is then the render thread).

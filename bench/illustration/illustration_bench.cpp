@@ -16,9 +16,9 @@
 #include <benchmark/benchmark.h>
 
 #include <optional>
-#include <stdexcept>
 #include <string>
 
+#include "bench_support.hpp"
 #include "vvr/config/names.hpp"
 #include "vvr/pipeline/illustration/curvature.hpp"
 #include "vvr/pipeline/illustration/hatching.hpp"
@@ -29,15 +29,11 @@
 namespace {
 
 using namespace vvr;
+using vvr::bench::check;
+using vvr::bench::take;
 
 constexpr int kN = 256;
 constexpr float kIso = 0.25f;
-
-template <typename T>
-T take(Result<T> r) {
-    if (!r) throw std::runtime_error(r.error().message);
-    return std::move(r).value();
-}
 
 struct Data {
     pipeline::Volume volume;
@@ -125,8 +121,7 @@ struct Gl {
         static Gl gl = [] {
             Gl g{take(render::EglContext::create()), {}};
             g.renderer.emplace(take(render::IllustrationRenderer::create()));
-            if (Status s = g.renderer->set_volume(Data::get().volume); !s)
-                throw std::runtime_error(s.error().message);
+            check(g.renderer->set_volume(Data::get().volume));
             return g;
         }();
         return gl;
@@ -136,8 +131,7 @@ struct Gl {
 void BM_Render(benchmark::State& state, config::IllustrationMode mode, int thousands) {
     Gl& gl = Gl::get();
     const pipeline::Strokes strokes = thousands > 0 ? make_strokes(thousands) : pipeline::Strokes{};
-    if (Status s = gl.renderer->set_strokes(strokes); !s)
-        throw std::runtime_error(s.error().message);
+    check(gl.renderer->set_strokes(strokes));
     config::IllustrationSettings settings;
     settings.mode = mode;
     settings.iso = kIso;
