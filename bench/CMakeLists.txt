@@ -4,8 +4,9 @@
 file(GLOB VVR_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(vvr_bench ${VVR_BENCH_SOURCES})
 target_include_directories(vvr_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/common)
-target_link_libraries(vvr_bench PRIVATE vvr::pipeline::volume vvr::pipeline::illustration vvr::render
-                                        benchmark::benchmark benchmark::benchmark_main vvr_warnings)
+target_link_libraries(vvr_bench PRIVATE
+    vvr::pipeline::flow vvr::pipeline::volume vvr::pipeline::illustration vvr::render
+    benchmark::benchmark benchmark::benchmark_main vvr_warnings)
 
 # vvrd_bench VVRD [SECONDS]: the daemon end to end (latency, images/s, CPU with 1 and 20 clients).
 add_executable(vvrd_bench service/vvrd_bench.cpp)

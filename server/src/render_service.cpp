@@ -138,7 +138,6 @@ struct RenderService::Slot {
     }
 };
 
-// The render thread's own part of a slot.
 // The render thread's own part of a slot: the source's ring and what the
 // renderer keeps of it (geometry, empty-space map, strokes), which go
 // together when the source's stream starts afresh.

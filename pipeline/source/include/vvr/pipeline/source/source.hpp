@@ -1,11 +1,10 @@
 #pragma once
 
 // Where frames come from. One interface for files, synthetic scenes and
-// (later) cameras; open_source() parses the input syntax shared by every
-// command:
+// cameras; open_source() parses the input syntax shared by every command:
 //   PATH                              a video file or an image sequence (dir/frame_%04d.png)
 //   synthetic:NAME[?key=value&...]    a synthetic scene (synthetic.hpp)
-//   v4l2:/dev/videoN                  a V4L2 camera
+//   v4l2:/dev/videoN, v4l2:auto       a V4L2 camera (v4l2.hpp); auto: the first one that opens
 
 #include <atomic>
 #include <cstdint>
