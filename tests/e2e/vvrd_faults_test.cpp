@@ -13,26 +13,6 @@ namespace {
 
 using namespace vvr::test::vvrd;
 
-json source_status(int port, const std::string& id) {
-    const json st = json::parse(http_get(port, "/api/status").body);
-    for (const json& s : st["sources"]) {
-        if (s["id"] == id) return s;
-    }
-    return json::object();
-}
-
-// Polls the source's status until `done` says so or `limit` passes; the last status.
-json wait_for_status(int port, const std::string& id, std::chrono::milliseconds limit,
-                     const std::function<bool(const json&)>& done) {
-    const auto deadline = vvr::test::Clock::now() + limit;
-    json st = source_status(port, id);
-    while (!done(st) && vvr::test::Clock::now() < deadline) {
-        std::this_thread::sleep_for(50ms);
-        st = source_status(port, id);
-    }
-    return st;
-}
-
 // The config of a daemon serving `source` beside the synthetic scene "scene",
 // whose images show that the daemon goes on whatever `source` does.
 json beside_a_scene(json source) {

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -70,6 +71,27 @@ inline double mean_abs_diff(const cv::Mat& a, const cv::Mat& b) {
     cv::absdiff(a, b, d);
     const cv::Scalar m = cv::mean(d);
     return (m[0] + m[1] + m[2]) / 3.0;
+}
+
+// A source's entry in /api/status (an empty object when there is none).
+inline json source_status(int port, const std::string& id) {
+    const json st = json::parse(http_get(port, "/api/status").body);
+    for (const json& s : st["sources"]) {
+        if (s["id"] == id) return s;
+    }
+    return json::object();
+}
+
+// Polls the source's status until `done` says so or `limit` passes; the last status.
+inline json wait_for_status(int port, const std::string& id, std::chrono::milliseconds limit,
+                            const std::function<bool(const json&)>& done) {
+    const auto deadline = vvr::test::Clock::now() + limit;
+    json st = source_status(port, id);
+    while (!done(st) && vvr::test::Clock::now() < deadline) {
+        std::this_thread::sleep_for(50ms);
+        st = source_status(port, id);
+    }
+    return st;
 }
 
 struct Image {

@@ -596,17 +596,9 @@ TEST_F(Vvrd, ACameraStreamsAndComesBackAfterUnplug) {
     auto first = next_image(*ws);
     ASSERT_TRUE(first) << "images from the camera";
     EXPECT_EQ(first->pixels.cols, kWidth);
-    const auto state = [&] {
-        return json::parse(http_get(port, "/api/status").body)["sources"][0];
-    };
     const auto wait_for = [&](const std::string& want, std::chrono::milliseconds limit) {
-        const auto deadline = vvr::test::Clock::now() + limit;
-        json st = state();
-        while (st["state"] != want && vvr::test::Clock::now() < deadline) {
-            std::this_thread::sleep_for(50ms);
-            st = state();
-        }
-        return st;
+        return wait_for_status(port, "cam", limit,
+                               [&](const json& s) { return s["state"] == want; });
     };
     const json lost = wait_for("reconnecting", scaled(8s));
     ASSERT_EQ(lost["state"], "reconnecting") << lost.dump();
@@ -636,12 +628,8 @@ TEST_F(Vvrd, ASilentCameraIsNoSignal) {
     const auto url = daemon_->wait_for_url();
     ASSERT_TRUE(url);
     const int port = DaemonProcess::port_of(*url);
-    const auto deadline = vvr::test::Clock::now() + scaled(10s);
-    json st;
-    do {
-        std::this_thread::sleep_for(50ms);
-        st = json::parse(http_get(port, "/api/status").body)["sources"][0];
-    } while (st["state"] != "no-signal" && vvr::test::Clock::now() < deadline);
+    const json st = wait_for_status(port, "cam", scaled(10s),
+                                    [](const json& s) { return s["state"] == "no-signal"; });
     ASSERT_EQ(st["state"], "no-signal") << st.dump();
     EXPECT_EQ(st["reason"], "v4l2:/dev/video-fake0: no frame for 0.5 s (no signal)");
     const std::string metrics = http_get(port, "/metrics").body;
