@@ -36,8 +36,8 @@
 #include "vvr/config/names.hpp"
 #include "vvr/pipeline/volume/pipeline.hpp"
 #include "vvr/render/brick_ring.hpp"
-#include "vvr/render/egl_context.hpp"
 #include "vvr/render/flow_geometry.hpp"
+#include "vvr/render/gl/egl_context.hpp"
 #include "vvr/render/volume_renderer.hpp"
 
 namespace {

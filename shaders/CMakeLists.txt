@@ -1,6 +1,6 @@
-# shaders: the GLSL sources, embedded into the binary at build time and read through
-# vvr::render's ShaderLibrary::embedded(). Every *.glsl below this folder is embedded under
-# its path relative to it. *.vert.glsl, *.frag.glsl and *.comp.glsl are stages; the other
+# shaders: the GLSL sources, embedded into the binary at build time and read through the GL
+# layer's (vvr::render::gl) ShaderLibrary::embedded(). Every *.glsl below this folder is embedded
+# under its path relative to it. *.vert.glsl, *.frag.glsl and *.comp.glsl are stages; the other
 # files are include-only and are validated through the stages that include them.
 # Folders by concern: common/ (used across the others), volume/ (the video volume's space, ray
 # caster and span), flow/ (glyphs and streamlines), illustration/ (iso-surface shading and
@@ -27,4 +27,4 @@ add_custom_command(
     VERBATIM)
 
 add_library(vvr_shaders_embedded STATIC ${embedded})
-target_include_directories(vvr_shaders_embedded PRIVATE ${PROJECT_SOURCE_DIR}/render/src)
+target_include_directories(vvr_shaders_embedded PRIVATE ${PROJECT_SOURCE_DIR}/render/gl/src)

@@ -12,7 +12,7 @@
 #include "vvr/config/result.hpp"
 #include "vvr/config/settings.hpp"
 #include "vvr/pipeline/volume/pipeline.hpp"
-#include "vvr/render/egl_context.hpp"
+#include "vvr/render/gl/egl_context.hpp"
 
 namespace vvr::app {
 

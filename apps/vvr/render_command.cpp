@@ -15,7 +15,7 @@
 #include "vvr/pipeline/flow/estimator.hpp"
 #include "vvr/pipeline/volume/pipeline.hpp"
 #include "vvr/render/brick_ring.hpp"
-#include "vvr/render/egl_context.hpp"
+#include "vvr/render/gl/egl_context.hpp"
 #include "vvr/render/volume_renderer.hpp"
 
 namespace vvr::app {

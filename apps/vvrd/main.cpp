@@ -13,7 +13,7 @@
 #include "../common/logging.hpp"
 
 #include "vvr/config/daemon.hpp"
-#include "vvr/render/egl_context.hpp"
+#include "vvr/render/gl/egl_context.hpp"
 #include "vvr/server/daemon.hpp"
 #include "vvr/version.hpp"
 

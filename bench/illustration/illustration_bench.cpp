@@ -23,7 +23,7 @@
 #include "vvr/pipeline/illustration/curvature.hpp"
 #include "vvr/pipeline/illustration/hatching.hpp"
 #include "vvr/pipeline/illustration/scalar_volume.hpp"
-#include "vvr/render/egl_context.hpp"
+#include "vvr/render/gl/egl_context.hpp"
 #include "vvr/render/illustration_renderer.hpp"
 
 namespace {

@@ -6,7 +6,7 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "vvr/render/program.hpp"
+#include "vvr/render/gl/program.hpp"
 
 namespace vvr::render {
 namespace {

@@ -8,7 +8,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "vvr/render/program.hpp"
+#include "vvr/render/gl/program.hpp"
 
 namespace vvr::render {
 namespace {

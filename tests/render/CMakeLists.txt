@@ -1,8 +1,11 @@
-# render tests: every tests/render/*_test.cpp is one executable, labelled unit unless it needs
+# render tests, in two folders like the code: gl/ the GL layer's (vvr::render::gl), this folder
+# the renderers'. Every tests/render/*_test.cpp is one executable, labelled unit unless it needs
 # a GL context (listed below: label gpu; on a machine without a GPU they run on Mesa's llvmpipe).
+# The ones with a context share gl/gl_test_support.hpp.
+add_subdirectory(gl)
+
 set(VVR_TEST_LIBS vvr::render spdlog::spdlog)
-set(gpu_tests egl_context_test gl_test program_test brick_ring_test volume_renderer_test
-    illustration_renderer_test)
+set(gpu_tests brick_ring_test volume_renderer_test illustration_renderer_test)
 file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 foreach(src ${tests})
     get_filename_component(name ${src} NAME_WE)
@@ -12,24 +15,3 @@ foreach(src ${tests})
         vvr_add_test(render_${name} unit ${src})
     endif()
 endforeach()
-
-# glslangValidator on every stage after #include expansion: vvr_shader_expand writes the
-# expanded stages (fixture setup), then one test per stage file of shaders/ and one for the
-# registered programs with their defines. Include-only files are checked through their stages.
-find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
-set(expanded ${CMAKE_CURRENT_BINARY_DIR}/expanded_shaders)
-add_test(NAME render_shaders_expand COMMAND vvr_shader_expand ${expanded})
-set_tests_properties(render_shaders_expand PROPERTIES
-    FIXTURES_SETUP render_expanded_shaders LABELS unit)
-foreach(file ${VVR_SHADER_FILES})
-    if(file MATCHES "\\.(vert|frag|comp)\\.glsl$")
-        add_test(NAME render_glslang.${file} COMMAND ${GLSLANG_VALIDATOR} ${expanded}/${file})
-        set_tests_properties(render_glslang.${file} PROPERTIES
-            FIXTURES_REQUIRED render_expanded_shaders LABELS unit)
-    endif()
-endforeach()
-add_test(NAME render_glslang.programs
-    COMMAND ${CMAKE_COMMAND} -DVALIDATOR=${GLSLANG_VALIDATOR} -DDIR=${expanded}/programs
-            -P ${CMAKE_CURRENT_SOURCE_DIR}/glslang_dir.cmake)
-set_tests_properties(render_glslang.programs PROPERTIES
-    FIXTURES_REQUIRED render_expanded_shaders LABELS unit)

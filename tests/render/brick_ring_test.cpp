@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "gl_test_support.hpp"
+#include "gl/gl_test_support.hpp"
 #include "render_test_support.hpp"
 #include "vvr/render/brick_ring.hpp"
 

@@ -11,7 +11,7 @@
 
 #include <glm/glm.hpp>
 
-#include "gl_test_support.hpp"
+#include "gl/gl_test_support.hpp"
 #include "vvr/pipeline/illustration/curvature.hpp"
 #include "vvr/pipeline/illustration/hatching.hpp"
 #include "vvr/pipeline/illustration/scalar_volume.hpp"

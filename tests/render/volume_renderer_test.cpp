@@ -4,7 +4,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "gl_test_support.hpp"
+#include "gl/gl_test_support.hpp"
 #include "render_test_support.hpp"
 #include "vvr/render/volume_renderer.hpp"
 

@@ -18,7 +18,7 @@
 #include "vvr/config/result.hpp"
 #include "vvr/config/settings.hpp"
 #include "vvr/pipeline/volume/brick.hpp"
-#include "vvr/render/gl.hpp"
+#include "vvr/render/gl/gl.hpp"
 #include "vvr/render/macro_cells.hpp"
 
 namespace vvr::render {

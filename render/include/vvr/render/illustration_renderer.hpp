@@ -20,7 +20,7 @@
 #include "vvr/pipeline/illustration/hatching.hpp"
 #include "vvr/pipeline/illustration/scalar_volume.hpp"
 #include "vvr/render/geometry.hpp"
-#include "vvr/render/gl.hpp"
+#include "vvr/render/gl/gl.hpp"
 
 namespace vvr::render {
 

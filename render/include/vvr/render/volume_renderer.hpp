@@ -21,7 +21,7 @@
 #include "vvr/render/brick_ring.hpp"
 #include "vvr/render/flow_geometry.hpp"
 #include "vvr/render/geometry.hpp"
-#include "vvr/render/gl.hpp"
+#include "vvr/render/gl/gl.hpp"
 #include "vvr/render/stroke_cache.hpp"
 #include "vvr/render/transfer_function.hpp"
 

@@ -14,7 +14,7 @@
 #include "vvr/config/daemon.hpp"
 #include "vvr/config/result.hpp"
 #include "vvr/pipeline/source/source.hpp"
-#include "vvr/render/egl_context.hpp"
+#include "vvr/render/gl/egl_context.hpp"
 #include "vvr/server/http_server.hpp"
 #include "vvr/server/render_service.hpp"
 #include "vvr/server/source_runner.hpp"

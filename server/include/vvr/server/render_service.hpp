@@ -29,7 +29,7 @@
 #include "vvr/config/daemon.hpp"
 #include "vvr/config/result.hpp"
 #include "vvr/pipeline/volume/brick.hpp"
-#include "vvr/render/egl_context.hpp"
+#include "vvr/render/gl/egl_context.hpp"
 #include "vvr/server/control.hpp"
 #include "vvr/server/rate_meter.hpp"
 #include "vvr/server/stream_image.hpp"

@@ -1,6 +1,6 @@
 // Compiling and linking programs from the expanded .glsl files (program.hpp).
 
-#include "vvr/render/program.hpp"
+#include "vvr/render/gl/program.hpp"
 
 #include <spdlog/spdlog.h>
 

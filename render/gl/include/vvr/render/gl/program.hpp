@@ -11,9 +11,9 @@
 #include <string_view>
 
 #include "vvr/config/result.hpp"
-#include "vvr/render/gl.hpp"
-#include "vvr/render/programs.hpp"
-#include "vvr/render/shader_source.hpp"
+#include "vvr/render/gl/gl.hpp"
+#include "vvr/render/gl/programs.hpp"
+#include "vvr/render/gl/shader_source.hpp"
 
 namespace vvr::render {
 

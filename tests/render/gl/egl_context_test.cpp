@@ -1,7 +1,7 @@
 // Headless EGL contexts: creation on each platform, the info, moves, sharing a display, handing
 // the context to another thread, and the debug callback.
 
-#include "vvr/render/egl_context.hpp"
+#include "vvr/render/gl/egl_context.hpp"
 
 #include <memory>
 #include <thread>
@@ -10,7 +10,7 @@
 #include <spdlog/sinks/ringbuffer_sink.h>
 #include <spdlog/spdlog.h>
 
-#include "vvr/render/gl.hpp"
+#include "vvr/render/gl/gl.hpp"
 
 namespace vvr::render {
 namespace {

@@ -13,8 +13,8 @@
 #include <string>
 #include <system_error>
 
-#include "vvr/render/programs.hpp"
-#include "vvr/render/shader_source.hpp"
+#include "vvr/render/gl/programs.hpp"
+#include "vvr/render/gl/shader_source.hpp"
 
 namespace {
 

@@ -1,13 +1,13 @@
 // The #include expander, its line map and the mapping of driver logs (no GL needed).
 
-#include "vvr/render/shader_source.hpp"
+#include "vvr/render/gl/shader_source.hpp"
 
 #include <set>
 #include <string>
 
 #include <gtest/gtest.h>
 
-#include "vvr/render/programs.hpp"
+#include "vvr/render/gl/programs.hpp"
 
 namespace vvr::render {
 namespace {

@@ -1,8 +1,9 @@
 #pragma once
 
-// Shared by the render tests that need a GL context (label gpu): one EglContext per test
-// executable, and an image comparison that writes the actual, expected and difference images
-// on failure (STYLE.md "Tests").
+// Shared by the render tests that need a GL context (label gpu), the GL layer's here and the
+// renderers' in tests/render/ ("gl/gl_test_support.hpp"): one EglContext per test executable,
+// and an image comparison that writes the actual, expected and difference images on failure
+// (STYLE.md "Tests").
 
 #include <filesystem>
 #include <optional>
@@ -13,7 +14,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "vvr/render/egl_context.hpp"
+#include "vvr/render/gl/egl_context.hpp"
 
 namespace vvr::render::testing {
 

@@ -1,6 +1,6 @@
 // The program registry (programs.hpp). One line per program the renderer builds.
 
-#include "vvr/render/programs.hpp"
+#include "vvr/render/gl/programs.hpp"
 
 namespace vvr::render {
 

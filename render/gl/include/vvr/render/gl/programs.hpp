@@ -3,13 +3,13 @@
 // The registry of GL programs: every {name, stage files, defines} the renderer builds. Tests
 // compile and link each one on Mesa, and vvr_shader_expand writes each one's expanded stages for
 // glslangValidator, so a program that is used belongs here. Add entries in
-// render/src/programs.cpp. No GL here.
+// render/gl/src/programs.cpp. No GL here.
 
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include "vvr/render/shader_source.hpp"
+#include "vvr/render/gl/shader_source.hpp"
 
 namespace vvr::render {
 

@@ -21,7 +21,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "vvr/config/result.hpp"
-#include "vvr/render/gl_api.hpp"
+#include "vvr/render/gl/gl_api.hpp"
 
 namespace vvr::render {
 

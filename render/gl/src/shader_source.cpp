@@ -1,6 +1,6 @@
 // The #include expander and the line map (shader_source.hpp).
 
-#include "vvr/render/shader_source.hpp"
+#include "vvr/render/gl/shader_source.hpp"
 
 #include <algorithm>
 #include <cctype>

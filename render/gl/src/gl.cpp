@@ -1,6 +1,6 @@
 // RAII wrappers of GL objects and the small helpers around them (gl.hpp).
 
-#include "vvr/render/gl.hpp"
+#include "vvr/render/gl/gl.hpp"
 
 #include <algorithm>
 #include <bit>

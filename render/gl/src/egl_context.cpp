@@ -1,6 +1,6 @@
 // Headless EGL context creation (egl_context.hpp).
 
-#include "vvr/render/egl_context.hpp"
+#include "vvr/render/gl/egl_context.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -15,7 +15,7 @@
 #include <link.h>
 #include <spdlog/spdlog.h>
 
-#include "vvr/render/gl_api.hpp"
+#include "vvr/render/gl/gl_api.hpp"
 
 #ifndef VVR_RENDER_DEBUG_DEFAULT
 #define VVR_RENDER_DEBUG_DEFAULT 0

@@ -1,7 +1,7 @@
 // RAII GL wrappers: ownership through moves and destruction, storage checks, framebuffer
 // completeness and checked readback.
 
-#include "vvr/render/gl.hpp"
+#include "vvr/render/gl/gl.hpp"
 
 #include <numeric>
 

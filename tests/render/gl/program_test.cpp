@@ -1,7 +1,7 @@
 // Programs from the .glsl files: every registered program builds on this driver, the test
 // pattern renders exactly, and compile and link errors name the original file and line.
 
-#include "vvr/render/program.hpp"
+#include "vvr/render/gl/program.hpp"
 
 #include <gtest/gtest.h>
 
