@@ -136,12 +136,7 @@ TEST_F(Vvrd, AFileTruncatedWhileReadFailsAloneAndTheOtherSourceStreams) {
 // A camera that sends nothing, waited for up to a long no_signal_s: SIGTERM
 // still stops vvrd within 2 s.
 TEST_F(Vvrd, StopsWithinTwoSecondsWhileACameraWaitsForAFrame) {
-    std::ofstream(path("vvrd.json")) << R"({
-      "server": {"port": 0},
-      "sources": [{"id": "cam", "input": "v4l2:/dev/video-fake0",
-                   "capture": {"width": 320, "height": 240, "no_signal_s": 10}}],
-      "render": {"width": 480, "height": 360, "bricks": 4}
-    })";
+    std::ofstream(path("vvrd.json")) << camera_config(10);
     const int port = start({}, fake_camera_env("width=320;height=240;fps=25;stall_after=0"));
     ASSERT_GT(port, 0);
     const json st = wait_for_status(port, "cam", scaled(10s),

@@ -49,6 +49,17 @@ inline const char* kConfig = R"({
   "render": {"width": 480, "height": 360, "bricks": 4}
 })";
 
+// A config whose one source, "cam", is the fake camera at 320x240 (its
+// default device), "no-signal" after `no_signal_s` without a frame.
+inline json camera_config(double no_signal_s) {
+    const json cam = {{"id", "cam"},
+                      {"input", std::string("v4l2:") + vvr::test::kFakeCamera},
+                      {"capture", {{"width", 320}, {"height", 240}, {"no_signal_s", no_signal_s}}}};
+    return {{"server", {{"port", 0}}},
+            {"sources", json::array({cam})},
+            {"render", {{"width", 480}, {"height", 360}, {"bricks", 4}}}};
+}
+
 // Sanitizer builds run several times slower; their test presets say by how
 // much (VVR_TEST_TIME_SCALE), and time limits stretch by that factor.
 inline double time_scale() {

@@ -615,12 +615,7 @@ TEST_F(Vvrd, ACameraStreamsAndComesBackAfterUnplug) {
 
 // A camera that stops sending is "no-signal", not frozen: reopened with backoff.
 TEST_F(Vvrd, ASilentCameraIsNoSignal) {
-    std::ofstream(path("silent.json")) << R"({
-      "server": {"port": 0},
-      "sources": [{"id": "cam", "input": "v4l2:/dev/video-fake0",
-                   "capture": {"width": 320, "height": 240, "no_signal_s": 0.5}}],
-      "render": {"width": 480, "height": 360, "bricks": 4}
-    })";
+    std::ofstream(path("silent.json")) << camera_config(0.5);
     daemon_ = std::make_unique<DaemonProcess>(
         VVRD_EXE, std::vector<std::string>{"--config", path("silent.json")},
         fake_camera_env("width=320;height=240;fps=25;formats=MJPG;corrupt_at=3;stall_after=10"),
