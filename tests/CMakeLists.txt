@@ -11,6 +11,27 @@ function(vvr_add_test name label)
     gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# vvr_add_tests(PREFIX [DIR dir] [GPU name...] [EXCLUDE name...]): every *_test.cpp of the
+# calling folder (or its subfolder DIR) but those EXCLUDEd is one test executable
+# PREFIX_<name>, linked with ${VVR_TEST_LIBS} and ${extra_libs_<name>}, labelled gpu if named
+# in GPU (it needs a GL context; without a GPU it runs on Mesa's llvmpipe), else unit.
+function(vvr_add_tests prefix)
+    cmake_parse_arguments(PARSE_ARGV 1 arg "" "DIR" "GPU;EXCLUDE")
+    file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${arg_DIR}/*_test.cpp)
+    foreach(src ${tests})
+        get_filename_component(name ${src} NAME_WE)
+        if(name IN_LIST arg_EXCLUDE)
+            continue()
+        endif()
+        set(label unit)
+        if(name IN_LIST arg_GPU)
+            set(label gpu)
+        endif()
+        set(VVR_TEST_LIBS ${VVR_TEST_LIBS} ${extra_libs_${name}})
+        vvr_add_test(${prefix}_${name} ${label} ${src})
+    endforeach()
+endfunction()
+
 add_subdirectory(config)
 add_subdirectory(v4l2fake)
 add_subdirectory(pipeline)

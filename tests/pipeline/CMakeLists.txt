@@ -3,13 +3,8 @@
 set(extra_libs_estimator_test vvr::pipeline::source)  # synthetic scenes with true flow
 set(extra_libs_playback_test vvr::pipeline::volume)   # playback drives a pipeline
 foreach(part source flow analysis volume illustration)
-    file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${part}/*_test.cpp)
-    list(FILTER tests EXCLUDE REGEX "/v4l2_test\\.cpp$")
-    foreach(src ${tests})
-        get_filename_component(name ${src} NAME_WE)
-        set(VVR_TEST_LIBS vvr::pipeline::${part} ${extra_libs_${name}})
-        vvr_add_test(pipeline_${name} unit ${src})
-    endforeach()
+    set(VVR_TEST_LIBS vvr::pipeline::${part})
+    vvr_add_tests(pipeline DIR ${part} EXCLUDE v4l2_test)
 endforeach()
 
 # The camera tests run the production V4L2 code against the fake driver (tests/v4l2fake): the

@@ -3,16 +3,7 @@
 # a machine without a GPU they run on Mesa's llvmpipe). gl_test_support.hpp is also the
 # renderer tests' (tests/render/).
 set(VVR_TEST_LIBS vvr::render::gl spdlog::spdlog)
-set(gpu_tests egl_context_test gl_test program_test)
-file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
-foreach(src ${tests})
-    get_filename_component(name ${src} NAME_WE)
-    if(name IN_LIST gpu_tests)
-        vvr_add_test(render_${name} gpu ${src})
-    else()
-        vvr_add_test(render_${name} unit ${src})
-    endif()
-endforeach()
+vvr_add_tests(render GPU egl_context_test gl_test program_test)
 
 # glslangValidator on every stage after #include expansion: vvr_shader_expand writes the
 # expanded stages (fixture setup), then one test per stage file of shaders/ and one for the
