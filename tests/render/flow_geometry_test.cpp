@@ -9,8 +9,8 @@
 
 #include <opencv2/core.hpp>
 
-#include "vvr/pipeline/volume/seeds.hpp"
 #include "vvr/pipeline/source/synthetic.hpp"
+#include "vvr/pipeline/volume/seeds.hpp"
 #include "vvr/render/flow_geometry.hpp"
 
 namespace {
