@@ -37,6 +37,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
+#include "bench_support.hpp"
 #include "vvr/pipeline/flow/estimator.hpp"
 #include "vvr/pipeline/flow/flow_io.hpp"
 #include "vvr/pipeline/flow/horn_schunck.hpp"
@@ -44,6 +45,7 @@
 
 namespace {
 
+using vvr::bench::take;
 using vvr::config::FlowMethod;
 
 using vvr::pipeline::FlowPair;
@@ -61,9 +63,8 @@ FlowPair scene(cv::Size size, const std::string& name, std::map<std::string, dou
     params.height = size.height;
     params.noise = noise;
     params.extra = std::move(extra);
-    auto s = vvr::pipeline::make_synthetic_scene(name, params);
-    if (!s) throw std::runtime_error(s.error().message);
-    return presmoothed(vvr::pipeline::scene_flow_pair(**s, 1));
+    const auto s = take(vvr::pipeline::make_synthetic_scene(name, params));
+    return presmoothed(vvr::pipeline::scene_flow_pair(*s, 1));
 }
 
 // The timed pair and the accuracy proxies, made once per size.

@@ -8,6 +8,7 @@
 
 #include <opencv2/videoio.hpp>
 
+#include "bench_support.hpp"
 #include "vvr/pipeline/source/synthetic.hpp"
 #include "vvr/pipeline/volume/pipeline.hpp"
 
@@ -15,20 +16,21 @@ namespace {
 
 namespace fs = std::filesystem;
 using namespace vvr;
+using vvr::bench::take;
 
 // left-box, 384×288 at 25 fps, written once per process as lossless FFV1.
 const std::string& left_box_file(int seconds) {
     static const std::string path = [seconds] {
         const fs::path p = fs::temp_directory_path() / "vvr_bench_left_box.mkv";
-        auto scene = pipeline::parse_synthetic_scene("left-box?seconds=" + std::to_string(seconds));
-        if (!scene.ok()) throw std::runtime_error(scene.error().message);
+        const auto scene =
+            take(pipeline::parse_synthetic_scene("left-box?seconds=" + std::to_string(seconds)));
         cv::VideoWriter writer(p.string(), cv::VideoWriter::fourcc('F', 'F', 'V', '1'),
-                               (*scene)->params().fps,
-                               {(*scene)->params().width, (*scene)->params().height});
+                               scene->params().fps,
+                               {scene->params().width, scene->params().height});
         if (!writer.isOpened()) throw std::runtime_error(p.string() + ": cannot write");
         cv::Mat frame;
-        for (std::int64_t t = 0; t < (*scene)->frame_count(); ++t) {
-            (*scene)->render(t, frame);
+        for (std::int64_t t = 0; t < scene->frame_count(); ++t) {
+            scene->render(t, frame);
             writer.write(frame);
         }
         return p.string();

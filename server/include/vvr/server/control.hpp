@@ -1,6 +1,6 @@
 #pragma once
 
-// The control messages of the vvr.v1 WebSocket protocol (README "Protocol"),
+// The control messages of the vvr.v1 WebSocket protocol (README "WebSocket protocol `vvr.v1`"),
 // validated at the boundary: every message is a JSON object with a "type";
 // a bad one becomes a ControlError naming the field (a JSON pointer), and the
 // connection stays open.
