@@ -179,6 +179,22 @@ class Vvrd : public ::testing::Test {
         return std::nullopt;
     }
 
+    // The image the daemon settles on: the last full-size one before it has been quiet for
+    // `quiet` (paused, nothing animates; hatching strokes arrive in a few images; frames read
+    // before a pause still reach the ring, under a sanitizer long after the ack), waiting up to
+    // `first` for the first. Times are scaled; none when no full-size image came.
+    static std::optional<Image> settled(WsClient& ws, std::chrono::milliseconds quiet = 2000ms,
+                                        std::chrono::milliseconds first = 30s) {
+        std::optional<Image> last;
+        const auto deadline = vvr::test::Clock::now() + scaled(90s);
+        while (vvr::test::Clock::now() < deadline) {
+            auto img = next_image(ws, last ? scaled(quiet) : scaled(first));
+            if (!img) break;
+            if (!img->meta["preview"].get<bool>()) last = std::move(img);
+        }
+        return last;
+    }
+
     // SIGTERM: the daemon must exit with 0 within `limit` (scaled).
     void expect_stops_within(std::chrono::milliseconds limit) {
         std::chrono::milliseconds took{};

@@ -46,20 +46,6 @@ class VvrdSources : public Vvrd {
         return d;
     }
 
-    // The image the daemon settles on: the last one before it has been
-    // quiet for a while (paused, nothing animates; hatching strokes arrive
-    // in a few images).
-    static std::optional<Image> settled(WsClient& ws, std::chrono::milliseconds quiet = 2000ms) {
-        std::optional<Image> last;
-        const auto deadline = vvr::test::Clock::now() + scaled(90s);
-        while (vvr::test::Clock::now() < deadline) {
-            auto img = next_image(ws, last ? scaled(quiet) : scaled(30s));
-            if (!img) break;
-            if (!img->meta["preview"].get<bool>()) last = std::move(img);
-        }
-        return last;
-    }
-
     // Pauses the source, seeks to 6 s and waits for the window that ends there.
     static void pause_and_seek(WsClient& ws) {
         ASSERT_TRUE(ws.send_text(R"({"type":"playback","action":"pause"})"));

@@ -110,10 +110,10 @@ TEST_F(Vvrd, FlowGeometryShowsAndTraceLinesAnimate) {
     ASSERT_TRUE(next_image_where(*ws, [](const json& m) { return m["frames"][1] >= 50; }));
     ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"pause"})"));
     ASSERT_TRUE(next_of_type(*ws, "ack"));
+    settled(*ws, 1000ms, 1000ms);  // frames read before the pause are in
     ASSERT_TRUE(ws->send_text(R"({"type":"render","span":"none"})"));
     auto plain = next_image_where(*ws, [](const json& m) { return m["view"]["span"] == "none"; });
     ASSERT_TRUE(plain);
-    std::this_thread::sleep_for(500ms);  // the last snapshot of the paused brick is in
 
     ASSERT_TRUE(ws->send_text(
         R"({"type":"render","glyphs":true,"streamline_steps":15,"seeds":"first:40"})"));
@@ -162,7 +162,7 @@ TEST_F(Vvrd, HatchingStrokesArriveWhenBuiltAlsoWhilePaused) {
     ASSERT_TRUE(next_image_where(*ws, [](const json& m) { return m["frames"][1] >= 200; }));
     ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"pause"})"));
     ASSERT_TRUE(next_of_type(*ws, "ack"));
-    std::this_thread::sleep_for(500ms);  // the last snapshot of the paused brick is in
+    settled(*ws, 1000ms, 1000ms);  // frames read before the pause are in
     ASSERT_TRUE(ws->send_text(
         R"({"type":"render","illustration":"hatching+surface","iso":0.3,"span":"none"})"));
     auto first = next_image_where(
