@@ -453,14 +453,14 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                               3600.0));
             }
             // A failure is this image's: the source keeps its last image, is
-            // tried again after a backoff, and the other sources go on.
+            // tried again after a backoff, and the other sources go on. The
+            // image stays due (stale), so the backoff's due() alone times the
+            // retry, also for a source that gets no new brick (paused, ended).
             const auto failed = [&](const std::string& message) {
                 std::lock_guard lock(mu_);
                 slot.render_failure.fail(slot.id, message, Clock::now());
                 slot.stats.error = "render: " + message;
                 ++slot.stats.failures;
-                slot.rendered_ring_version = slot.ring_version;
-                slot.rendered_view_version = j.view_version;
             };
             Result<cv::Mat> image = usage_error("not rendered");
             try {

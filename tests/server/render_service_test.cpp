@@ -4,6 +4,8 @@
 
 #include "vvr/server/render_service.hpp"
 
+#include <sys/resource.h>
+
 #include <gtest/gtest.h>
 
 #include <atomic>
@@ -90,6 +92,42 @@ TEST(RenderService, AFailingRenderIsTriedAgainWithBackoff) {
     EXPECT_GE(s.failures, 1u);
     EXPECT_LE(s.failures, 4u);
     EXPECT_EQ(images.load(), 0);
+}
+
+// A source that gets no new brick (paused, ended) and fails to render is
+// still tried again with the backoff, and the render thread sleeps between
+// the tries: it once marked a failed image as rendered, so nothing was due
+// and it woke at the past retry time over and over, using a whole core.
+TEST(RenderService, AFailedRenderOfAStillRingIsRetriedAndTheThreadSleepsMeanwhile) {
+    config::RenderSettings render;
+    render.width = 70000;  // beyond any GPU's framebuffer
+    render.height = 8;
+    render.bricks = 2;
+    std::atomic<int> images{0};
+    auto service = start_service(render, images);
+    ASSERT_TRUE(service);
+    const cv::Size size(32, 24);
+    service->begin_stream(0, {1, size, 5, 25.0});
+    service->watch(0, +1);
+    service->submit(0, 1, brick(0, size), 0);  // one brick, then nothing
+    const auto cpu_seconds = [] {
+        rusage u{};
+        getrusage(RUSAGE_SELF, &u);
+        return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+               static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-6;
+    };
+    for (int i = 0; i < 100 && service->stats(0).failures == 0; ++i) {
+        std::this_thread::sleep_for(50ms);
+    }
+    ASSERT_EQ(service->stats(0).failures, 1u) << "the first try";
+    const double cpu0 = cpu_seconds();
+    std::this_thread::sleep_for(2500ms);  // retries 0.5 s and 1.5 s after it; the next at 3.5 s
+    const double cpu = cpu_seconds() - cpu0;
+    const RenderStats s = service->stats(0);
+    EXPECT_GE(s.failures, 3u) << "tried again without a new brick";
+    EXPECT_LE(s.failures, 4u) << "with the backoff";
+    EXPECT_NE(s.error.find("render"), std::string::npos) << s.error;
+    EXPECT_LT(cpu, 1.0) << "CPU seconds in 2.5 s while backing off (a busy loop takes ~2.5)";
 }
 
 }  // namespace
