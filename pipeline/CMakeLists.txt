@@ -29,7 +29,7 @@ function(vvr_pipeline_part name)
 endfunction()
 
 vvr_pipeline_part(source PRIVATE PkgConfig::TURBOJPEG)
-vvr_pipeline_part(flow)
+vvr_pipeline_part(flow PRIVATE Threads::Threads)  # Horn–Schunck's row threads
 vvr_pipeline_part(analysis)
 vvr_pipeline_part(volume DEPENDS source analysis USES flow PUBLIC Threads::Threads)
 vvr_pipeline_part(illustration)

@@ -6,7 +6,6 @@
 #include <filesystem>
 
 #include <spdlog/spdlog.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "command_support.hpp"
 #include "commands.hpp"

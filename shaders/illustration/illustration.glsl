@@ -10,7 +10,7 @@ uniform vec3 u_tone_dark;
 uniform float u_toon_offset;
 uniform float u_silhouette;
 uniform float u_iso;
-uniform float u_voxel;  // P-space length of a voxel, for the gradient
+uniform float u_voxel;  // P-space length of a voxel (gradient step, texture coordinates, box)
 
 // The field at P-space p (defined by the including shader).
 float value_at(vec3 p);

@@ -84,13 +84,13 @@ inline double mean_abs_diff(const cv::Mat& a, const cv::Mat& b) {
     return (m[0] + m[1] + m[2]) / 3.0;
 }
 
-// A source's entry in /api/status (an empty object when there is none).
+// A source's entry in /api/status; state "missing" when it has none.
 inline json source_status(int port, const std::string& id) {
     const json st = json::parse(http_get(port, "/api/status").body);
-    for (const json& s : st["sources"]) {
-        if (s["id"] == id) return s;
+    for (const json& s : st.at("sources")) {
+        if (s.at("id") == id) return s;
     }
-    return json::object();
+    return {{"id", id}, {"state", "missing"}};  // readable in a failure message
 }
 
 // Polls the source's status until `done` says so or `limit` passes; the last status.
@@ -98,7 +98,8 @@ inline json wait_for_status(int port, const std::string& id, std::chrono::millis
                             const std::function<bool(const json&)>& done) {
     const auto deadline = vvr::test::Clock::now() + limit;
     json st = source_status(port, id);
-    while (!done(st) && vvr::test::Clock::now() < deadline) {
+    const auto finished = [&] { return st["state"] != "missing" && done(st); };
+    while (!finished() && vvr::test::Clock::now() < deadline) {
         std::this_thread::sleep_for(50ms);
         st = source_status(port, id);
     }

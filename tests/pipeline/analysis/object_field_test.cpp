@@ -34,6 +34,20 @@ TEST(ObjectFieldTest, FirstFrameIsTheReference) {
     EXPECT_EQ(field->update(person).at<std::uint8_t>(8, 11), 140);
 }
 
+TEST(ObjectFieldTest, RunningAverageTakesInWhatStays) {
+    config::ObjectFieldSettings settings;
+    settings.reference = config::ReferenceMode::running_average;
+    settings.adapt_rate = 0.5f;
+    auto field = ObjectField::create(settings, 0.0f, {8, 8});
+    ASSERT_TRUE(field.ok()) << field.error().message;
+    field->update(cv::Mat(8, 8, CV_8UC1, cv::Scalar(0)));  // R = 0
+    const cv::Mat parked(8, 8, CV_8UC1, cv::Scalar(64));
+    // R moves half way to the frame after each difference: 64, 32, 16, 8.
+    for (const int expected : {64, 32, 16, 8}) {
+        EXPECT_EQ(field->update(parked).at<std::uint8_t>(3, 3), expected);
+    }
+}
+
 TEST(ObjectFieldTest, ReferenceImageIsScaledAndPresmoothedLikeTheFrames) {
     // An empty scene saved at twice the working size, with a bright square.
     cv::Mat reference(60, 80, CV_8UC1, cv::Scalar(90));
