@@ -53,7 +53,6 @@ void run_subtractor(benchmark::State& state, cv::Size size, bool knn) {
         model->apply(f[i++ % f.size()], mask);
         benchmark::DoNotOptimize(mask.data);
     }
-    cv::countNonZero(mask == 255) / static_cast<double>(mask.total());
 }
 
 void run_dis(benchmark::State& state, cv::Size size) {
