@@ -1,13 +1,16 @@
 #pragma once
 
-// What the service benchmarks read of the daemon's process from /proc.
+// What the service benchmarks share: what they read of the daemon's process
+// from /proc, and the percentiles of what they measured.
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <fstream>
 #include <iterator>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace vvr::bench {
 
@@ -27,6 +30,13 @@ inline double cpu_seconds(pid_t pid) {
         if (i == 15) stime = std::stoul(field);
     }
     return static_cast<double>(utime + stime) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+// The p-quantile (0..1) of v, the nearest rank; 0 for none.
+inline double percentile(std::vector<double> v, double p) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5)];
 }
 
 }  // namespace vvr::bench

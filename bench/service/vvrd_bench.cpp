@@ -37,12 +37,7 @@ double now_unix_ms() {
 }
 
 using vvr::bench::cpu_seconds;
-
-double percentile(std::vector<double> v, double p) {
-    if (v.empty()) return 0.0;
-    std::sort(v.begin(), v.end());
-    return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5)];
-}
+using vvr::bench::percentile;
 
 struct RunResult {
     std::vector<double> live_edge_ms;

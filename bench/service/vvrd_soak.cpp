@@ -162,6 +162,7 @@ json soak_config(int sources, int max_clients) {
 // --- The daemon's process ------------------------------------------------
 
 using vvr::bench::cpu_seconds;
+using vvr::bench::percentile;
 
 // A number from /proc/PID/status ("VmRSS:" in kB, "Threads:").
 long proc_status(pid_t pid, const std::string& key) {
@@ -190,12 +191,6 @@ double own_cpu_seconds() {
 }
 
 // --- Statistics ----------------------------------------------------------
-
-double percentile(std::vector<double> v, double p) {
-    if (v.empty()) return 0.0;
-    std::sort(v.begin(), v.end());
-    return v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1) + 0.5)];
-}
 
 double mean(const std::vector<double>& v) {
     return v.empty() ? 0.0

@@ -17,6 +17,18 @@ int span_stride_for(int frames_per_brick, int frames) {
     return 1;
 }
 
+RingSettings ring_settings_for(const config::RenderSettings& render, int frames_per_brick,
+                               double fps) {
+    RingSettings ring;
+    ring.bricks = render.bricks;
+    ring.frames_per_brick = frames_per_brick;
+    ring.span_stride = span_stride_for(frames_per_brick,
+                                       static_cast<int>(std::lround(render.span_interval_s * fps)));
+    ring.field = render.field;
+    ring.flow_max = render.flow_max;
+    return ring;
+}
+
 cv::Mat scalar_slice(const pipeline::FieldFrame& frame, config::RenderField field, float flow_max) {
     switch (field) {
         case config::RenderField::intensity:
@@ -44,12 +56,11 @@ Result<BrickRing> BrickRing::create(cv::Size size, const RingSettings& s) {
     VVR_CHECK(s.bricks >= 1 && s.frames_per_brick >= 1 && s.span_stride >= 1 &&
                   s.frames_per_brick % s.span_stride == 0,
               "ring settings: span_stride must divide the frames per brick");
-    const int frames = s.bricks * s.frames_per_brick;
-    auto volume = Texture::create(TextureTarget::tex_3d, GL_R8, {size.width, size.height, frames});
+    auto volume =
+        Texture::create(TextureTarget::tex_3d, GL_R8, {size.width, size.height, s.frames()});
     if (!volume) return Error{volume.error().kind, "brick ring: " + volume.error().message};
-    const int layers = frames / s.span_stride + 1;
-    auto colours =
-        Texture::create(TextureTarget::tex_2d_array, GL_RGBA8, {size.width, size.height, layers});
+    auto colours = Texture::create(TextureTarget::tex_2d_array, GL_RGBA8,
+                                   {size.width, size.height, s.colour_layers()});
     if (!colours) return Error{colours.error().kind, "brick ring: " + colours.error().message};
     // Frames wrap along z: linear filtering across the wrap joins time-adjacent frames.
     glTextureParameteri(volume->id(), GL_TEXTURE_WRAP_R, GL_REPEAT);
@@ -59,11 +70,10 @@ Result<BrickRing> BrickRing::create(cv::Size size, const RingSettings& s) {
 BrickRing::BrickRing(cv::Size size, const RingSettings& settings, Texture volume, Texture colours)
     : settings_(settings),
       size_(size),
-      colour_layers_(settings.bricks * settings.frames_per_brick / settings.span_stride + 1),
+      colour_layers_(settings.colour_layers()),
       volume_(std::move(volume)),
       colours_(std::move(colours)),
-      cells_(size.width, size.height, settings.bricks * settings.frames_per_brick,
-             cell_t_for(settings.frames_per_brick)) {
+      cells_(size.width, size.height, settings.frames(), cell_t_for(settings.frames_per_brick)) {
     static std::atomic<std::uint64_t> next_id{1};
     id_ = next_id.fetch_add(1);
 }

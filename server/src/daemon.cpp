@@ -15,28 +15,17 @@ namespace vvr::server {
 
 namespace {
 
-// What a source's ring needs on the GPU (render/brick_ring.hpp): k·m frames
-// of the 8-bit field in one 3D texture, and the span's colour frames (every
-// span_stride-th and the newest) in a 2D array texture of RGBA8.
+// A source's ring (render/brick_ring.hpp) for its input: the frame size it
+// works at and the settings the render thread will make its ring with.
 struct RingNeeds {
     cv::Size frame;
-    int frames = 0;  // k·m
-    int layers = 0;  // colour layers
-    std::uint64_t bytes = 0;
+    render::RingSettings ring;
 };
 
 RingNeeds ring_needs(const config::DaemonConfig& config, cv::Size input, double fps) {
-    RingNeeds n;
-    n.frame = pipeline::working_size(input, config.pipeline.max_width, config.pipeline.max_height);
     const int m = pipeline::frames_per_brick(config.pipeline.brick_seconds, fps);
-    n.frames = config.render.bricks * m;
-    const int stride = render::span_stride_for(
-        m, static_cast<int>(std::lround(config.render.span_interval_s * fps)));
-    n.layers = n.frames / stride + 1;
-    const auto pixels = static_cast<std::uint64_t>(n.frame.area());
-    n.bytes = pixels * static_cast<std::uint64_t>(n.frames) +
-              pixels * 4u * static_cast<std::uint64_t>(n.layers);
-    return n;
+    return {pipeline::working_size(input, config.pipeline.max_width, config.pipeline.max_height),
+            render::ring_settings_for(config.render, m, fps)};
 }
 
 }  // namespace
@@ -60,26 +49,29 @@ Status check_gpu_memory(const config::DaemonConfig& config,
             if (infos[i]->fps > 0.0) fps = infos[i]->fps;
         }
         const RingNeeds n = ring_needs(config, input, fps);
+        const int frames = n.ring.frames();
+        const int layers = n.ring.colour_layers();
+        const std::uint64_t bytes = n.ring.gpu_bytes(n.frame);
         const std::string at = "/sources/" + std::to_string(i) + " (" + src.id + ")";
         if (gl.max_3d_texture_size > 0 &&
-            (n.frames > gl.max_3d_texture_size || n.frame.width > gl.max_3d_texture_size ||
+            (frames > gl.max_3d_texture_size || n.frame.width > gl.max_3d_texture_size ||
              n.frame.height > gl.max_3d_texture_size)) {
             return usage_error(
-                at + ": its ring of " + std::to_string(n.frames) + " frames of " +
+                at + ": its ring of " + std::to_string(frames) + " frames of " +
                 std::to_string(n.frame.width) + "x" + std::to_string(n.frame.height) +
                 " exceeds the GPU's 3D texture size " + std::to_string(gl.max_3d_texture_size) +
                 "; lower /render/bricks, /pipeline/brick_seconds or "
                 "/pipeline/max_width and max_height");
         }
-        if (gl.max_array_texture_layers > 0 && n.layers > gl.max_array_texture_layers) {
-            return usage_error(at + ": its video span needs " + std::to_string(n.layers) +
+        if (gl.max_array_texture_layers > 0 && layers > gl.max_array_texture_layers) {
+            return usage_error(at + ": its video span needs " + std::to_string(layers) +
                                " colour layers, more than the GPU's " +
                                std::to_string(gl.max_array_texture_layers) +
                                "; raise /render/span_interval_s or lower /render/bricks");
         }
-        total += n.bytes;
+        total += bytes;
         per_source +=
-            (per_source.empty() ? "" : ", ") + src.id + " " + std::to_string(n.bytes >> 20) + " MB";
+            (per_source.empty() ? "" : ", ") + src.id + " " + std::to_string(bytes >> 20) + " MB";
     }
     const std::uint64_t budget = static_cast<std::uint64_t>(config.server.memory_budget_mb) << 20;
     if (total > budget) {

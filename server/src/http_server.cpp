@@ -82,12 +82,6 @@ struct HttpSession {
     bool counted = false;    // counted as a stream client
 };
 
-std::string lower(std::string s) {
-    std::transform(s.begin(), s.end(), s.begin(),
-                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    return s;
-}
-
 std::string header(lws* wsi, lws_token_indexes token) {
     const int n = lws_hdr_total_length(wsi, token);
     if (n <= 0) return {};
@@ -215,7 +209,7 @@ struct HttpServer::Impl {
             return 1;
         for (const auto& h : extra) {
             const auto colon = h.find(':');
-            const std::string name = lower(h.substr(0, colon + 1));
+            const std::string name = ascii_lower(h.substr(0, colon + 1));
             const std::string value = h.substr(colon + 2);
             if (lws_add_http_header_by_name(wsi,
                                             reinterpret_cast<const unsigned char*>(name.c_str()),

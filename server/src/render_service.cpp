@@ -390,15 +390,9 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                         std::lock_guard lock(mu_);
                         if (!slot.ring_failure.due(Clock::now())) break;  // backing off
                     }
-                    render::RingSettings ring;
-                    ring.bricks = rs.bricks;
-                    ring.frames_per_brick = L.shape->frames_per_brick;
-                    ring.span_stride = render::span_stride_for(
-                        ring.frames_per_brick,
-                        static_cast<int>(std::lround(rs.span_interval_s * L.shape->fps)));
-                    ring.field = rs.field;
-                    ring.flow_max = rs.flow_max;
-                    auto created = render::BrickRing::create(L.shape->frame_size, ring);
+                    auto created = render::BrickRing::create(
+                        L.shape->frame_size,
+                        render::ring_settings_for(rs, L.shape->frames_per_brick, L.shape->fps));
                     std::lock_guard lock(mu_);
                     if (!created) {
                         slot.ring_failure.fail(slot.id, created.error().message, Clock::now());

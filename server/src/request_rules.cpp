@@ -8,13 +8,6 @@
 namespace vvr::server {
 namespace {
 
-std::string lower(std::string_view s) {
-    std::string out(s);
-    std::transform(out.begin(), out.end(), out.begin(),
-                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    return out;
-}
-
 bool all_digits(std::string_view s) {
     return !s.empty() && s.size() <= 5 &&
            std::all_of(s.begin(), s.end(), [](unsigned char c) { return std::isdigit(c); });
@@ -32,8 +25,8 @@ bool host_allowed(const std::string& host, const AccessPolicy& policy) {
 
 bool origin_allowed(std::string_view origin, std::string_view host, const AccessPolicy& policy) {
     if (origin.empty()) return true;  // not a browser: browsers always send one on an upgrade
-    const std::string o = lower(origin);
-    const std::string own = std::string(policy.tls ? "https://" : "http://") + lower(host);
+    const std::string o = ascii_lower(origin);
+    const std::string own = std::string(policy.tls ? "https://" : "http://") + ascii_lower(host);
     if (o == own) return true;
     return std::find(policy.allowed_origins.begin(), policy.allowed_origins.end(), o) !=
            policy.allowed_origins.end();
@@ -71,11 +64,18 @@ AccessPolicy AccessPolicy::from(const config::ServerSettings& s, bool tls) {
             {t.name, t.token,
              t.role == config::TokenRole::operator_ ? Role::operator_ : Role::viewer});
     }
-    p.listen = lower(s.listen);
-    for (const auto& h : s.allowed_hosts) p.allowed_hosts.push_back(lower(h));
-    for (const auto& o : s.allowed_origins) p.allowed_origins.push_back(lower(o));
+    p.listen = ascii_lower(s.listen);
+    for (const auto& h : s.allowed_hosts) p.allowed_hosts.push_back(ascii_lower(h));
+    for (const auto& o : s.allowed_origins) p.allowed_origins.push_back(ascii_lower(o));
     p.tls = tls;
     return p;
+}
+
+std::string ascii_lower(std::string_view s) {
+    std::string out(s);
+    std::transform(out.begin(), out.end(), out.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    return out;
 }
 
 std::optional<std::string> host_name(std::string_view h) {
@@ -99,7 +99,7 @@ std::optional<std::string> host_name(std::string_view h) {
         if (!ok) return std::nullopt;
     }
     if (!rest.empty() && (rest.front() != ':' || !all_digits(rest.substr(1)))) return std::nullopt;
-    return lower(name);
+    return ascii_lower(name);
 }
 
 bool is_ip_literal(std::string_view host) {
@@ -168,7 +168,7 @@ Access check_request(const RequestHead& head, const AccessPolicy& policy) {
         return a;
     }
     const AccessPolicy::Token* t = nullptr;
-    const std::string auth = lower(head.authorization.substr(0, 7));
+    const std::string auth = ascii_lower(head.authorization.substr(0, 7));
     if (auth == "bearer ") t = match_token(head.authorization.substr(7), policy);
     if (!t && head.token_arg) {
         t = match_token(*head.token_arg, policy);

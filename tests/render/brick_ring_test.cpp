@@ -34,6 +34,23 @@ TEST(BrickRingSettings, SpanStrideDividesTheBrick) {
     EXPECT_EQ(span_stride_for(7, 3), 1);
 }
 
+// What the daemon checks against the GPU's limits and memory budget before it
+// starts is the ring the render thread then makes.
+TEST(BrickRingSettings, TheRingOfTheRenderSettingsAndItsGpuMemory) {
+    config::RenderSettings render;  // 5 bricks, span every 1 s
+    render.field = config::RenderField::flow;
+    const RingSettings ring = ring_settings_for(render, 75, 25.0);
+    EXPECT_EQ(ring.bricks, 5);
+    EXPECT_EQ(ring.frames_per_brick, 75);
+    EXPECT_EQ(ring.span_stride, 25);
+    EXPECT_EQ(ring.field, config::RenderField::flow);
+    EXPECT_EQ(ring.frames(), 375);
+    EXPECT_EQ(ring.colour_layers(), 16);  // every 25th of 375 and the newest
+    // 384x288: 375 R8 slices and 16 RGBA8 layers.
+    EXPECT_EQ(ring.gpu_bytes({384, 288}), 384u * 288u * (375u + 4u * 16u));
+    EXPECT_EQ(ring_settings_for(render, 30, 10.0).span_stride, 10);
+}
+
 TEST_F(BrickRingTest, SlotsHoldTheNewestBricksAndOneSlotIsUploadedPerBrick) {
     auto ring = BrickRing::create(kSize, settings());
     ASSERT_TRUE(ring.ok()) << ring.error().message;

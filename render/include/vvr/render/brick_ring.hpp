@@ -29,11 +29,24 @@ struct RingSettings {
     int span_stride = 25;       // colour frames kept: every span_stride-th (divides m)
     config::RenderField field = config::RenderField::object;
     float flow_max = 4.0f;  // px/frame at the top of the flow field's 8-bit range
+
+    int frames() const { return bricks * frames_per_brick; }  // k·m slices of the 3D texture
+    int colour_layers() const { return frames() / span_stride + 1; }  // the span's, and the newest
+    // GPU memory of a ring of frames of `size`: the R8 volume and the RGBA8 layers.
+    std::uint64_t gpu_bytes(cv::Size size) const {
+        const auto pixels = static_cast<std::uint64_t>(size.area());
+        return pixels * static_cast<std::uint64_t>(frames()) +
+               pixels * 4u * static_cast<std::uint64_t>(colour_layers());
+    }
 };
 
 // The largest divisor of m not above `frames` (at least 1): span frames stay
 // aligned with bricks, so each brick's first frame is one of them.
 int span_stride_for(int frames_per_brick, int frames);
+
+// The ring the render settings ask for, for a stream of m frames per brick at `fps`.
+RingSettings ring_settings_for(const config::RenderSettings& render, int frames_per_brick,
+                               double fps);
 
 // The 8-bit scalar slice of a frame for `field`.
 cv::Mat scalar_slice(const pipeline::FieldFrame& frame, config::RenderField field, float flow_max);

@@ -67,6 +67,9 @@ Access check_request(const RequestHead& head, const AccessPolicy& policy);
 
 // Host header → host name or address, lower case, without port or IPv6
 // brackets; nullopt if malformed.
+// ASCII lower case (header names, hosts, origins compare case-insensitively).
+std::string ascii_lower(std::string_view s);
+
 std::optional<std::string> host_name(std::string_view host_header);
 // An IPv4 or IPv6 address literal (cannot be rebound by DNS).
 bool is_ip_literal(std::string_view host);
