@@ -52,6 +52,7 @@ constexpr int kMaxSize = 4096;
 constexpr double kMaxFps = 240.0;
 constexpr double kMaxSeconds = 36000.0;
 constexpr double kMaxNoise = 100.0;
+constexpr double kSceneNoise = -1.0;  // SceneParams::noise: the scene's own default
 
 // What each common key expects, in the words of the error messages.
 constexpr std::string_view kExpectSize = "an integer in [16, 4096]";
@@ -125,7 +126,9 @@ void check_params(const SceneKind& kind, const SceneParams& params, const GivenT
     check("fps", params.fps > 0.0 && params.fps <= kMaxFps, params.fps, kExpectFps);
     check("seconds", params.seconds >= 0.0 && params.seconds <= kMaxSeconds, params.seconds,
           kExpectSeconds);
-    check("noise", params.noise >= 0.0 && params.noise <= kMaxNoise, params.noise, kExpectNoise);
+    check("noise",
+          params.noise == kSceneNoise || (params.noise >= 0.0 && params.noise <= kMaxNoise),
+          params.noise, kExpectNoise);
     for (const auto& [key, value] : params.extra) {
         const detail::ExtraKey* k = find_extra(kind, key);
         if (k == nullptr) {
@@ -143,6 +146,7 @@ Result<std::unique_ptr<SyntheticScene>> build(const SceneKind& kind, SceneParams
     check_params(kind, params, given, errors);
     if (errors.empty()) {
         if (params.seconds == 0.0) params.seconds = kind.default_seconds;
+        if (params.noise == kSceneNoise) params.noise = kind.default_noise;
         if (std::llround(params.seconds * params.fps) < 1) {
             errors.push_back(bad_value("seconds", format_number(params.seconds),
                                        "at least one frame at fps=" + format_number(params.fps)));
@@ -169,6 +173,10 @@ std::optional<double> parse_finite(std::string_view text) {
 }
 
 }  // namespace
+
+bool SyntheticScene::truth_masks(std::int64_t, cv::Mat&, cv::Mat&) const { return false; }
+
+std::vector<std::pair<std::string, double>> SyntheticScene::milestones() const { return {}; }
 
 Result<std::unique_ptr<SyntheticScene>> make_synthetic_scene(std::string_view name,
                                                              const SceneParams& params) {
@@ -222,8 +230,9 @@ Result<std::unique_ptr<SyntheticScene>> parse_synthetic_scene(std::string_view s
                                                                  : kExpectNoise;
             if (!v) {
                 errors.push_back(bad_value(key, value, expected));
-            } else if (key == "seconds" && *v == 0.0) {
-                // 0 means "default" in SceneParams only; in a spec it is a mistake.
+            } else if ((key == "seconds" && *v == 0.0) || (key == "noise" && *v < 0.0)) {
+                // seconds = 0 and noise = -1 mean "default" in SceneParams only;
+                // in a spec they are mistakes.
                 errors.push_back(bad_value(key, value, expected));
             } else {
                 (key == "fps" ? params.fps : key == "seconds" ? params.seconds : params.noise) = *v;

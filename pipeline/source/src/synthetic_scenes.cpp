@@ -15,6 +15,7 @@
 #include <limits>
 #include <numbers>
 #include <optional>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -60,6 +61,8 @@ enum Salt : std::uint64_t {
     kSaltPattern = 3,
     kSaltFigure = 4,
     kSaltBox = 5,
+    kSaltBag = 6,
+    kSaltSuitcase = 7,
 };
 
 // ---------------------------------------------------------------------------
@@ -396,42 +399,50 @@ struct Sprite {
         }
     }
 
+    // Calls f(x, y, q) for the pixels near the shape at `pose` (within `margin`
+    // px of its bounding box and bounding circle), q the pixel centre in local
+    // coordinates.
+    template <typename F>
+    void each_pixel(const Rigid& pose, double margin, cv::Size frame, F&& f) const {
+        const PixelRect r = pixels(pose, margin, frame);
+        for (int y = r.y0; y <= r.y1; ++y) {
+            const auto [xa, xb] = row_span(pose, r, y, margin);
+            for (int x = xa; x <= xb; ++x) f(x, y, pose.inverse({double(x), double(y)}));
+        }
+    }
+
     // Writes the motion pose0 -> pose1 into `flow` (CV_32FC2) where the shape
     // touches a pixel at pose0: exact zeros when it does not move, the exact
     // translation when it does not turn.
     void write_flow(const Rigid& pose0, const Rigid& pose1, cv::Mat& flow) const {
-        const PixelRect r = pixels(pose0, 1.0, flow.size());
         const bool translation = pose0.same_rotation(pose1);
         const cv::Vec2f shift(static_cast<float>(pose1.tx - pose0.tx),
                               static_cast<float>(pose1.ty - pose0.ty));
-        for (int y = r.y0; y <= r.y1; ++y) {
-            auto* f = flow.ptr<cv::Vec2f>(y);
-            const auto [xa, xb] = row_span(pose0, r, y, 1.0);
-            for (int x = xa; x <= xb; ++x) {
-                const cv::Point2d p(x, y);
-                const cv::Point2d q = pose0.inverse(p);
-                if (distance(q.x, q.y) >= 0.5) continue;
-                if (translation) {
-                    f[x] = shift;
-                } else {
-                    const cv::Point2d d = pose1.apply(q) - p;
-                    f[x] = cv::Vec2f(static_cast<float>(d.x), static_cast<float>(d.y));
-                }
+        each_pixel(pose0, 1.0, flow.size(), [&](int x, int y, cv::Point2d q) {
+            if (distance(q.x, q.y) >= 0.5) return;
+            cv::Vec2f& f = flow.at<cv::Vec2f>(y, x);
+            if (translation) {
+                f = shift;
+            } else {
+                const cv::Point2d d = pose1.apply(q) - cv::Point2d(x, y);
+                f = cv::Vec2f(static_cast<float>(d.x), static_cast<float>(d.y));
             }
-        }
+        });
     }
 
     // Clears `mask` within `band` px of the outline.
     void clear_outline(const Rigid& pose, double band, cv::Mat& mask) const {
-        const PixelRect r = pixels(pose, band + 1.0, mask.size());
-        for (int y = r.y0; y <= r.y1; ++y) {
-            std::uint8_t* m = mask.ptr<std::uint8_t>(y);
-            const auto [xa, xb] = row_span(pose, r, y, band + 1.0);
-            for (int x = xa; x <= xb; ++x) {
-                const cv::Point2d q = pose.inverse({double(x), double(y)});
-                if (std::abs(distance(q.x, q.y)) < band) m[x] = 0;
-            }
-        }
+        each_pixel(pose, band + 1.0, mask.size(), [&](int x, int y, cv::Point2d q) {
+            if (std::abs(distance(q.x, q.y)) < band) mask.at<std::uint8_t>(y, x) = 0;
+        });
+    }
+
+    // Sets `mask` (CV_8UC1) to `value` where the shape covers at least half of
+    // a pixel: d <= 0, as draw's coverage is 0.5 - d.
+    void fill(const Rigid& pose, std::uint8_t value, cv::Mat& mask) const {
+        each_pixel(pose, 1.0, mask.size(), [&](int x, int y, cv::Point2d q) {
+            if (distance(q.x, q.y) <= 0.0) mask.at<std::uint8_t>(y, x) = value;
+        });
     }
 };
 
@@ -586,8 +597,8 @@ class RotateScene final : public SyntheticScene {
 };
 
 // ---------------------------------------------------------------------------
-// Stories (left-box, fall): a figure and optionally a box, posed at key frames
-// and interpolated between them.
+// Stories (left-box, fall, crowd-start, lights, left-bag): figures, each
+// optionally with a box, posed at key frames and interpolated between them.
 
 struct State {
     double theta = 0.0;  // figure's turn about its pivot (its front foot)
@@ -707,12 +718,29 @@ Sprite make_figure(double h, const Figure& f, std::uint64_t seed, cv::Vec3f shir
     return s;
 }
 
-Sprite make_box(double h, const Figure& f, std::uint64_t seed) {
+// A box-like object: width, height and corner radius in units of the frame
+// height; BGR colours of the object and of a vertical stripe across it (tape,
+// a strap).
+struct Look {
+    double w, h, corner;
+    cv::Vec3f colour, stripe;
+};
+
+Look cardboard(const Figure& f) {
+    return {f.box_w, f.box_h, 0.01, {70, 140, 195}, {150, 185, 210}};
+}
+// Carried things are narrower than the figure (Figure::body_w), so that they
+// come into view after it and are out of view with it.
+const Look kBag = {0.10, 0.09, 0.025, {50, 50, 150}, {30, 30, 90}};
+const Look kSuitcase = {0.10, 0.12, 0.015, {60, 110, 50}, {40, 70, 30}};
+
+Sprite make_box(double h, const Look& look, std::uint64_t seed) {
     Sprite s;
-    s.body = RoundRect{0.0, -0.5 * f.box_h * h, 0.5 * f.box_w * h, 0.5 * f.box_h * h, 0.01 * h};
-    s.upper_colour = s.lower_colour = {70, 140, 195};  // cardboard
-    s.stripe_colour = {150, 185, 210};                 // tape
-    s.stripe_half = 0.12 * f.box_w * h;
+    // Local origin at the bottom centre.
+    s.body = RoundRect{0.0, -0.5 * look.h * h, 0.5 * look.w * h, 0.5 * look.h * h, look.corner * h};
+    s.upper_colour = s.lower_colour = look.colour;
+    s.stripe_colour = look.stripe;
+    s.stripe_half = 0.12 * look.w * h;
     s.waves = make_waves(seed, 6, 4.0, 14.0, 0.15);
     return s;
 }
@@ -746,19 +774,63 @@ cv::Mat room_background(cv::Size size, std::uint64_t seed) {
     return bgr;
 }
 
+// What a story's box is to the truth masks (SyntheticScene::truth_masks).
+enum class Prop {
+    brought,   // comes in carried by its figure; at rest once put down for good
+    resident,  // at rest at its place from frame 0 until its figure carries it off
+};
+
+constexpr std::int64_t kNever = std::numeric_limits<std::int64_t>::max();
+
+// One figure of a story and the box it handles, if any, posed at key frames.
+struct Actor {
+    std::string name;  // milestones "<name>_in", "<name>_gone"
+    Sprite figure;
+    cv::Point2d pivot;  // local: the front foot
+    std::optional<Sprite> box;
+    Prop prop = Prop::brought;
+    std::vector<Key> keys;
+    // Derived from the keys by StoryScene.
+    std::int64_t in = kNever;          // first frame the figure is seen after walking in
+    std::int64_t gone = kNever;        // first frame it is out of view after walking out
+    std::int64_t box_rests = kNever;   // brought: first frame the box is at its last place
+    std::int64_t box_leaves = kNever;  // resident: first frame the box is off its first place
+};
+
+// A global brightness change, in grey levels added to every channel: `step`
+// from frame step_frame on, and `ramp` more, linearly from ramp_from to ramp_to.
+struct Lighting {
+    std::int64_t step_frame = kNever;
+    double step = 0.0;
+    std::int64_t ramp_from = kNever;
+    std::int64_t ramp_to = kNever;
+    double ramp = 0.0;
+
+    double offset(std::int64_t t) const {
+        const double o = t >= step_frame ? step : 0.0;
+        if (t >= ramp_to) return o + ramp;
+        if (t <= ramp_from) return o;
+        return o +
+               ramp * static_cast<double>(t - ramp_from) / static_cast<double>(ramp_to - ramp_from);
+    }
+};
+
+// The stories: figures in a room, each with its own key frames, drawn in
+// their order (the later in front), each figure with its box in front of it.
 class StoryScene final : public SyntheticScene {
   public:
-    StoryScene(std::string_view name, const SceneParams& params, Sprite figure,
-               std::optional<Sprite> box, cv::Point2d figure_pivot, std::vector<Key> keys)
-        : name_(name),
-          figure_(std::move(figure)),
-          box_(std::move(box)),
-          figure_pivot_(figure_pivot),
-          keys_(std::move(keys)) {
+    StoryScene(std::string_view name, const SceneParams& params, std::vector<Actor> actors,
+               const Lighting& lighting)
+        : name_(name), actors_(std::move(actors)), lighting_(lighting) {
         params_ = params;
         frame_count_ = std::llround(params.seconds * params.fps);
         background_ =
             room_background({params.width, params.height}, derive(params.seed, kSaltBackground));
+        for (Actor& a : actors_) {
+            derive_times(a);
+            if (a.in != kNever) add_milestone(a.name + "_in", a.in);
+            if (a.gone != kNever) add_milestone(a.name + "_gone", a.gone);
+        }
         plan_stages();
     }
 
@@ -767,9 +839,13 @@ class StoryScene final : public SyntheticScene {
     void render(std::int64_t t, cv::Mat& bgr) const override {
         check_frame(t, frame_count_);
         background_.copyTo(bgr);
-        const State s = state_at(t);
-        figure_.draw(figure_pose(s), bgr);
-        if (box_) box_->draw(box_pose(s), bgr);  // in front of the figure
+        for (const Actor& a : actors_) {
+            const State s = state_at(a, t);
+            a.figure.draw(figure_pose(a, s), bgr);
+            if (a.box) a.box->draw(box_pose(s), bgr);
+        }
+        const double light = lighting_.offset(t);
+        if (light != 0.0) bgr.convertTo(bgr, -1, 1.0, light);
         add_noise(bgr, params_.noise, noise_key(params_.seed, t));
     }
 
@@ -780,25 +856,65 @@ class StoryScene final : public SyntheticScene {
         flow.create(params_.height, params_.width, CV_32FC2);
         flow.setTo(cv::Scalar(0, 0));
         if (t + 1 >= frame_count_) return;
-        const State a = state_at(t);
-        const State b = state_at(t + 1);
-        if (a == b) return;
-        // In drawing order, so the box's (possibly zero) motion wins where it
-        // hides the figure.
-        figure_.write_flow(figure_pose(a), figure_pose(b), flow);
-        if (box_) box_->write_flow(box_pose(a), box_pose(b), flow);
+        const bool moves = std::any_of(actors_.begin(), actors_.end(), [&](const Actor& a) {
+            return state_at(a, t) != state_at(a, t + 1);
+        });
+        if (!moves) return;
+        // In drawing order, so the topmost shape's (possibly zero) motion wins.
+        for (const Actor& a : actors_) {
+            const State s0 = state_at(a, t);
+            const State s1 = state_at(a, t + 1);
+            a.figure.write_flow(figure_pose(a, s0), figure_pose(a, s1), flow);
+            if (a.box) a.box->write_flow(box_pose(s0), box_pose(s1), flow);
+        }
     }
 
     void valid_mask(std::int64_t t, cv::Mat& mask) const override {
         check_frame(t, frame_count_);
         border_mask(background_.size(), 4, mask);
-        const State a = state_at(t);
-        const State b = t + 1 < frame_count_ ? state_at(t + 1) : a;
-        double reach = figure_.max_displacement(figure_pose(a), figure_pose(b));
-        if (box_) reach = std::max(reach, box_->max_displacement(box_pose(a), box_pose(b)));
-        figure_.clear_outline(figure_pose(a), 2.0 + reach, mask);
-        if (box_) box_->clear_outline(box_pose(a), 2.0 + reach, mask);
+        double reach = 0.0;
+        for (const Actor& a : actors_) {
+            const State s0 = state_at(a, t);
+            const State s1 = t + 1 < frame_count_ ? state_at(a, t + 1) : s0;
+            reach =
+                std::max(reach, a.figure.max_displacement(figure_pose(a, s0), figure_pose(a, s1)));
+            if (a.box) reach = std::max(reach, a.box->max_displacement(box_pose(s0), box_pose(s1)));
+        }
+        for (const Actor& a : actors_) {
+            const State s = state_at(a, t);
+            a.figure.clear_outline(figure_pose(a, s), 2.0 + reach, mask);
+            if (a.box) a.box->clear_outline(box_pose(s), 2.0 + reach, mask);
+        }
     }
+
+    bool truth_masks(std::int64_t t, cv::Mat& moving, cv::Mat& stationary) const override {
+        check_frame(t, frame_count_);
+        // Each pixel takes the class of the topmost shape covering it; the
+        // places that resident boxes have left lie below everything.
+        enum : std::uint8_t { kBackground, kMoving, kStationary };
+        cv::Mat cls(params_.height, params_.width, CV_8UC1, cv::Scalar(kBackground));
+        for (const Actor& a : actors_) {
+            if (a.box && a.prop == Prop::resident && t >= a.box_leaves) {
+                a.box->fill(box_pose(a.keys.front().state), kStationary, cls);
+            }
+        }
+        for (const Actor& a : actors_) {
+            const State s = state_at(a, t);
+            a.figure.fill(figure_pose(a, s), kMoving, cls);
+            if (!a.box) continue;
+            // A resident box at its place is part of frame 0's background.
+            const bool carried = a.prop == Prop::brought ? t < a.box_rests : t >= a.box_leaves;
+            const std::uint8_t c = carried                   ? kMoving
+                                   : a.prop == Prop::brought ? kStationary
+                                                             : kBackground;
+            a.box->fill(box_pose(s), c, cls);
+        }
+        cv::compare(cls, kMoving, moving, cv::CMP_EQ);
+        cv::compare(cls, kStationary, stationary, cv::CMP_EQ);
+        return true;
+    }
+
+    std::vector<std::pair<std::string, double>> milestones() const override { return milestones_; }
 
     Stage stage(std::int64_t t) const override {
         check_frame(t, frame_count_);
@@ -807,23 +923,35 @@ class StoryScene final : public SyntheticScene {
         return std::prev(it)->stage;
     }
 
+    // For the builders: the actors with their derived frames, and the story's
+    // own milestones (kept in time order).
+    const Actor& actor(std::size_t i) const { return actors_.at(i); }
+    void add_milestone(std::string name, std::int64_t frame) {
+        VVR_CHECK(frame != kNever, "milestone never reached");
+        const double seconds = static_cast<double>(frame) / params_.fps;
+        const auto at = std::upper_bound(
+            milestones_.begin(), milestones_.end(), seconds,
+            [](double s, const std::pair<std::string, double>& m) { return s < m.second; });
+        milestones_.emplace(at, std::move(name), seconds);
+    }
+
   private:
-    Rigid figure_pose(const State& s) const {
-        return Rigid::about(s.theta, figure_pivot_, s.pivot);
+    static Rigid figure_pose(const Actor& a, const State& s) {
+        return Rigid::about(s.theta, a.pivot, s.pivot);
     }
     static Rigid box_pose(const State& s) { return Rigid::about(0.0, {0.0, 0.0}, s.box); }
 
-    std::size_t segment(std::int64_t t) const {
-        const auto it = std::upper_bound(keys_.begin(), keys_.end(), t,
+    static std::size_t segment(const Actor& a, std::int64_t t) {
+        const auto it = std::upper_bound(a.keys.begin(), a.keys.end(), t,
                                          [](std::int64_t f, const Key& k) { return f < k.frame; });
-        return static_cast<std::size_t>(it - keys_.begin()) - 1;
+        return static_cast<std::size_t>(it - a.keys.begin()) - 1;
     }
 
-    State state_at(std::int64_t t) const {
-        const std::size_t i = segment(t);
-        if (i + 1 >= keys_.size()) return keys_.back().state;
-        const Key& k0 = keys_[i];
-        const Key& k1 = keys_[i + 1];
+    static State state_at(const Actor& actor, std::int64_t t) {
+        const std::size_t i = segment(actor, t);
+        if (i + 1 >= actor.keys.size()) return actor.keys.back().state;
+        const Key& k0 = actor.keys[i];
+        const Key& k1 = actor.keys[i + 1];
         const double u =
             static_cast<double>(t - k0.frame) / static_cast<double>(k1.frame - k0.frame);
         // The fall speeds up; v(0) is half the mean so the first frame still moves ~3 px.
@@ -836,44 +964,96 @@ class StoryScene final : public SyntheticScene {
             {lerp(k0.state.box.x, k1.state.box.x), lerp(k0.state.box.y, k1.state.box.y)}};
     }
 
+    void derive_times(Actor& a) const {
+        const cv::Size size(params_.width, params_.height);
+        const auto seen = [&](std::int64_t t) {
+            return a.figure.visible(figure_pose(a, state_at(a, t)), size);
+        };
+        const std::vector<Key>& keys = a.keys;
+        for (std::size_t i = 0; i + 1 < keys.size(); ++i) {
+            if (keys[i].leg == Leg::in && a.in == kNever) {
+                std::int64_t t = keys[i].frame;
+                while (t < keys[i + 1].frame && !seen(t)) ++t;
+                a.in = t;
+            } else if (keys[i].leg == Leg::out) {
+                std::int64_t t = keys[i + 1].frame;  // out of view: kOutOfView
+                while (t > keys[i].frame && !seen(t - 1)) --t;
+                a.gone = t;
+            }
+        }
+        if (!a.box) return;
+        if (a.prop == Prop::brought) {
+            std::size_t i = keys.size() - 1;
+            while (i > 0 && keys[i - 1].state.box == keys.back().state.box) --i;
+            a.box_rests = keys[i].frame;
+        } else {
+            for (std::size_t i = 0; i + 1 < keys.size(); ++i) {
+                if (keys[i + 1].state.box != keys[i].state.box) {
+                    a.box_leaves = keys[i].frame + 1;
+                    break;
+                }
+            }
+        }
+    }
+
     // From the same geometry as true_flow: motion stages exactly where a shape
-    // touching the frame at t moves by t+1.
+    // touching the frame at t moves by t+1. Of several figures, one entering
+    // makes the stage entering, else one exiting makes it exiting.
     Stage classify(std::int64_t t) const {
         const cv::Size size(params_.width, params_.height);
-        const State a = state_at(t);
-        const State b = t + 1 < frame_count_ ? state_at(t + 1) : a;
-        const bool figure_moves = a.theta != b.theta || a.pivot != b.pivot;
-        const bool box_moves = box_ && a.box != b.box;
-        const bool figure_seen = figure_.visible(figure_pose(a), size);
-        const bool box_seen = box_ && box_->visible(box_pose(a), size);
-        if ((figure_moves && figure_seen) || (box_moves && box_seen)) {
-            const bool cut = (figure_seen && figure_.cut_by_border(figure_pose(a), size)) ||
-                             (box_seen && box_->cut_by_border(box_pose(a), size));
-            const Leg leg = keys_[segment(t)].leg;
-            if (cut && leg == Leg::in) return Stage::entering;
-            if (cut && leg == Leg::out) return Stage::exiting;
-            return Stage::moving;
+        bool entering = false, exiting = false, moving = false, figure_in_view = false,
+             left_behind = false;
+        for (const Actor& a : actors_) {
+            const State s0 = state_at(a, t);
+            const State s1 = t + 1 < frame_count_ ? state_at(a, t + 1) : s0;
+            const bool figure_moves = s0.theta != s1.theta || s0.pivot != s1.pivot;
+            const bool box_moves = a.box && s0.box != s1.box;
+            const bool figure_seen = a.figure.visible(figure_pose(a, s0), size);
+            const bool box_seen = a.box && a.box->visible(box_pose(s0), size);
+            figure_in_view = figure_in_view || figure_seen;
+            left_behind = left_behind || (box_seen && a.prop == Prop::brought && t >= a.box_rests);
+            if ((figure_moves && figure_seen) || (box_moves && box_seen)) {
+                const bool cut =
+                    (figure_seen && a.figure.cut_by_border(figure_pose(a, s0), size)) ||
+                    (box_seen && a.box->cut_by_border(box_pose(s0), size));
+                const Leg leg = a.keys[segment(a, t)].leg;
+                entering = entering || (cut && leg == Leg::in);
+                exiting = exiting || (cut && leg == Leg::out);
+                moving = moving || !cut || leg == Leg::none;
+            } else if (!figure_seen && figure_moves && a.figure.visible(figure_pose(a, s1), size)) {
+                // Comes into view by t+1: nothing of it moves in frame t (its
+                // true flow is zero), but the operator sees the figure appear.
+                entering = true;
+            }
         }
-        // Something comes into view by t+1: nothing of frame t moves (its
-        // true flow is zero), but the operator sees the figure appear.
-        if (!figure_seen && figure_moves && figure_.visible(figure_pose(b), size)) {
-            return Stage::entering;
-        }
-        if (figure_seen) return Stage::still;
-        return box_seen ? Stage::object_left : Stage::empty;
+        if (entering) return Stage::entering;
+        if (exiting) return Stage::exiting;
+        if (moving) return Stage::moving;
+        if (figure_in_view) return Stage::still;
+        return left_behind ? Stage::object_left : Stage::empty;
     }
 
     void plan_stages() {
         const auto add = [this](std::int64_t t, Stage stage) {
             if (runs_.empty() || runs_.back().stage != stage) runs_.push_back({t, stage});
         };
-        for (std::size_t i = 0; i + 1 < keys_.size(); ++i) {
-            const std::int64_t f0 = keys_[i].frame;
-            const std::int64_t f1 = std::min(keys_[i + 1].frame, frame_count_);
-            if (keys_[i].state == keys_[i + 1].state) {
-                // A pause: nothing moves up to and including frame f1, so one
-                // stage holds for all its frames.
-                if (f0 < f1) add(f0, classify(f0));
+        std::vector<std::int64_t> cuts;
+        for (const Actor& a : actors_) {
+            for (const Key& k : a.keys) cuts.push_back(std::min(k.frame, frame_count_));
+        }
+        std::sort(cuts.begin(), cuts.end());
+        cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
+        for (std::size_t i = 0; i + 1 < cuts.size(); ++i) {
+            const std::int64_t f0 = cuts[i];
+            const std::int64_t f1 = cuts[i + 1];
+            const bool paused = std::all_of(actors_.begin(), actors_.end(), [&](const Actor& a) {
+                const std::size_t k = segment(a, f0);
+                return k + 1 >= a.keys.size() || a.keys[k].state == a.keys[k + 1].state;
+            });
+            if (paused) {
+                // Every figure pauses: nothing moves up to and including frame
+                // f1, so one stage holds for all its frames.
+                add(f0, classify(f0));
             } else {
                 for (std::int64_t t = f0; t < f1; ++t) add(t, classify(t));
             }
@@ -882,10 +1062,9 @@ class StoryScene final : public SyntheticScene {
     }
 
     std::string_view name_;
-    Sprite figure_;
-    std::optional<Sprite> box_;
-    cv::Point2d figure_pivot_;  // local
-    std::vector<Key> keys_;
+    std::vector<Actor> actors_;
+    Lighting lighting_;
+    std::vector<std::pair<std::string, double>> milestones_;
     // Stage of every frame as runs (a story may have millions of frames).
     struct Run {
         std::int64_t first;
@@ -902,18 +1081,118 @@ std::string too_short(std::string_view scene, const SceneParams& p, double min_s
            " and fps=" + format_number(p.fps);
 }
 
-std::unique_ptr<SyntheticScene> build_story(std::string_view name, const SceneParams& p,
-                                            const std::vector<Beat>& beats, State start,
-                                            Sprite figure, std::optional<Sprite> box,
-                                            cv::Point2d pivot, std::vector<std::string>& errors) {
-    std::vector<Key> keys;
+// One figure's part in a story: its beats from `start`, what it looks like
+// and the box it handles.
+struct Part {
+    std::string name;
+    State start;
+    std::vector<Beat> beats;
+    Sprite figure;
+    std::optional<Sprite> box = std::nullopt;
+    Prop prop = Prop::brought;
+};
+
+// Lays out every part on the scene's frames; too short for any of them is an
+// error giving the shortest duration that fits all.
+std::unique_ptr<StoryScene> build_story(std::string_view name, const SceneParams& p,
+                                        std::vector<Part> parts, cv::Point2d pivot,
+                                        const Lighting& lighting,
+                                        std::vector<std::string>& errors) {
+    const std::int64_t frames = std::llround(p.seconds * p.fps);
+    std::vector<Actor> actors;
     double min_seconds = 0.0;
-    if (!plan_story(beats, start, p.fps, std::llround(p.seconds * p.fps), keys, min_seconds)) {
+    for (Part& part : parts) {
+        Actor a;
+        a.name = std::move(part.name);
+        a.figure = std::move(part.figure);
+        a.pivot = pivot;
+        a.box = std::move(part.box);
+        a.prop = part.prop;
+        double need = 0.0;
+        if (!plan_story(part.beats, part.start, p.fps, frames, a.keys, need)) {
+            min_seconds = std::max(min_seconds, need);
+        }
+        actors.push_back(std::move(a));
+    }
+    if (min_seconds > 0.0) {
         errors.push_back(too_short(name, p, min_seconds));
         return nullptr;
     }
-    return std::make_unique<StoryScene>(name, p, std::move(figure), std::move(box), pivot,
-                                        std::move(keys));
+    return std::make_unique<StoryScene>(name, p, std::move(actors), lighting);
+}
+
+// Where the stories' figures stand and walk: the figure's proportions at the
+// frame's height. x is the centre of the feet, y their height in px.
+struct Walk {
+    explicit Walk(const SceneParams& p)
+        : h(p.height), w(p.width), half(0.5 * f.body_w * h), speed(f.speed * h) {}
+
+    State at(double x, double y, cv::Point2d box = {}) const {
+        return State{0.0, {x + half, y}, box};  // the pivot is the front foot
+    }
+    // Bottom centre of a box carried by the figure at (x, y).
+    cv::Point2d carried(double x, double y) const {
+        return {x + f.carry_dx * h, y - f.carry_up * h};
+    }
+    double left_out() const { return -half - kOutOfView; }
+    double right_out() const { return w - 1.0 + kOutOfView + half; }
+    double walk_seconds(const State& from, const State& to) const {
+        return cv::norm(to.pivot - from.pivot) / speed;
+    }
+    cv::Point2d pivot() const { return {half, 0.0}; }
+
+    const Figure f{};
+    double h, w, half, speed;
+};
+
+// A part's beats in absolute time: waits until a time, walks at the walking
+// speed, timed motions. part() ends it with a pause that takes whatever time
+// the scene has left, so `seconds` stretches only the end of such a story.
+class Timeline {
+  public:
+    Timeline(const Walk& walk, const State& start) : walk_(walk), start_(start), state_(start) {}
+
+    Timeline& wait_until(double seconds) {
+        VVR_CHECK(seconds >= now_, "a story's timeline goes back in time");
+        if (seconds > now_) beats_.push_back(pause(seconds - now_, seconds - now_));
+        now_ = seconds;
+        return *this;
+    }
+    Timeline& go(const State& to, double seconds, Leg leg = Leg::none) {
+        beats_.push_back(move(to, seconds, Ease::linear, leg));
+        state_ = to;
+        now_ += seconds;
+        return *this;
+    }
+    Timeline& walk_to(const State& to, Leg leg = Leg::none) {
+        return go(to, walk_.walk_seconds(state_, to), leg);
+    }
+    // From just out of view on one side to just out of view on the other.
+    Timeline& walk_across() {
+        const double y = state_.pivot.y;
+        const bool rightwards = state_.pivot.x < 0.5 * walk_.w;
+        walk_to(walk_.at(0.5 * (walk_.w - 1.0), y), Leg::in);
+        return walk_to(walk_.at(rightwards ? walk_.right_out() : walk_.left_out(), y), Leg::out);
+    }
+
+    Part part(std::string name, Sprite figure, std::optional<Sprite> box = std::nullopt,
+              Prop prop = Prop::brought) {
+        beats_.push_back(pause(1.0, 0.2));
+        return {std::move(name),   start_,         std::move(beats_),
+                std::move(figure), std::move(box), prop};
+    }
+
+  private:
+    const Walk& walk_;
+    State start_;
+    State state_;
+    double now_ = 0.0;
+    std::vector<Beat> beats_;
+};
+
+// The figure of the i-th person of a story with several (its own texture).
+Sprite person(const SceneParams& p, std::uint64_t i, cv::Vec3f shirt) {
+    return make_figure(p.height, Figure{}, derive(derive(p.seed, kSaltFigure), i), shirt);
 }
 
 // left-box: walk in with the box (left to right), stop, lower the box to the
@@ -922,80 +1201,218 @@ std::unique_ptr<SyntheticScene> build_story(std::string_view name, const ScenePa
 // 20 object_left.
 std::unique_ptr<SyntheticScene> build_left_box(const SceneParams& p,
                                                std::vector<std::string>& errors) {
-    const double h = p.height;
-    const double w = p.width;
-    const Figure f;
-    const double half = 0.5 * f.body_w * h;
+    const Walk wk(p);
+    const Figure& f = wk.f;
+    const double h = wk.h;
     const double floor_y = f.floor_y * h;
-    const double speed = f.speed * h;
-    // Figure states by its feet; the pivot is the front foot.
-    const auto at = [&](double x, double y, cv::Point2d box) {
-        return State{0.0, {x + half, y}, box};
-    };
-    const auto carried = [&](double x, double y) {
-        return cv::Point2d(x + f.carry_dx * h, y - f.carry_up * h);
-    };
-    const auto walk = [&](const State& from, const State& to) {
-        return cv::norm(to.pivot - from.pivot) / speed;
-    };
 
-    const double x_start = -half - kOutOfView;
-    const double x_stop = 0.40 * w;
-    const State s0 = at(x_start, floor_y, carried(x_start, floor_y));
-    const State s1 = at(x_stop, floor_y, carried(x_stop, floor_y));
+    const double x_start = wk.left_out();
+    const double x_stop = 0.40 * wk.w;
+    const State s0 = wk.at(x_start, floor_y, wk.carried(x_start, floor_y));
+    const State s1 = wk.at(x_stop, floor_y, wk.carried(x_stop, floor_y));
     const cv::Point2d box_down(x_stop + f.carry_dx * h, floor_y);
-    const State s2 = at(x_stop, floor_y, box_down);
+    const State s2 = wk.at(x_stop, floor_y, box_down);
     const double rise = 0.07 * h;  // "behind" the box: farther away, higher in the image
     const double step = 0.10 * h;
-    const double x_clear = box_down.x + 0.5 * f.box_w * h + half + 0.02 * h;
-    const State s3 = at(x_stop + step, floor_y - rise, box_down);
-    const State s4 = at(x_clear, floor_y - rise, box_down);
-    const State s5 = at(x_clear + step, floor_y, box_down);
-    const State s6 = at(w - 1.0 + kOutOfView + half, floor_y, box_down);
+    const double x_clear = box_down.x + 0.5 * f.box_w * h + wk.half + 0.02 * h;
+    const State s3 = wk.at(x_stop + step, floor_y - rise, box_down);
+    const State s4 = wk.at(x_clear, floor_y - rise, box_down);
+    const State s5 = wk.at(x_clear + step, floor_y, box_down);
+    const State s6 = wk.at(wk.right_out(), floor_y, box_down);
 
-    const std::vector<Beat> beats = {
-        pause(4.0, 0.2),
-        move(s1, walk(s0, s1), Ease::linear, Leg::in),
-        pause(3.0, 0.2),
-        move(s2, 1.0),  // lowering the box
-        pause(3.0, 0.2),
-        move(s3, walk(s2, s3)),
-        move(s4, walk(s3, s4)),
-        move(s5, walk(s4, s5)),
-        move(s6, walk(s5, s6), Ease::linear, Leg::out),
-        pause(20.0, 0.2),
-    };
-    return build_story("left-box", p, beats, s0,
-                       make_figure(h, f, derive(p.seed, kSaltFigure), {60, 55, 180}),
-                       make_box(h, f, derive(p.seed, kSaltBox)), {half, 0.0}, errors);
+    std::vector<Part> parts;
+    parts.push_back({"figure",
+                     s0,
+                     {
+                         pause(4.0, 0.2),
+                         move(s1, wk.walk_seconds(s0, s1), Ease::linear, Leg::in),
+                         pause(3.0, 0.2),
+                         move(s2, 1.0),  // lowering the box
+                         pause(3.0, 0.2),
+                         move(s3, wk.walk_seconds(s2, s3)),
+                         move(s4, wk.walk_seconds(s3, s4)),
+                         move(s5, wk.walk_seconds(s4, s5)),
+                         move(s6, wk.walk_seconds(s5, s6), Ease::linear, Leg::out),
+                         pause(20.0, 0.2),
+                     },
+                     make_figure(h, f, derive(p.seed, kSaltFigure), {60, 55, 180}),
+                     make_box(h, cardboard(f), derive(p.seed, kSaltBox))});
+    auto scene = build_story("left-box", p, std::move(parts), wk.pivot(), {}, errors);
+    if (scene) scene->add_milestone("box_down", scene->actor(0).box_rests);
+    return scene;
 }
 
 // fall: walk in, stand, fall forward about the front foot (1 s, speeding up),
 // lie, get up (2 s), stand, walk out. Pauses (nominal s at the default 30 s):
 // 2 empty, 1.5 still, 8 still (lying; at least 1 s), 1.5 still, 6 empty.
 std::unique_ptr<SyntheticScene> build_fall(const SceneParams& p, std::vector<std::string>& errors) {
-    const double h = p.height;
-    const double w = p.width;
-    const Figure f;
-    const double half = 0.5 * f.body_w * h;
-    const double floor_y = f.floor_y * h;
-    const double speed = f.speed * h;
-    const auto at = [&](double x) { return State{0.0, {x + half, floor_y}, {}}; };
-
-    const State s0 = at(-half - kOutOfView);
-    const State s1 = at(0.30 * w);
+    const Walk wk(p);
+    const double floor_y = wk.f.floor_y * wk.h;
+    const State s0 = wk.at(wk.left_out(), floor_y);
+    const State s1 = wk.at(0.30 * wk.w, floor_y);
     const State lying{0.5 * kPi, s1.pivot, {}};
-    const State s3 = at(w - 1.0 + kOutOfView + half);
-    const std::vector<Beat> beats = {
-        pause(2.0, 0.2), move(s1, cv::norm(s1.pivot - s0.pivot) / speed, Ease::linear, Leg::in),
-        pause(1.5, 0.2), move(lying, 1.0, Ease::fall),
-        pause(8.0, 1.0), move(s1, 2.0),  // getting up
-        pause(1.5, 0.2), move(s3, cv::norm(s3.pivot - s1.pivot) / speed, Ease::linear, Leg::out),
-        pause(6.0, 0.2),
+    const State s3 = wk.at(wk.right_out(), floor_y);
+    std::vector<Part> parts;
+    parts.push_back({"figure",
+                     s0,
+                     {
+                         pause(2.0, 0.2),
+                         move(s1, wk.walk_seconds(s0, s1), Ease::linear, Leg::in),
+                         pause(1.5, 0.2),
+                         move(lying, 1.0, Ease::fall),
+                         pause(8.0, 1.0),
+                         move(s1, 2.0),  // getting up
+                         pause(1.5, 0.2),
+                         move(s3, wk.walk_seconds(s1, s3), Ease::linear, Leg::out),
+                         pause(6.0, 0.2),
+                     },
+                     make_figure(wk.h, wk.f, derive(p.seed, kSaltFigure), {70, 140, 60})});
+    auto scene = build_story("fall", p, std::move(parts), wk.pivot(), {}, errors);
+    if (scene) {
+        scene->add_milestone("fallen", scene->actor(0).keys[4].frame);  // the fall's end
+        scene->add_milestone("up", scene->actor(0).keys[6].frame);      // standing again
+    }
+    return scene;
+}
+
+// crowd-start: four people stand in view from frame 0 and leave one after
+// another; later a fifth walks through.
+std::unique_ptr<SyntheticScene> build_crowd_start(const SceneParams& p,
+                                                  std::vector<std::string>& errors) {
+    const Walk wk(p);
+    struct Standing {
+        const char* name;
+        double x, feet;  // fractions of the width and the height
+        double leaves;   // s
+        bool rightwards;
+        cv::Vec3f shirt;
     };
-    return build_story("fall", p, beats, s0,
-                       make_figure(h, f, derive(p.seed, kSaltFigure), {70, 140, 60}), std::nullopt,
-                       {half, 0.0}, errors);
+    // In drawing order: the farther (feet higher in the image) first.
+    const Standing people[] = {
+        {"p4", 0.72, 0.78, 5.0, true, {40, 160, 200}},
+        {"p2", 0.33, 0.80, 2.0, false, {70, 140, 60}},
+        {"p3", 0.50, 0.84, 3.0, true, {170, 90, 50}},
+        {"p1", 0.12, 0.86, 1.0, false, {60, 55, 180}},
+    };
+    std::vector<Part> parts;
+    std::uint64_t i = 0;
+    for (const Standing& q : people) {
+        const double y = q.feet * wk.h;
+        Timeline line(wk, wk.at(q.x * wk.w, y));
+        line.wait_until(q.leaves).walk_to(wk.at(q.rightwards ? wk.right_out() : wk.left_out(), y),
+                                          Leg::out);
+        parts.push_back(line.part(q.name, person(p, ++i, q.shirt)));
+    }
+    Timeline walker(wk, wk.at(wk.left_out(), 0.82 * wk.h));
+    walker.wait_until(11.0).walk_across();
+    parts.insert(parts.begin() + 2, walker.part("walker", person(p, ++i, {140, 60, 140})));
+
+    auto scene = build_story("crowd-start", p, std::move(parts), wk.pivot(), {}, errors);
+    if (scene) {
+        std::int64_t all_gone = 0;
+        for (const std::size_t k : {0, 1, 3, 4}) {
+            all_gone = std::max(all_gone, scene->actor(k).gone);
+        }
+        scene->add_milestone("all_gone", all_gone);
+    }
+    return scene;
+}
+
+// lights: three people walk through while the lights go on (a step) and
+// then slowly dim (a ramp).
+std::unique_ptr<SyntheticScene> build_lights(const SceneParams& p,
+                                             std::vector<std::string>& errors) {
+    const Walk wk(p);
+    struct Walker {
+        const char* name;
+        double from;  // s
+        bool from_left;
+        double feet;
+        cv::Vec3f shirt;
+    };
+    // In drawing order: the farther first.
+    const Walker walkers[] = {
+        {"walker3", 14.0, true, 0.80, {170, 90, 50}},
+        {"walker1", 0.5, true, 0.82, {60, 55, 180}},
+        {"walker2", 7.0, false, 0.86, {70, 140, 60}},
+    };
+    std::vector<Part> parts;
+    std::uint64_t i = 0;
+    for (const Walker& q : walkers) {
+        Timeline line(wk, wk.at(q.from_left ? wk.left_out() : wk.right_out(), q.feet * wk.h));
+        line.wait_until(q.from).walk_across();
+        parts.push_back(line.part(q.name, person(p, ++i, q.shirt)));
+    }
+    Lighting light;
+    light.step_frame = std::llround(8.0 * p.fps);
+    light.step = 35.0;
+    light.ramp_from = std::llround(12.0 * p.fps);
+    light.ramp_to = std::llround(20.0 * p.fps);
+    light.ramp = -40.0;
+    auto scene = build_story("lights", p, std::move(parts), wk.pivot(), light, errors);
+    if (scene) {
+        scene->add_milestone("step", light.step_frame);
+        scene->add_milestone("ramp_start", light.ramp_from);
+        scene->add_milestone("ramp_end", light.ramp_to);
+    }
+    return scene;
+}
+
+// left-bag: walkers pass; one person brings a bag and leaves it; another
+// carries off a suitcase that stood in the room from frame 0.
+std::unique_ptr<SyntheticScene> build_left_bag(const SceneParams& p,
+                                               std::vector<std::string>& errors) {
+    const Walk wk(p);
+    const double h = wk.h;
+    const auto walker = [&](const char* name, std::uint64_t i, double from, bool from_left,
+                            double feet, cv::Vec3f shirt) {
+        Timeline line(wk, wk.at(from_left ? wk.left_out() : wk.right_out(), feet * h));
+        line.wait_until(from).walk_across();
+        return line.part(name, person(p, i, shirt));
+    };
+
+    // The carrier walks in from the left with the bag, stops, puts it down
+    // (1 s) and walks on out to the right.
+    const double yc = 0.86 * h;
+    const double x_bag = 0.30 * wk.w;
+    const cv::Point2d bag_down(x_bag + wk.f.carry_dx * h, yc);
+    Timeline carrier(wk, wk.at(wk.left_out(), yc, wk.carried(wk.left_out(), yc)));
+    carrier.wait_until(3.7)
+        .walk_to(wk.at(x_bag, yc, wk.carried(x_bag, yc)), Leg::in)
+        .wait_until(7.0)
+        .go(wk.at(x_bag, yc, bag_down), 1.0)
+        .wait_until(8.5)
+        .walk_to(wk.at(wk.right_out(), yc, bag_down), Leg::out);
+
+    // The taker walks in from the right to the suitcase, lifts it (1 s) and
+    // carries it out to the left.
+    const double yt = 0.82 * h;
+    const double x_case = 0.70 * wk.w;
+    const cv::Point2d case_place(x_case, yt);
+    Timeline taker(wk, wk.at(wk.right_out(), yt, case_place));
+    taker.wait_until(20.5)
+        .walk_to(wk.at(x_case, yt, case_place), Leg::in)
+        .wait_until(23.8)
+        .go(wk.at(x_case, yt, wk.carried(x_case, yt)), 1.0)
+        .walk_to(wk.at(wk.left_out(), yt, wk.carried(wk.left_out(), yt)), Leg::out);
+
+    // In drawing order: the farther first.
+    std::vector<Part> parts;
+    parts.push_back(walker("walker1", 1, 1.0, true, 0.78, {40, 160, 200}));
+    parts.push_back(taker.part("taker", person(p, 2, {170, 90, 50}),
+                               make_box(h, kSuitcase, derive(p.seed, kSaltSuitcase)),
+                               Prop::resident));
+    parts.push_back(walker("walker3", 3, 14.0, false, 0.84, {140, 60, 140}));
+    parts.push_back(carrier.part("carrier", person(p, 4, {150, 150, 60}),
+                                 make_box(h, kBag, derive(p.seed, kSaltBag))));
+    parts.push_back(walker("walker2", 5, 30.0, true, 0.90, {70, 140, 60}));
+
+    auto scene = build_story("left-bag", p, std::move(parts), wk.pivot(), {}, errors);
+    if (scene) {
+        scene->add_milestone("bag_down", scene->actor(3).box_rests);
+        scene->add_milestone("object_taken", scene->actor(1).box_leaves);
+    }
+    return scene;
 }
 
 double extra_or(const SceneParams& p, const char* key, double fallback) {
@@ -1025,16 +1442,21 @@ std::unique_ptr<SyntheticScene> build_rotate(const SceneParams& p,
 
 const std::vector<SceneKind>& scene_kinds() {
     static const std::vector<SceneKind> kinds = {
-        {"left-box", 40.0, {}, build_left_box},
-        {"fall", 30.0, {}, build_fall},
+        {"left-box", 40.0, 0.0, {}, build_left_box},
+        {"fall", 30.0, 0.0, {}, build_fall},
         {"translate",
          4.0,
+         0.0,
          {{"vx", -32.0, 32.0, "px/frame"}, {"vy", -32.0, 32.0, "px/frame"}},
          build_translate},
         {"rotate",
          4.0,
+         0.0,
          {{"omega", -0.5, 0.5, "rad/frame"}, {"radius", 4.0, 2048.0, "px"}},
          build_rotate},
+        {"crowd-start", 20.0, 0.0, {}, build_crowd_start},
+        {"lights", 24.0, 3.0, {}, build_lights},
+        {"left-bag", 45.0, 0.0, {}, build_left_bag},
     };
     return kinds;
 }

@@ -24,6 +24,7 @@ struct ExtraKey {
 struct SceneKind {
     std::string_view name;
     double default_seconds;
+    double default_noise;  // σ when the spec does not give `noise`
     std::vector<ExtraKey> extra;
     // Builds the scene from parameters whose common keys and fixed ranges are
     // valid and whose seconds is set. Returns null after appending messages

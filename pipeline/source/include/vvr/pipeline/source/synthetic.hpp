@@ -26,33 +26,97 @@
 //              its front foot in 1 s, speeding up: the head reaches 11 px/frame
 //              at 288 lines and 25 fps), lies still, gets up (2 s), walks out
 //              to the right. Default 30 s.
+//   crowd-start  Four people stand in view from frame 0, apart, one over the
+//              middle of the frame; after 1 s they walk out one after another
+//              (two to the left, two to the right); the room is empty from
+//              about 7 s until a fifth person walks through from the left.
+//              Default 20 s.
+//   lights     Three people walk through at different times (one at a time
+//              but for two short overlaps) while the light changes, by an
+//              offset added to every channel (saturated to 0..255): +35 grey
+//              levels from 8 s on (a step within one frame), then 40 levels
+//              darker again, linearly from 12 s to 20 s: at frame f, with
+//              a = round(8 fps), b = round(12 fps), c = round(20 fps): 0 for
+//              f < a, 35 for a <= f <= b, 35 - 40 (f - b) / (c - b) up to c,
+//              -5 from c on. Noise defaults to σ = 3 here (`noise` overrides
+//              it). render_empty() is the room as lit at frame 0. Default 24 s.
+//   left-bag   A suitcase stands in the room from frame 0. Three walkers cross
+//              the room without stopping; a fourth person walks in from the left
+//              carrying a bag, stops, puts it down (1 s), walks on out to the
+//              right; the bag stays. Later a fifth walks in from the right to the
+//              suitcase, stands 1 s, lifts it (1 s) and carries it out to the
+//              left. render_empty() is the room alone: the suitcase moves later,
+//              so it is not part of it (frame 0 shows it, and while it stands at
+//              its place it is neither moving nor stationary in the truth).
+//              Default 45 s.
 //
 // translate and rotate: stage(t) = moving for t < frame_count() - 1 (still when
-// the velocity is zero). left-box and fall tell a story of fixed-speed motions
+// the velocity is zero). The others tell a story of fixed-speed motions
 // (walking 0.2 * height px/s: 2.3 px/frame at 288 lines and 25 fps; sizes
-// scale with the height) and pauses; `seconds` stretches or shrinks the pauses
-// only, and a duration too short for the motions is an error. Timelines at the
-// defaults (384x288, 25 fps), [from, to) in seconds:
+// scale with the height) and pauses. In left-box and fall, `seconds` stretches
+// or shrinks the pauses only; crowd-start, lights and left-bag keep their times
+// (walks take longer in wider frames) and `seconds` sets where the last pause
+// ends. A duration too short for the motions is an error. People farther away
+// stand higher in the image and are drawn behind the nearer ones; a carried or
+// put-down object is drawn in front of its carrier. Of several people, one
+// coming into view makes the stage entering, else one leaving makes it exiting;
+// a scene whose only objects left are at their frame-0 places is empty.
+// Timelines at the defaults (384x288, 25 fps), [from, to) in seconds:
 //   left-box (40 s): 0-4.20 empty, 4.20-4.76 entering, 4.76-7.16 moving,
 //     7.16-10.28 still, 10.28-11.28 moving (box lowered), 11.28-14.40 still,
 //     14.40-18.36 moving (round the box), 18.36-18.88 exiting,
-//     18.88-40 object_left.
+//     18.88-40 object_left. Milestones: figure_in 4.24, box_down 11.28,
+//     figure_gone 18.88.
 //   fall (30 s): 0-2.08 empty, 2.08-2.64 entering, 2.64-4.36 moving,
 //     4.36-5.92 still, 5.92-6.92 moving (fall), 6.92-15.24 still (lying),
 //     15.24-17.24 moving (getting up), 17.24-18.80 still, 18.80-23.20 moving,
-//     23.20-23.72 exiting, 23.72-30 empty.
+//     23.20-23.72 exiting, 23.72-30 empty. Milestones: figure_in 2.12,
+//     fallen 6.92, up 17.24, figure_gone 23.72.
+//   crowd-start (20 s): 0-1.00 still, 1.00-1.56 moving, 1.56-2.08 exiting,
+//     2.08-3.96 moving, 3.96-4.48 exiting, 4.48-6.08 moving, 6.08-7.12 exiting,
+//     7.12-11.00 empty, 11.00-11.56 entering, 11.56-17.68 moving,
+//     17.68-18.20 exiting, 18.20-20 empty. People (x as a fraction of the
+//     width, leaving at, to): p1 0.12, 1 s, left; p2 0.33, 2 s, left; p3 0.50,
+//     3 s, right; p4 0.72, 5 s, right. Milestones: p1_gone 2.08, p2_gone 4.48,
+//     p3_gone 6.60, p4_gone 7.12, all_gone 7.12, walker_in 11.04,
+//     walker_gone 18.20.
+//   lights (24 s): 0-0.52 empty, 0.52-1.08 entering, 1.08-7.00 moving,
+//     7.00-7.56 entering, 7.56-7.72 exiting, 7.72-13.68 moving,
+//     13.68-14.00 exiting, 14.00-14.56 entering, 14.56-20.68 moving,
+//     20.68-21.20 exiting, 21.20-24 empty. Milestones: walker1_in 0.56 (from
+//     the left), walker2_in 7.04 (from the right), walker1_gone 7.72, step 8,
+//     ramp_start 12, walker3_in 14.04 (from the left), walker2_gone 14.20,
+//     ramp_end 20, walker3_gone 21.20.
+//   left-bag (45 s): 0-1.00 empty, 1.00-1.56 entering, 1.56-3.72 moving,
+//     3.72-4.28 entering, 4.28-7.68 moving, 7.68-8.20 exiting, 8.20-8.56 still,
+//     8.56-12.96 moving, 12.96-13.48 exiting, 13.48-14.00 object_left,
+//     14.00-14.56 entering, 14.56-20.52 moving, 20.52-21.08 entering,
+//     21.08-21.20 exiting, 21.20-22.80 moving, 22.80-23.84 still,
+//     23.84-29.28 moving, 29.28-29.80 exiting, 29.80-30.00 object_left,
+//     30.00-30.56 entering, 30.56-36.68 moving, 36.68-37.20 exiting,
+//     37.20-45 object_left. Milestones: walker1_in 1.04, carrier_in 3.76,
+//     bag_down 8.04 (the bag rests at 0.30 of the width), walker1_gone 8.20,
+//     carrier_gone 13.48, walker3_in 14.04 (from the right), taker_in 20.56,
+//     walker3_gone 21.20, object_taken 23.88 (the suitcase, from 0.70 of the
+//     width), taker_gone 29.80, walker2_in 30.04 (in front of the bag at about
+//     32 s), walker2_gone 37.20.
+// "NAME_in" is the first frame showing that person, "NAME_gone" the first
+// frame after it left the view.
 // Stage rule, for every scene and frame: stage(t) is entering, moving or
-// exiting exactly when frame t+1 differs from frame t (but for noise): then
-// true_flow(t) is non-zero somewhere and something figure-sized moves by
-// >= 1 px (at 25 fps; speeds are per second), except on the first entering
-// frame, where nothing is in view yet (true_flow(t) is zero) and frame t+1
-// shows the first step of the figure at the border.
+// exiting exactly when frame t+1 differs from frame t (but for noise and the
+// lights scene's lighting): then true_flow(t) is non-zero somewhere and
+// something figure-sized moves by >= 1 px (at 25 fps; speeds are per second),
+// except on the first entering frame, where nothing is in view yet
+// (true_flow(t) is zero) and frame t+1 shows the first step of the figure at
+// the border.
 
 #include <cstdint>
 #include <map>
 #include <memory>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 #include <opencv2/core/mat.hpp>
 
@@ -78,11 +142,13 @@ inline bool is_motion(Stage stage) {
 }
 
 struct SceneParams {
-    int width = 384;         // [16, 4096]
-    int height = 288;        // [16, 4096]
-    double fps = 25.0;       // (0, 240]
-    double seconds = 0.0;    // (0, 36000]; 0: the scene's own default duration
-    double noise = 0.0;      // [0, 100]: σ of additive Gaussian noise, grey levels
+    int width = 384;       // [16, 4096]
+    int height = 288;      // [16, 4096]
+    double fps = 25.0;     // (0, 240]
+    double seconds = 0.0;  // (0, 36000]; 0: the scene's own default duration
+    // [0, 100]: σ of additive Gaussian noise, grey levels; -1: the scene's own
+    // default (3 for lights, else 0).
+    double noise = -1.0;
     std::uint64_t seed = 1;  // textures and noise
     // Scene-specific parameters ("vx", "vy" for translate; "omega", "radius"
     // for rotate), validated by the scene's factory; absent means default.
@@ -94,7 +160,8 @@ class SyntheticScene {
     virtual ~SyntheticScene() = default;
 
     virtual std::string_view name() const = 0;
-    // Validated parameters: seconds is the actual duration, never 0.
+    // Validated parameters: seconds is the actual duration, never 0; noise is
+    // the actual σ, never -1.
     const SceneParams& params() const { return params_; }
     // round(seconds * fps)
     std::int64_t frame_count() const { return frame_count_; }
@@ -126,14 +193,31 @@ class SyntheticScene {
 
     virtual Stage stage(std::int64_t t) const = 0;
 
+    // Ground truth for background subtraction at frame t, CV_8UC1 of the frame size, 255 inside:
+    // `moving` — pixels covered by a person or by what a person carries;
+    // `stationary` — pixels of an object at rest that is not part of the empty scene of frame 0's
+    // background (a bag put down, from the frame it rests on the floor), and the pixels where an
+    // object that was in the scene from the first frame used to be, once it has been carried off
+    // (from the frame it leaves its place). Where a person covers a stationary pixel, the pixel
+    // is moving only. A pixel is inside a shape where the shape covers at least half of it (as
+    // rendered, anti-aliased) and takes the class of the topmost shape covering it: where a put-
+    // down bag hides a person's legs, it is stationary; where an object still at its frame-0
+    // place hides a person, it is neither. Lighting changes and noise are no part of it.
+    // Returns false (masks untouched) for scenes without this truth (translate, rotate).
+    virtual bool truth_masks(std::int64_t t, cv::Mat& moving, cv::Mat& stationary) const;
+    // Named times of the scene's story in seconds ("bag_down", "object_taken", ...), for
+    // tests, in time order; each is the time of a frame, frame / fps. Empty for translate
+    // and rotate.
+    virtual std::vector<std::pair<std::string, double>> milestones() const;
+
   protected:
     SceneParams params_;
     std::int64_t frame_count_ = 0;
 };
 
-// Scene names: "left-box", "fall", "translate", "rotate". Errors are
-// usage_error, "synthetic:NAME: ..." naming each bad parameter, its value and
-// the expected range.
+// Scene names: "left-box", "fall", "translate", "rotate", "crowd-start",
+// "lights", "left-bag". Errors are usage_error, "synthetic:NAME: ..." naming
+// each bad parameter, its value and the expected range.
 Result<std::unique_ptr<SyntheticScene>> make_synthetic_scene(std::string_view name,
                                                              const SceneParams& params);
 
