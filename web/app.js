@@ -688,12 +688,23 @@
         if (select.value !== value) select.value = value;
     }
 
+    // The legend names the objects function's colours for the fields that use them.
+    function updateLegend(field, tf) {
+        const legend = document.getElementById('legend');
+        const shown = tf === 'objects' && ['object', 'moving', 'stationary'].includes(field);
+        legend.hidden = !shown;
+        for (const item of legend.querySelectorAll('li')) {
+            item.hidden = field !== 'object' && item.dataset.kind !== field;
+        }
+    }
+
     function reflectRender(view) {
         if (view.layout) reflect('layout', view.layout, (v) => setSelect(el.layout, v));
         if (view.field) reflect('field', view.field, (v) => setSelect(el.field, v));
         const tf = typeof view.transfer_function === 'string' ? view.transfer_function
             : view.transfer_function && view.transfer_function.preset;
         if (tf) reflect('tf', tf, (v) => setSelect(el.tf, v));
+        updateLegend(el.field.value, el.tf.value);
         const g = view.geometry;
         if (view.span) reflect('span', renderMode(view), (v) => setSelect(el.span, v));
         const ill = view.illustration && view.illustration.mode;

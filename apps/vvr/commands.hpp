@@ -15,6 +15,7 @@ struct ProcessArgs {
     std::string input;
     std::string config_path;
     std::string out_dir;
+    std::string masks_dir;  // each frame's moving and stationary masks as PNG
     std::optional<double> brick_seconds;
     std::optional<std::int64_t> max_frames;
     std::optional<std::string> flow;

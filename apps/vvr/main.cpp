@@ -34,6 +34,9 @@ int main(int argc, char** argv) {
     process_cmd->add_option("--config", process.config_path, "JSON config (see config/vvr.json)");
     process_cmd->add_option("--out", process.out_dir,
                             "Write DIR/summary.json and a flow image per brick");
+    process_cmd->add_option("--masks", process.masks_dir,
+                            "Write each frame's object-field masks to DIR/moving/NNNNNN.png and "
+                            "DIR/stationary/NNNNNN.png (0/255 at the working size)");
     process_cmd->add_option("--brick-seconds", process.brick_seconds, "Seconds per brick")
         ->check(CLI::Range(0.01, 3600.0));
     process_cmd->add_option("--max-frames", process.max_frames, "Stop after N frames")

@@ -67,6 +67,24 @@ cv::Mat brick_image(const pipeline::Brick& brick) {
     return image;
 }
 
+// A brick's masks as DIR/{moving,stationary}/NNNNNN.png, numbered by frame
+// as summary.json numbers them.
+Status write_masks(const pipeline::Brick& brick, const std::string& dir) {
+    for (const auto& f : brick.frames) {
+        char name[32];
+        std::snprintf(name, sizeof name, "%06lld.png", static_cast<long long>(f->index));
+        for (const auto& [kind, mask] :
+             {std::pair<const char*, const cv::Mat*>{"moving", &f->moving},
+              {"stationary", &f->stationary}}) {
+            const std::string path = (std::filesystem::path(dir) / kind / name).string();
+            cv::Mat out;
+            cv::threshold(*mask, out, 0, 255, cv::THRESH_BINARY);  // |I − R| modes are graded
+            if (!cv::imwrite(path, out)) return runtime_error(path + ": cannot write image");
+        }
+    }
+    return {};
+}
+
 Result<config::VvrConfig> effective_config(const ProcessArgs& args) {
     auto config = load_config(args.config_path);
     if (!config) return config;
@@ -92,11 +110,17 @@ int run_process(const ProcessArgs& args) {
         spdlog::error("{}", config.error().message);
         return exit_code(config.error());
     }
-    if (!args.out_dir.empty()) {
+    std::vector<std::pair<const char*, std::filesystem::path>> dirs;
+    if (!args.out_dir.empty()) dirs.emplace_back("--out", args.out_dir);
+    if (!args.masks_dir.empty()) {
+        dirs.emplace_back("--masks", std::filesystem::path(args.masks_dir) / "moving");
+        dirs.emplace_back("--masks", std::filesystem::path(args.masks_dir) / "stationary");
+    }
+    for (const auto& [flag, dir] : dirs) {
         std::error_code ec;
-        std::filesystem::create_directories(args.out_dir, ec);
+        std::filesystem::create_directories(dir, ec);
         if (ec) {
-            spdlog::error("--out {}: cannot create directory: {}", args.out_dir, ec.message());
+            spdlog::error("{} {}: cannot create directory: {}", flag, dir.string(), ec.message());
             return 1;
         }
     }
@@ -137,6 +161,12 @@ int run_process(const ProcessArgs& args) {
                           {"seeds", brick->seed_count()},
                           {"mean_flow", brick->mean_flow()},
                           {"frame_seeds", std::move(frame_seeds)}});
+        if (!args.masks_dir.empty()) {
+            if (Status st = write_masks(*brick, args.masks_dir); !st) {
+                spdlog::error("{}", st.error().message);
+                return 1;
+            }
+        }
         if (!args.out_dir.empty()) {
             char name[32];
             std::snprintf(name, sizeof name, "brick_%04lld.png",

@@ -17,14 +17,35 @@ namespace {
 
 void read_object_field(ObjectReader r, ObjectFieldSettings& out) {
     r.choice("reference", out.reference,
-             {{"first-frame", ReferenceMode::first_frame},
+             {{"background", ReferenceMode::background},
+              {"first-frame", ReferenceMode::first_frame},
               {"image", ReferenceMode::image},
               {"running-average", ReferenceMode::running_average}});
     r.string("reference_image", out.reference_image);
     r.number("adapt_rate", out.adapt_rate, {0.0, 1.0, true, false});
     r.string("ignore_mask", out.ignore_mask);
+    r.choice("model", out.model, {{"mog2", BackgroundKind::mog2}, {"knn", BackgroundKind::knn}});
+    r.number("short_history_s", out.short_history_s, {0.0, 3600.0, true, false});
+    r.number("long_history_s", out.long_history_s, {0.0, 86400.0, true, false});
+    r.number("stationary_after_s", out.stationary_after_s, {0.0, 3600.0, true, false});
+    r.integer("min_blob_area", out.min_blob_area, {0, 1000000});
+    r.choice("shadows", out.shadows,
+             {{"ignore", ShadowMode::ignore},
+              {"foreground", ShadowMode::foreground},
+              {"off", ShadowMode::off}});
+    r.boolean("normalise_lighting", out.normalise_lighting);
     if (out.reference == ReferenceMode::image && out.reference_image.empty()) {
         r.error("reference_image", "required when reference is \"image\"");
+    }
+    if (out.stationary_after_s < out.short_history_s) {
+        r.error("stationary_after_s", "must be at least short_history_s (" +
+                                          std::to_string(out.short_history_s) + "), got " +
+                                          std::to_string(out.stationary_after_s));
+    }
+    if (out.long_history_s <= out.stationary_after_s) {
+        r.error("long_history_s", "must be longer than stationary_after_s (" +
+                                      std::to_string(out.stationary_after_s) + "), got " +
+                                      std::to_string(out.long_history_s));
     }
     r.finish();
 }
@@ -99,15 +120,10 @@ void read_camera(ObjectReader r, CameraSettings& out) {
     r.finish();
 }
 
-}  // namespace
-
-void read_transfer_function_settings(ObjectReader& r, TransferFunctionSettings& out) {
-    r.choice("preset", out.preset,
-             {{"grey", std::string("grey")},
-              {"objects", std::string("objects")},
-              {"heat", std::string("heat")}});
+// Control points of a transfer function, if `key` is given: 2..256 of them, values increasing.
+void read_points(ObjectReader& r, std::string_view key, std::vector<ControlPoint>& out) {
     std::vector<ControlPoint> points;
-    const bool given = r.objects("points", 2, 256, [&points](ObjectReader& p) {
+    const bool given = r.objects(key, 2, 256, [&points](ObjectReader& p) {
         ControlPoint c;
         const Range unit{0.0, 1.0};
         p.number("value", c.value, unit);
@@ -117,17 +133,27 @@ void read_transfer_function_settings(ObjectReader& r, TransferFunctionSettings& 
         p.number("a", c.a, unit);
         points.push_back(c);
     });
-    if (given) {
-        for (std::size_t i = 1; i < points.size(); ++i) {
-            if (!(points[i].value > points[i - 1].value)) {
-                r.errors().add(r.pointer() + "/points/" + std::to_string(i) + "/value",
-                               "control point values must increase, got " +
-                                   std::to_string(points[i].value) + " after " +
-                                   std::to_string(points[i - 1].value));
-            }
+    if (!given) return;
+    for (std::size_t i = 1; i < points.size(); ++i) {
+        if (!(points[i].value > points[i - 1].value)) {
+            r.errors().add(
+                r.pointer() + "/" + std::string(key) + "/" + std::to_string(i) + "/value",
+                "control point values must increase, got " + std::to_string(points[i].value) +
+                    " after " + std::to_string(points[i - 1].value));
         }
-        out.points = std::move(points);
     }
+    out = std::move(points);
+}
+
+}  // namespace
+
+void read_transfer_function_settings(ObjectReader& r, TransferFunctionSettings& out) {
+    r.choice("preset", out.preset,
+             {{"grey", std::string("grey")},
+              {"objects", std::string("objects")},
+              {"heat", std::string("heat")}});
+    read_points(r, "points", out.points);
+    read_points(r, "stationary_points", out.stationary_points);
     r.finish();
 }
 

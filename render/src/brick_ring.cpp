@@ -29,12 +29,32 @@ RingSettings ring_settings_for(const config::RenderSettings& render, int frames_
     return ring;
 }
 
+std::uint64_t RingSettings::gpu_bytes(cv::Size size) const {
+    const auto pixels = static_cast<std::uint64_t>(size.area());
+    return pixels * static_cast<std::uint64_t>(field_channels(field)) *
+               static_cast<std::uint64_t>(frames()) +
+           pixels * 4u * static_cast<std::uint64_t>(colour_layers());
+}
+
+int field_channels(config::RenderField field) {
+    return field == config::RenderField::object ? 2 : 1;
+}
+
 cv::Mat scalar_slice(const pipeline::FieldFrame& frame, config::RenderField field, float flow_max) {
     switch (field) {
         case config::RenderField::intensity:
             return frame.frame->grey;
-        case config::RenderField::object:
-            return frame.object;
+        case config::RenderField::object: {
+            if (frame.stationary.empty()) return frame.moving;
+            cv::Mat both;
+            cv::max(frame.moving, frame.stationary, both);
+            return both;
+        }
+        case config::RenderField::moving:
+            return frame.moving;
+        case config::RenderField::stationary:
+            return frame.stationary.empty() ? cv::Mat::zeros(frame.moving.size(), CV_8UC1)
+                                            : frame.stationary;
         case config::RenderField::flow: {
             cv::Mat out(frame.flow.size(), CV_8UC1);
             const float scale = 255.0f / flow_max;
@@ -52,18 +72,38 @@ cv::Mat scalar_slice(const pipeline::FieldFrame& frame, config::RenderField fiel
     return {};
 }
 
+cv::Mat volume_slice(const pipeline::FieldFrame& frame, config::RenderField field, float flow_max) {
+    if (field != config::RenderField::object) return scalar_slice(frame, field, flow_max);
+    const cv::Mat stationary =
+        frame.stationary.empty() ? cv::Mat::zeros(frame.moving.size(), CV_8UC1) : frame.stationary;
+    cv::Mat both;
+    cv::merge(std::vector<cv::Mat>{frame.moving, stationary}, both);
+    return both;
+}
+
+namespace {
+
+Result<Texture> make_volume(cv::Size size, const RingSettings& s) {
+    auto volume =
+        Texture::create(TextureTarget::tex_3d, field_channels(s.field) == 2 ? GL_RG8 : GL_R8,
+                        {size.width, size.height, s.frames()});
+    if (!volume) return Error{volume.error().kind, "brick ring: " + volume.error().message};
+    // Frames wrap along z: linear filtering across the wrap joins time-adjacent frames.
+    glTextureParameteri(volume->id(), GL_TEXTURE_WRAP_R, GL_REPEAT);
+    return volume;
+}
+
+}  // namespace
+
 Result<BrickRing> BrickRing::create(cv::Size size, const RingSettings& s) {
     VVR_CHECK(s.bricks >= 1 && s.frames_per_brick >= 1 && s.span_stride >= 1 &&
                   s.frames_per_brick % s.span_stride == 0,
               "ring settings: span_stride must divide the frames per brick");
-    auto volume =
-        Texture::create(TextureTarget::tex_3d, GL_R8, {size.width, size.height, s.frames()});
-    if (!volume) return Error{volume.error().kind, "brick ring: " + volume.error().message};
+    auto volume = make_volume(size, s);
+    if (!volume) return volume.error();
     auto colours = Texture::create(TextureTarget::tex_2d_array, GL_RGBA8,
                                    {size.width, size.height, s.colour_layers()});
     if (!colours) return Error{colours.error().kind, "brick ring: " + colours.error().message};
-    // Frames wrap along z: linear filtering across the wrap joins time-adjacent frames.
-    glTextureParameteri(volume->id(), GL_TEXTURE_WRAP_R, GL_REPEAT);
     return BrickRing(size, s, std::move(volume).value(), std::move(colours).value());
 }
 
@@ -132,8 +172,14 @@ Status BrickRing::push(const pipeline::BrickPtr& brick) {
 
 Status BrickRing::set_field(config::RenderField field, float flow_max) {
     if (field == settings_.field && flow_max == settings_.flow_max) return {};
+    const bool reformat = field_channels(field) != field_channels(settings_.field);
     settings_.field = field;
     settings_.flow_max = flow_max;
+    if (reformat) {
+        auto volume = make_volume(size_, settings_);
+        if (!volume) return volume.error();
+        volume_ = std::move(volume).value();
+    }
     for (const auto& brick : resident_) upload(*brick, 0);
     return check_gl_errors("brick ring upload");
 }
@@ -154,32 +200,34 @@ void BrickRing::upload(const pipeline::Brick& brick, int from) {
     const int cells_first = from - from % cell_t;
     const int cells_end = from == 0 ? m : (brick.frame_count + cell_t - 1) / cell_t * cell_t;
 
-    // The scalar slices; the new ones, packed, in one sub-image upload.
-    staging_.resize(w * h * (count - first));
+    // The slices; the new ones, packed, in one sub-image upload.
+    const int channels = field_channels(settings_.field);
+    const std::size_t row = w * static_cast<std::size_t>(channels);
+    staging_.resize(row * h * (count - first));
     std::vector<cv::Mat> slices;
     slices.reserve(static_cast<std::size_t>(cells_end - cells_first));
     for (std::size_t i = static_cast<std::size_t>(cells_first); i < count; ++i) {
-        cv::Mat slice = scalar_slice(*brick.frames[i], settings_.field, settings_.flow_max);
-        VVR_CHECK(slice.type() == CV_8UC1 && slice.size() == size_);
+        cv::Mat slice = volume_slice(*brick.frames[i], settings_.field, settings_.flow_max);
+        VVR_CHECK(slice.type() == CV_MAKETYPE(CV_8U, channels) && slice.size() == size_);
         if (i >= first) {
             for (std::size_t y = 0; y < h; ++y) {
-                std::memcpy(staging_.data() + ((i - first) * h + y) * w,
-                            slice.ptr(static_cast<int>(y)), w);
+                std::memcpy(staging_.data() + ((i - first) * h + y) * row,
+                            slice.ptr(static_cast<int>(y)), row);
             }
         }
         slices.push_back(std::move(slice));
     }
     if (count > first) {
         volume_.upload({0, 0, slot * m + from},
-                       {size_.width, size_.height, brick.frame_count - from}, GL_RED,
-                       GL_UNSIGNED_BYTE, staging_.data());
+                       {size_.width, size_.height, brick.frame_count - from},
+                       channels == 2 ? GL_RG : GL_RED, GL_UNSIGNED_BYTE, staging_.data());
         stats_.bytes_uploaded += staging_.size();
     }
     if (from == 0) ++stats_.slot_uploads;
     stats_.frames_uploaded += count - first;
 
     while (static_cast<int>(slices.size()) < cells_end - cells_first) {
-        slices.emplace_back(cv::Mat::zeros(size_, CV_8UC1));
+        slices.emplace_back(cv::Mat::zeros(size_, CV_MAKETYPE(CV_8U, channels)));
     }
     cells_.update(slot * m + cells_first, slices);
 

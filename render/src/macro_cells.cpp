@@ -73,12 +73,14 @@ void MacroCells::update(int z, const std::vector<cv::Mat>& slices) {
             std::fill(hi.begin(), hi.end(), 0);
             for (int s = 0; s < cell_t_; ++s) {
                 const cv::Mat& slice = slices[static_cast<std::size_t>(ct * cell_t_ + s - z)];
-                VVR_CHECK(slice.type() == CV_8UC1 && slice.cols == width_ && slice.rows == height_);
+                VVR_CHECK((slice.type() == CV_8UC1 || slice.type() == CV_8UC2) &&
+                          slice.cols == width_ && slice.rows == height_);
+                const int channels = slice.channels();
                 const int y1 = std::min(height_, (cy + 1) * kCellXY);
                 for (int y = cy * kCellXY; y < y1; ++y) {
                     const std::uint8_t* row = slice.ptr<std::uint8_t>(y);
-                    for (int x = 0; x < width_; ++x) {
-                        const auto cx = static_cast<std::size_t>(x / kCellXY);
+                    for (int x = 0; x < width_ * channels; ++x) {
+                        const auto cx = static_cast<std::size_t>(x / (kCellXY * channels));
                         lo[cx] = std::min(lo[cx], row[x]);
                         hi[cx] = std::max(hi[cx], row[x]);
                     }

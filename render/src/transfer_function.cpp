@@ -5,6 +5,26 @@
 #include <string>
 
 namespace vvr::render {
+namespace {
+
+constexpr std::array<float, 3> kMovingOrange = {1.0f, 0.55f, 0.15f};
+constexpr std::array<float, 3> kStationaryBlue = {0.2f, 0.55f, 1.0f};
+
+// The objects preset in one hue, for a field in [0, 1] — a background
+// model's 0/255 masks or |I − R|: noise and shadows below ~0.1 vanish,
+// objects become opaque tubes, a little lighter where the field is strong.
+TransferFunction objects_function(std::array<float, 3> c) {
+    auto lighter = [&c](int i, float w) {
+        return c[static_cast<std::size_t>(i)] + w * (1.0f - c[static_cast<std::size_t>(i)]);
+    };
+    return from_points({{0.0f, c[0], c[1], c[2], 0.0f},
+                        {0.10f, c[0], c[1], c[2], 0.0f},
+                        {0.20f, c[0], c[1], c[2], 0.5f},
+                        {0.45f, lighter(0, 0.1f), lighter(1, 0.1f), lighter(2, 0.1f), 0.85f},
+                        {1.0f, lighter(0, 0.25f), lighter(1, 0.25f), lighter(2, 0.25f), 0.9f}});
+}
+
+}  // namespace
 
 float TransferFunction::max_opacity(int lo, int hi) const {
     lo = std::clamp(lo, 0, kSize - 1);
@@ -59,15 +79,7 @@ Result<TransferFunction> preset(std::string_view name) {
         // is samples per ray).
         return from_points({{0.0f, 0.0f, 0.0f, 0.0f, 0.3f}, {1.0f, 1.0f, 1.0f, 1.0f, 0.3f}});
     }
-    if (name == "objects") {
-        // Object field |I − R| in [0, 1]: noise and shadows below ~0.1 vanish,
-        // objects become opaque orange tubes.
-        return from_points({{0.0f, 0.0f, 0.0f, 0.0f, 0.0f},
-                            {0.10f, 0.9f, 0.5f, 0.2f, 0.0f},
-                            {0.20f, 1.0f, 0.6f, 0.2f, 0.5f},
-                            {0.45f, 1.0f, 0.85f, 0.5f, 0.9f},
-                            {1.0f, 1.0f, 1.0f, 0.9f, 1.0f}});
-    }
+    if (name == "objects") return objects_function(kMovingOrange);
     if (name == "heat") {
         // Flow magnitude in [0, 1] of flow_max: still transparent, slow blue,
         // fast red and opaque.
@@ -81,9 +93,26 @@ Result<TransferFunction> preset(std::string_view name) {
                        "\" (expected grey, objects or heat)");
 }
 
+Result<TransferFunction> stationary_preset(std::string_view name) {
+    if (name == "objects") return objects_function(kStationaryBlue);
+    return preset(name);
+}
+
 Result<TransferFunction> make_transfer_function(const config::TransferFunctionSettings& settings) {
     if (!settings.points.empty()) return from_points(settings.points);
     return preset(settings.preset);
+}
+
+Result<TransferFunction> make_stationary_transfer_function(
+    const config::TransferFunctionSettings& settings) {
+    if (!settings.stationary_points.empty()) return from_points(settings.stationary_points);
+    return stationary_preset(settings.preset);
+}
+
+TransferFunction with_max_opacity(TransferFunction a, const TransferFunction& b) {
+    for (std::size_t i = 0; i < a.rgba.size(); ++i)
+        a.rgba[i][3] = std::max(a.rgba[i][3], b.rgba[i][3]);
+    return a;
 }
 
 }  // namespace vvr::render

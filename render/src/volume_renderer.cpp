@@ -109,11 +109,20 @@ Result<VolumeRenderer> VolumeRenderer::create() {
     if (!tf) return tf.error();
     r.tf_texture_ = std::move(tf).value();
     r.tf_texture_.set_filter(GL_NEAREST, GL_NEAREST);  // 14% faster than filtered on llvmpipe
+    auto tf_stationary =
+        Texture::create(TextureTarget::tex_1d, GL_RGBA8, {TransferFunction::kSize, 1, 1});
+    if (!tf_stationary) return tf_stationary.error();
+    r.tf_stationary_texture_ = std::move(tf_stationary).value();
+    r.tf_stationary_texture_.set_filter(GL_NEAREST, GL_NEAREST);
     // Build every variant now, so a shader problem shows at start-up, not mid-stream.
     for (const char* name : {"raycast",
                              "raycast_skip",
                              "raycast_box",
                              "raycast_box_skip",
+                             "raycast_two",
+                             "raycast_two_skip",
+                             "raycast_box_two",
+                             "raycast_box_two_skip",
                              "raycast_iso_toon",
                              "raycast_iso_silhouette",
                              "raycast_iso_toon_silhouette",
@@ -385,8 +394,16 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, RingRenderState& s
                            std::to_string(ring.first_frame()) + ", " +
                            std::to_string(ring.end_frame()) + ")");
     }
-    auto tf = make_transfer_function(s.transfer_function);
+    // The ring's field decides the functions: the object field's two
+    // channels take one each; the stationary field alone takes its own.
+    const config::RenderField field = ring.settings().field;
+    const bool two = field_channels(field) == 2;
+    auto tf = field == config::RenderField::stationary
+                  ? make_stationary_transfer_function(s.transfer_function)
+                  : make_transfer_function(s.transfer_function);
     if (!tf) return tf.error();
+    auto tf_stationary = make_stationary_transfer_function(s.transfer_function);
+    if (!tf_stationary) return tf_stationary.error();
 
     const cv::Size output(s.width, s.height);
     const float k = std::clamp(scale, 0.05f, 1.0f);
@@ -461,7 +478,9 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, RingRenderState& s
     }
 
     // Pass 2: rays through the shell, over the span's colour and depth.
-    if (Status st = update_skip(ring, state, *tf); !st) return st.error();
+    if (Status st = update_skip(ring, state, two ? with_max_opacity(*tf, *tf_stationary) : *tf);
+        !st)
+        return st.error();
     // The iso-surface (SPEC §4) instead of the transfer function's volume:
     // no macro-cell skipping there (its cells are empty by the function).
     // Strokes alone augment the transfer function's volume; over the surface
@@ -477,11 +496,16 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, RingRenderState& s
                                 : ill == config::IllustrationMode::hatching_surface
                                     ? "_iso_plain"
                                     : "_iso_toon_silhouette";
-    const Program& ray = program("raycast" + layout_key + variant);
+    const Program& ray = program("raycast" + layout_key + (two && !iso ? "_two" : "") + variant);
 
     const std::vector<std::uint8_t> texels = tf_texels(*tf, s.samples_per_voxel);
     tf_texture_.upload({0, 0, 0}, {TransferFunction::kSize, 1, 1}, GL_RGBA, GL_UNSIGNED_BYTE,
                        texels.data());
+    if (two) {
+        const std::vector<std::uint8_t> second = tf_texels(*tf_stationary, s.samples_per_voxel);
+        tf_stationary_texture_.upload({0, 0, 0}, {TransferFunction::kSize, 1, 1}, GL_RGBA,
+                                      GL_UNSIGNED_BYTE, second.data());
+    }
 
     glBlitNamedFramebuffer(geom_.framebuffer.id(), ray_fb_.id(), 0, 0, size.width, size.height, 0,
                            0, size.width, size.height, GL_COLOR_BUFFER_BIT, GL_NEAREST);
@@ -515,6 +539,10 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, RingRenderState& s
     ray.set("u_geom_depth", 3);
     ring.volume().bind(0);
     tf_texture_.bind(1);
+    if (two && !iso) {
+        ray.set("u_tf_stationary", 5);
+        tf_stationary_texture_.bind(5);
+    }
     geom_.colour.bind(2);
     geom_.depth.bind(3);
     if (skip) {

@@ -4,6 +4,8 @@
 // geometry drawn before (video span), which it is composited over.
 //
 // Defines: LAYOUT_BOX (else horseshoe), SKIP_EMPTY (macro-cell distance field),
+// TWO_FIELDS (the volume's red channel is the moving field, green the
+// stationary one, each with its own transfer function; the stronger wins),
 // ISO_SURFACE (with TOON and/or SILHOUETTE): instead of the transfer
 // function's volume, the field's iso-surface (SPEC §4) — the first sample at
 // or above u_iso, refined by bisection, its normal the negated P-space
@@ -22,6 +24,9 @@ uniform sampler3D u_volume;  // scalar field; frames along z as a ring (REPEAT)
 uniform float u_z0;          // texture z of the newest frame's newer edge (t_C = 0)
 uniform float u_z_per_t;     // visible frames / ring frames: texture z per unit t_C
 uniform sampler1D u_tf;      // premultiplied RGBA, opacity corrected for u_step
+#ifdef TWO_FIELDS
+uniform sampler1D u_tf_stationary;  // ... for the green channel
+#endif
 
 uniform sampler2D u_geom_colour;  // the opaque pass: colour (background where empty)
 uniform sampler2D u_geom_depth;   // ... and depth (1: nothing drawn)
@@ -46,7 +51,12 @@ vec3 to_texture(vec3 c) {
     return vec3(c.x, 1.0 - c.y, u_z0 - clamp(c.z, u_t_range.x, u_t_range.y) * u_z_per_t);
 }
 
-float value_at(vec3 p) { return texture(u_volume, to_texture(p_to_c(p))).r; }
+// The iso-surface's field: a one-channel volume reads 0 in green, so this is
+// its value, and for the two fields the surface of both.
+float value_at(vec3 p) {
+    vec2 v = texture(u_volume, to_texture(p_to_c(p))).rg;
+    return max(v.r, v.g);
+}
 
 void main() {
     PixelRay ray = pixel_ray();
@@ -84,7 +94,14 @@ void main() {
         float t_end = min(parts[i].y, t_geometry);
         for (float t = parts[i].x + 0.5 * u_step; t < t_end && sum.a < u_early;) {
             vec3 tc = to_texture(p_to_c(u_eye + t * dir));
+#ifdef TWO_FIELDS
+            vec2 v = texture(u_volume, tc).rg;
+            vec4 s = texture(u_tf, v.r);
+            vec4 q = texture(u_tf_stationary, v.g);
+            s = q.a > s.a ? q : s;
+#else
             vec4 s = texture(u_tf, texture(u_volume, tc).r);
+#endif
             sum += (1.0 - sum.a) * s;
 #ifdef SKIP_EMPTY
             float cells = texture(u_skip, tc * u_skip_scale).r * 255.0;

@@ -30,7 +30,10 @@ TEST(Config, ReadsEveryKind) {
         "input": {"loop": true, "pace": "realtime", "fallback_fps": 30},
         "pipeline": {
             "max_width": 640, "presmooth_sigma": 0, "brick_seconds": 2.5,
-            "object_field": {"reference": "running-average", "adapt_rate": 0.1},
+            "object_field": {"reference": "running-average", "adapt_rate": 0.1, "model": "knn",
+                             "short_history_s": 2, "stationary_after_s": 8,
+                             "long_history_s": 120, "min_blob_area": 12,
+                             "shadows": "foreground", "normalise_lighting": false},
             "flow": {"method": "hs", "input": "object", "alpha2": 50, "iterations": 7,
                      "pyramid": {"warps": 1, "median": 3}},
             "seeds": {"grid": 4, "min_flow": 1.25, "select": "random", "count": 10,
@@ -48,6 +51,13 @@ TEST(Config, ReadsEveryKind) {
     EXPECT_DOUBLE_EQ(c.pipeline.brick_seconds, 2.5);
     EXPECT_EQ(c.pipeline.object_field.reference, ReferenceMode::running_average);
     EXPECT_FLOAT_EQ(c.pipeline.object_field.adapt_rate, 0.1f);
+    EXPECT_EQ(c.pipeline.object_field.model, BackgroundKind::knn);
+    EXPECT_DOUBLE_EQ(c.pipeline.object_field.short_history_s, 2.0);
+    EXPECT_DOUBLE_EQ(c.pipeline.object_field.stationary_after_s, 8.0);
+    EXPECT_DOUBLE_EQ(c.pipeline.object_field.long_history_s, 120.0);
+    EXPECT_EQ(c.pipeline.object_field.min_blob_area, 12);
+    EXPECT_EQ(c.pipeline.object_field.shadows, ShadowMode::foreground);
+    EXPECT_FALSE(c.pipeline.object_field.normalise_lighting);
     EXPECT_EQ(c.pipeline.flow.method, FlowMethod::hs);
     EXPECT_EQ(c.pipeline.flow.input, FlowInput::object);
     EXPECT_FLOAT_EQ(c.pipeline.flow.alpha2, 50.0f);
@@ -130,6 +140,21 @@ TEST(Config, CrossFieldRules) {
     EXPECT_NE(errors_of(R"({"pipeline": {"object_field": {"reference": "image"}}})")
                   .find("/pipeline/object_field/reference_image: required when reference is "
                         "\"image\""),
+              std::string::npos);
+    EXPECT_NE(errors_of(R"({"pipeline": {"object_field": {"stationary_after_s": 2}}})")
+                  .find("/pipeline/object_field/stationary_after_s: must be at least "
+                        "short_history_s"),
+              std::string::npos);
+    EXPECT_NE(errors_of(R"({"pipeline": {"object_field": {"long_history_s": 4}}})")
+                  .find("/pipeline/object_field/long_history_s: must be longer than "
+                        "stationary_after_s"),
+              std::string::npos);
+    EXPECT_NE(errors_of(R"({"pipeline": {"object_field": {"model": "gmg"}}})")
+                  .find("/pipeline/object_field/model"),
+              std::string::npos);
+    EXPECT_NE(errors_of(R"({"render": {"transfer_function": {"stationary_points": [
+                  {"value": 0.5}, {"value": 0.2}]}}})")
+                  .find("/render/transfer_function/stationary_points/1/value"),
               std::string::npos);
     EXPECT_NE(errors_of(R"({"pipeline": {"flow": {"pyramid": {"median": 4}}}})")
                   .find("/pipeline/flow/pyramid/median: must be 0 (off), 3 or 5, got 4"),

@@ -14,11 +14,13 @@
 
 namespace vvr::render::testing {
 
-// value(frame, x, y) -> 8-bit value used for grey, object field and colour (as grey).
+// value(frame, x, y) -> 8-bit value used for grey, the moving field and colour (as grey).
 using FieldFunction = std::function<std::uint8_t(std::int64_t frame, int x, int y)>;
 
+// The stationary field from `stationary` if given, else zero.
 inline pipeline::BrickPtr make_brick(std::int64_t index, int m, cv::Size size,
-                                     const FieldFunction& value, int count = -1) {
+                                     const FieldFunction& value, int count = -1,
+                                     const FieldFunction& stationary = {}) {
     auto brick = std::make_shared<pipeline::Brick>();
     brick->index = index;
     brick->first_frame = index * m;
@@ -36,7 +38,14 @@ inline pipeline::BrickPtr make_brick(std::int64_t index, int m, cv::Size size,
         cv::cvtColor(frame->grey, frame->colour, cv::COLOR_GRAY2BGR);
         auto field = std::make_shared<pipeline::FieldFrame>();
         field->index = f;
-        field->object = frame->grey;
+        field->moving = frame->grey;
+        field->stationary = cv::Mat::zeros(size, CV_8UC1);
+        if (stationary) {
+            for (int y = 0; y < size.height; ++y) {
+                for (int x = 0; x < size.width; ++x)
+                    field->stationary.at<std::uint8_t>(y, x) = stationary(f, x, y);
+            }
+        }
         field->flow = cv::Mat::zeros(size, CV_32FC2);
         field->frame = frame;
         brick->frames.push_back(field);

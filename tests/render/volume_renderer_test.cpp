@@ -196,6 +196,52 @@ TEST_F(VolumeRendererTest, TransparentFunctionShowsTheBackground) {
     save_on_failure(image, "transparent");
 }
 
+// The object field's two channels, each in the objects preset's colour:
+// what moves orange, what stopped blue, seen from above.
+TEST_F(VolumeRendererTest, MovingAndStationaryShowInTheirOwnColours) {
+    const cv::Size size(32, 24);
+    RingSettings rs = ring_settings(2, 8);
+    rs.field = config::RenderField::object;
+    auto made = BrickRing::create(size, rs);
+    ASSERT_TRUE(made.ok()) << made.error().message;
+    auto left = [](std::int64_t, int x, int) {
+        return static_cast<std::uint8_t>(x < 14 ? 255 : 0);
+    };
+    auto right = [](std::int64_t, int x, int) {
+        return static_cast<std::uint8_t>(x >= 18 ? 255 : 0);
+    };
+    for (int j = 0; j < 2; ++j)
+        ASSERT_TRUE(made->push(make_brick(j, 8, size, left, -1, right)).ok());
+    config::RenderSettings s = base_settings();
+    s.field = config::RenderField::object;
+    s.transfer_function = {};  // the objects preset
+    s.layout = config::Layout::box;
+    s.camera.elevation_deg = 89.0f;
+    for (const bool skip : {false, true}) {
+        s.empty_space_skipping = skip;
+        const cv::Mat image = render(*made, s);
+        ASSERT_FALSE(image.empty());
+        const VolumeGeometry& g = renderer_->geometry();
+        // x_C is mirrored in the box: frame column x is at x_C = x / width.
+        const cv::Vec3b moving = image.at<cv::Vec3b>(pixel(c_to_p(g, {4.0f / 32, 1.0f, 0.5f}), s));
+        const cv::Vec3b stationary =
+            image.at<cv::Vec3b>(pixel(c_to_p(g, {28.0f / 32, 1.0f, 0.5f}), s));
+        // BGR: orange is red over blue, the stationary colour blue over red.
+        EXPECT_GT(moving[2], moving[0] + 100) << "skip " << skip;
+        EXPECT_GT(stationary[0], stationary[2] + 100) << "skip " << skip;
+        save_on_failure(image, skip ? "two_fields_skip" : "two_fields");
+    }
+    // Shown alone, each field keeps its colour.
+    ASSERT_TRUE(made->set_field(config::RenderField::stationary, 4.0f).ok());
+    s.field = config::RenderField::stationary;
+    const cv::Mat alone = render(*made, s);
+    const VolumeGeometry& g = renderer_->geometry();
+    const cv::Vec3b gone = alone.at<cv::Vec3b>(pixel(c_to_p(g, {4.0f / 32, 1.0f, 0.5f}), s));
+    const cv::Vec3b blue = alone.at<cv::Vec3b>(pixel(c_to_p(g, {28.0f / 32, 1.0f, 0.5f}), s));
+    EXPECT_EQ(gone, cv::Vec3b(0, 0, 0));
+    EXPECT_GT(blue[0], blue[2] + 100);
+}
+
 TEST_F(VolumeRendererTest, OpaqueFunctionStopsAtTheFirstSurface) {
     // Newest half 200, oldest half 60; from the front the rays hit the newest
     // end face first and see nothing else.

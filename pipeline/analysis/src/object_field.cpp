@@ -25,7 +25,7 @@ Result<cv::Mat> load_grey(const std::string& path, const char* key, cv::Size siz
 }  // namespace
 
 Result<ObjectField> ObjectField::create(const config::ObjectFieldSettings& settings,
-                                        float presmooth_sigma, cv::Size size) {
+                                        float presmooth_sigma, cv::Size size, double fps) {
     ObjectField field;
     field.settings_ = settings;
     field.size_ = size;
@@ -44,12 +44,20 @@ Result<ObjectField> ObjectField::create(const config::ObjectFieldSettings& setti
         }
         ref->convertTo(field.reference_, CV_32F);
     }
+    if (settings.reference == config::ReferenceMode::background) {
+        auto model = BackgroundModel::create(settings, size, fps);
+        if (!model) return model.error();
+        field.background_ = std::move(model).value();
+    } else {
+        field.nothing_ = cv::Mat::zeros(size, CV_8UC1);
+    }
     return field;
 }
 
-cv::Mat ObjectField::update(const cv::Mat& smoothed) {
+ObjectMasks ObjectField::update(const cv::Mat& smoothed, const cv::Mat& colour) {
     VVR_CHECK(smoothed.size() == size_ && smoothed.type() == CV_8UC1,
               "object field: frame size or type differs");
+    if (background_) return background_->update(colour, smoothed, ignore_);
     if (reference_.empty()) smoothed.convertTo(reference_, CV_32F);
     smoothed.convertTo(scratch_, CV_32F);
     cv::Mat diff;
@@ -62,7 +70,8 @@ cv::Mat ObjectField::update(const cv::Mat& smoothed) {
         cv::accumulateWeighted(scratch_, reference_, settings_.adapt_rate);
     }
     if (!ignore_.empty()) object.setTo(0, ignore_);
-    return object;
+    // Frames are immutable once published, so they can share the zeros.
+    return {object, nothing_};
 }
 
 }  // namespace vvr::pipeline

@@ -43,7 +43,8 @@ Result<std::unique_ptr<Pipeline>> Pipeline::create(std::unique_ptr<Source> sourc
                                                    const PipelineOptions& options) {
     VVR_CHECK(source != nullptr);
     const SourceInfo& info = source->info();
-    auto preprocessor = Preprocessor::create(options.pipeline, cv::Size(info.width, info.height));
+    auto preprocessor =
+        Preprocessor::create(options.pipeline, cv::Size(info.width, info.height), info.fps);
     if (!preprocessor) return preprocessor.error();
     if (options.reference) {
         if (options.reference->colour.size() != cv::Size(info.width, info.height)) {
@@ -207,7 +208,8 @@ void Pipeline::run_worker() {
         auto out = std::make_shared<FieldFrame>();
         out->frame = work.frame->frame;
         out->index = static_cast<std::int64_t>(index);
-        out->object = work.frame->object;
+        out->moving = work.frame->moving;
+        out->stationary = work.frame->stationary;
         const auto t0 = Clock::now();
         if (work.next && options_.compute_flow) {
             flow->compute(work.frame->flow_input, work.next->flow_input, out->flow);

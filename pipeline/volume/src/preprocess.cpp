@@ -17,14 +17,14 @@ cv::Size working_size(cv::Size source, int max_width, int max_height) {
 }
 
 Result<Preprocessor> Preprocessor::create(const config::PipelineSettings& settings,
-                                          cv::Size source_size) {
+                                          cv::Size source_size, double fps) {
     Preprocessor p;
     p.settings_ = settings;
     p.source_size_ = source_size;
     p.size_ = working_size(source_size, settings.max_width, settings.max_height);
 
     auto object_field =
-        ObjectField::create(settings.object_field, settings.presmooth_sigma, p.size_);
+        ObjectField::create(settings.object_field, settings.presmooth_sigma, p.size_, fps);
     if (!object_field) return object_field.error();
     p.object_field_ = std::move(object_field).value();
     return p;
@@ -49,9 +49,14 @@ PreparedFramePtr Preprocessor::process(Frame frame) {
         out->smoothed = frame.grey;
     }
 
-    out->object = object_field_->update(out->smoothed);  // SPEC §2: |I − R|
-    out->flow_input =
-        settings_.flow.input == config::FlowInput::object ? out->object : out->smoothed;
+    ObjectMasks masks = object_field_->update(out->smoothed, frame.colour);  // SPEC §2
+    out->moving = std::move(masks.moving);
+    out->stationary = std::move(masks.stationary);
+    if (settings_.flow.input == config::FlowInput::object) {
+        cv::max(out->moving, out->stationary, out->flow_input);
+    } else {
+        out->flow_input = out->smoothed;
+    }
     out->frame = std::make_shared<const Frame>(std::move(frame));
     return out;
 }

@@ -15,36 +15,51 @@ std::string temp_png(const char* name) {
     return (std::filesystem::temp_directory_path() / name).string();
 }
 
+// The reference modes' moving field (|I − R|) of a grey frame.
+cv::Mat moving(ObjectField& field, const cv::Mat& grey) {
+    cv::Mat colour;
+    cv::cvtColor(grey, colour, cv::COLOR_GRAY2BGR);
+    const ObjectMasks masks = field.update(grey, colour);
+    EXPECT_EQ(cv::countNonZero(masks.stationary), 0);  // nothing is stationary against R
+    return masks.moving;
+}
+
+config::ObjectFieldSettings first_frame() {
+    config::ObjectFieldSettings s;
+    s.reference = config::ReferenceMode::first_frame;
+    return s;
+}
+
 TEST(ObjectFieldTest, FirstFrameIsTheReference) {
-    auto field = ObjectField::create({}, 0.0f, {40, 30});
+    auto field = ObjectField::create(first_frame(), 0.0f, {40, 30}, 25.0);
     ASSERT_TRUE(field.ok()) << field.error().message;
     EXPECT_EQ(field->size(), cv::Size(40, 30));
     EXPECT_TRUE(field->ignore_mask().empty());
 
     const cv::Mat empty(30, 40, CV_8UC1, cv::Scalar(60));
-    EXPECT_EQ(cv::countNonZero(field->update(empty)), 0);
+    EXPECT_EQ(cv::countNonZero(moving(*field, empty)), 0);
     cv::Mat person = empty.clone();
     person(cv::Rect(10, 5, 4, 12)).setTo(200);
-    const cv::Mat object = field->update(person);
+    const cv::Mat object = moving(*field, person);
     ASSERT_EQ(object.type(), CV_8UC1);
     EXPECT_EQ(object.at<std::uint8_t>(8, 11), 140);
     EXPECT_EQ(cv::countNonZero(object), 4 * 12);
     // First-frame mode never adapts: the person standing still stays in the field.
-    for (int i = 0; i < 20; ++i) field->update(person);
-    EXPECT_EQ(field->update(person).at<std::uint8_t>(8, 11), 140);
+    for (int i = 0; i < 20; ++i) moving(*field, person);
+    EXPECT_EQ(moving(*field, person).at<std::uint8_t>(8, 11), 140);
 }
 
 TEST(ObjectFieldTest, RunningAverageTakesInWhatStays) {
     config::ObjectFieldSettings settings;
     settings.reference = config::ReferenceMode::running_average;
     settings.adapt_rate = 0.5f;
-    auto field = ObjectField::create(settings, 0.0f, {8, 8});
+    auto field = ObjectField::create(settings, 0.0f, {8, 8}, 25.0);
     ASSERT_TRUE(field.ok()) << field.error().message;
-    field->update(cv::Mat(8, 8, CV_8UC1, cv::Scalar(0)));  // R = 0
+    moving(*field, cv::Mat(8, 8, CV_8UC1, cv::Scalar(0)));  // R = 0
     const cv::Mat parked(8, 8, CV_8UC1, cv::Scalar(64));
     // R moves half way to the frame after each difference: 64, 32, 16, 8.
     for (const int expected : {64, 32, 16, 8}) {
-        EXPECT_EQ(field->update(parked).at<std::uint8_t>(3, 3), expected);
+        EXPECT_EQ(moving(*field, parked).at<std::uint8_t>(3, 3), expected);
     }
 }
 
@@ -59,7 +74,7 @@ TEST(ObjectFieldTest, ReferenceImageIsScaledAndPresmoothedLikeTheFrames) {
     settings.reference = config::ReferenceMode::image;
     settings.reference_image = path;
     const float sigma = 1.5f;
-    auto field = ObjectField::create(settings, sigma, {40, 30});
+    auto field = ObjectField::create(settings, sigma, {40, 30}, 25.0);
     ASSERT_TRUE(field.ok()) << field.error().message;
 
     // The same scene as a frame: scaled and smoothed as the preprocessing does, it matches R
@@ -68,7 +83,7 @@ TEST(ObjectFieldTest, ReferenceImageIsScaledAndPresmoothedLikeTheFrames) {
     cv::resize(reference, frame, {40, 30}, 0, 0, cv::INTER_AREA);
     cv::GaussianBlur(frame, frame, {0, 0}, sigma);
     double max_difference = 0.0;
-    cv::minMaxLoc(field->update(frame), nullptr, &max_difference);
+    cv::minMaxLoc(moving(*field, frame), nullptr, &max_difference);
     EXPECT_LE(max_difference, 1.0);
     std::filesystem::remove(path);
 }
@@ -78,16 +93,16 @@ TEST(ObjectFieldTest, IgnoreMaskIsScaledAndZeroesTheField) {
     mask(cv::Rect(0, 0, 40, 60)).setTo(7);  // any non-zero value ignores: the left half
     const std::string path = temp_png("vvr_object_field_mask.png");
     ASSERT_TRUE(cv::imwrite(path, mask));
-    config::ObjectFieldSettings settings;
+    config::ObjectFieldSettings settings = first_frame();
     settings.ignore_mask = path;
-    auto field = ObjectField::create(settings, 0.0f, {40, 30});
+    auto field = ObjectField::create(settings, 0.0f, {40, 30}, 25.0);
     ASSERT_TRUE(field.ok()) << field.error().message;
     ASSERT_EQ(field->ignore_mask().size(), cv::Size(40, 30));
     EXPECT_EQ(field->ignore_mask().at<std::uint8_t>(10, 5), 255);
     EXPECT_EQ(field->ignore_mask().at<std::uint8_t>(10, 35), 0);
 
-    field->update(cv::Mat(30, 40, CV_8UC1, cv::Scalar(0)));
-    const cv::Mat object = field->update(cv::Mat(30, 40, CV_8UC1, cv::Scalar(50)));
+    moving(*field, cv::Mat(30, 40, CV_8UC1, cv::Scalar(0)));
+    const cv::Mat object = moving(*field, cv::Mat(30, 40, CV_8UC1, cv::Scalar(50)));
     EXPECT_EQ(object.at<std::uint8_t>(10, 5), 0);
     EXPECT_EQ(object.at<std::uint8_t>(10, 35), 50);
     EXPECT_EQ(cv::countNonZero(object), 20 * 30);
@@ -97,7 +112,7 @@ TEST(ObjectFieldTest, IgnoreMaskIsScaledAndZeroesTheField) {
 TEST(ObjectFieldTest, UnreadableIgnoreMaskNamesKeyAndFile) {
     config::ObjectFieldSettings settings;
     settings.ignore_mask = "/nonexistent/mask.png";
-    auto field = ObjectField::create(settings, 1.0f, {40, 30});
+    auto field = ObjectField::create(settings, 1.0f, {40, 30}, 25.0);
     ASSERT_FALSE(field.ok());
     EXPECT_EQ(field.error().kind, ErrorKind::input);
     EXPECT_NE(field.error().message.find("/pipeline/object_field/ignore_mask"), std::string::npos);

@@ -154,7 +154,7 @@ TEST(Pipeline, DownscalesToTheWorkingSize) {
     ASSERT_EQ(frames.size(), 3u);
     EXPECT_EQ(frames[0]->frame->colour.size(), cv::Size(384, 288));
     EXPECT_EQ(frames[0]->flow.size(), cv::Size(384, 288));
-    EXPECT_EQ(frames[0]->object.size(), cv::Size(384, 288));
+    EXPECT_EQ(frames[0]->moving.size(), cv::Size(384, 288));
 }
 
 TEST(Pipeline, WithoutFlowFramesHaveZeroFlowAndNoSeeds) {
@@ -168,7 +168,8 @@ TEST(Pipeline, WithoutFlowFramesHaveZeroFlowAndNoSeeds) {
         EXPECT_EQ(f->flow.size(), cv::Size(384, 288));
         EXPECT_EQ(cv::countNonZero(f->flow.reshape(1)), 0);
         EXPECT_TRUE(f->seeds.empty());
-        EXPECT_FALSE(f->object.empty());
+        EXPECT_FALSE(f->moving.empty());
+        EXPECT_FALSE(f->stationary.empty());
     }
 }
 
@@ -332,19 +333,20 @@ TEST_F(PreprocessTest, ObjectFieldAgainstFirstFrameAndIgnoreMask) {
     mask(cv::Rect(0, 0, 16, 48)).setTo(255);  // a "tree" on the left
     ASSERT_TRUE(cv::imwrite(mask_path, mask));
     s.object_field.ignore_mask = mask_path;
-    auto pre = Preprocessor::create(s, {64, 48});
+    s.object_field.reference = config::ReferenceMode::first_frame;
+    auto pre = Preprocessor::create(s, {64, 48}, 25.0);
     ASSERT_TRUE(pre.ok()) << pre.error().message;
 
     cv::Mat background(48, 64, CV_8UC1, cv::Scalar(100));
     const auto first = pre->process(frame_of(background, 0));
-    EXPECT_EQ(cv::countNonZero(first->object), 0);
+    EXPECT_EQ(cv::countNonZero(first->moving), 0);
 
     cv::Mat scene = background.clone();
     scene(cv::Rect(30, 10, 10, 10)).setTo(180);  // an object appears
     scene(cv::Rect(2, 2, 8, 8)).setTo(0);        // the tree sways: ignored
     const auto second = pre->process(frame_of(scene, 1));
-    EXPECT_EQ(second->object.at<std::uint8_t>(15, 35), 80);
-    EXPECT_EQ(cv::countNonZero(second->object), 100);
+    EXPECT_EQ(second->moving.at<std::uint8_t>(15, 35), 80);
+    EXPECT_EQ(cv::countNonZero(second->moving), 100);
     EXPECT_EQ(second->flow_input.data, second->smoothed.data);  // intensity by default
     std::filesystem::remove(mask_path);
 }
@@ -355,23 +357,23 @@ TEST_F(PreprocessTest, RunningAverageForgetsWhatStays) {
     s.object_field.reference = config::ReferenceMode::running_average;
     s.object_field.adapt_rate = 0.2f;
     s.flow.input = config::FlowInput::object;
-    auto pre = Preprocessor::create(s, {32, 32});
+    auto pre = Preprocessor::create(s, {32, 32}, 25.0);
     ASSERT_TRUE(pre.ok());
     pre->process(frame_of(cv::Mat(32, 32, CV_8UC1, cv::Scalar(50)), 0));
     const cv::Mat parked(32, 32, CV_8UC1, cv::Scalar(150));
     const auto arrived = pre->process(frame_of(parked, 1));
-    EXPECT_EQ(arrived->object.at<std::uint8_t>(5, 5), 100);
-    EXPECT_EQ(arrived->flow_input.data, arrived->object.data);
+    EXPECT_EQ(arrived->moving.at<std::uint8_t>(5, 5), 100);
+    EXPECT_EQ(cv::countNonZero(arrived->flow_input != arrived->moving), 0);
     PreparedFramePtr later;
     for (int i = 2; i < 40; ++i) later = pre->process(frame_of(parked, i));
-    EXPECT_LT(later->object.at<std::uint8_t>(5, 5), 2);  // 100 · 0.8^38 ≈ 0
+    EXPECT_LT(later->moving.at<std::uint8_t>(5, 5), 2);  // 100 · 0.8^38 ≈ 0
 }
 
 TEST_F(PreprocessTest, MissingReferenceImageNamesKeyAndFile) {
     config::PipelineSettings s;
     s.object_field.reference = config::ReferenceMode::image;
     s.object_field.reference_image = "/nonexistent/empty.png";
-    auto pre = Preprocessor::create(s, {64, 48});
+    auto pre = Preprocessor::create(s, {64, 48}, 25.0);
     ASSERT_FALSE(pre.ok());
     EXPECT_EQ(pre.error().kind, ErrorKind::input);
     EXPECT_NE(pre.error().message.find("/pipeline/object_field/reference_image"),

@@ -16,6 +16,8 @@ inline constexpr std::pair<std::string_view, Layout> kLayoutNames[] = {
 inline constexpr std::pair<std::string_view, RenderField> kFieldNames[] = {
     {"intensity", RenderField::intensity},
     {"object", RenderField::object},
+    {"moving", RenderField::moving},
+    {"stationary", RenderField::stationary},
     {"flow", RenderField::flow}};
 inline constexpr std::pair<std::string_view, SpanMode> kSpanNames[] = {
     {"none", SpanMode::none}, {"static", SpanMode::fixed}, {"dynamic", SpanMode::dynamic}};

@@ -77,16 +77,36 @@ struct SeedSettings {
 };
 
 enum class ReferenceMode {
+    background,       // an adaptive background model: moving and stationary fields
     first_frame,      // R = the first frame of the stream
     image,            // R = a given empty-scene image
     running_average,  // R adapts slowly: R += rate·(I − R)
 };
 
+enum class BackgroundKind { mog2, knn };  // OpenCV's background subtractors
+
+enum class ShadowMode {
+    ignore,      // detected shadows are background
+    foreground,  // detected shadows count as foreground
+    off,         // no shadow detection (cheaper)
+};
+
+// The object field (SPEC §2) of real footage: two background models that
+// learn at two rates (analysis/background_model.hpp).
 struct ObjectFieldSettings {
-    ReferenceMode reference = ReferenceMode::first_frame;
+    ReferenceMode reference = ReferenceMode::background;
     std::string reference_image;  // for ReferenceMode::image
     float adapt_rate = 0.02f;     // for ReferenceMode::running_average, per frame
     std::string ignore_mask;      // image; non-zero pixels are ignored (trees, clocks)
+
+    // ReferenceMode::background
+    BackgroundKind model = BackgroundKind::mog2;
+    double short_history_s = 3.0;     // a thing that stays still is in the short model after this
+    double long_history_s = 600.0;    // ... and in the long model after this
+    double stationary_after_s = 5.0;  // still this long: stationary (>= short_history_s)
+    int min_blob_area = 40;           // smaller foreground blobs are noise, pixels at working size
+    ShadowMode shadows = ShadowMode::ignore;
+    bool normalise_lighting = true;  // undo global brightness changes before the models
 
     bool operator==(const ObjectFieldSettings&) const = default;
 };
@@ -141,9 +161,11 @@ enum class Layout {
 
 // The scalar field the volume shows.
 enum class RenderField {
-    intensity,  // grey frames
-    object,     // |I − R|
-    flow,       // flow magnitude, 0..flow_max px/frame
+    intensity,   // grey frames
+    object,      // the object field: moving and stationary, each in its colour
+    moving,      // what moves (or |I − R| with a reference frame)
+    stationary,  // what stopped, and where something that was there is gone
+    flow,        // flow magnitude, 0..flow_max px/frame
 };
 
 enum class SpanMode {
@@ -165,6 +187,9 @@ struct ControlPoint {
 struct TransferFunctionSettings {
     std::string preset = "objects";    // grey, objects, heat; ignored when points are given
     std::vector<ControlPoint> points;  // piecewise linear, values increasing
+    // The stationary field's colours (fields object and stationary); empty:
+    // the preset's (objects: blue where the moving field is orange).
+    std::vector<ControlPoint> stationary_points;
 
     bool operator==(const TransferFunctionSettings&) const = default;
 };

@@ -32,12 +32,9 @@ struct RingSettings {
 
     int frames() const { return bricks * frames_per_brick; }  // k·m slices of the 3D texture
     int colour_layers() const { return frames() / span_stride + 1; }  // the span's, and the newest
-    // GPU memory of a ring of frames of `size`: the R8 volume and the RGBA8 layers.
-    std::uint64_t gpu_bytes(cv::Size size) const {
-        const auto pixels = static_cast<std::uint64_t>(size.area());
-        return pixels * static_cast<std::uint64_t>(frames()) +
-               pixels * 4u * static_cast<std::uint64_t>(colour_layers());
-    }
+    // GPU memory of a ring of frames of `size`: the volume (R8, or RG8 for
+    // the object field's two channels) and the RGBA8 layers.
+    std::uint64_t gpu_bytes(cv::Size size) const;
 };
 
 // The largest divisor of m not above `frames` (at least 1): span frames stay
@@ -48,8 +45,17 @@ int span_stride_for(int frames_per_brick, int frames);
 RingSettings ring_settings_for(const config::RenderSettings& render, int frames_per_brick,
                                double fps);
 
-// The 8-bit scalar slice of a frame for `field`.
+// Channels of the ring's volume for `field`: 2 for the object field (moving
+// in red, stationary in green), else 1.
+int field_channels(config::RenderField field);
+
+// The 8-bit scalar slice of a frame for `field` (the object field: the
+// larger of moving and stationary), CV_8UC1.
 cv::Mat scalar_slice(const pipeline::FieldFrame& frame, config::RenderField field, float flow_max);
+
+// The ring's slice of a frame: CV_8UC2 (moving, stationary) for the object
+// field, else scalar_slice.
+cv::Mat volume_slice(const pipeline::FieldFrame& frame, config::RenderField field, float flow_max);
 
 class BrickRing {
   public:

@@ -30,7 +30,8 @@ class MacroCells {
     static constexpr int kCellXY = 8;
 
     // Recomputes the cells of ring slices [z, z + slices.size()); z and the
-    // count are multiples of cell_t. Slices are CV_8UC1 of width × height.
+    // count are multiples of cell_t. Slices are CV_8UC1 of width × height,
+    // or CV_8UC2 (two fields): a cell's range then covers both channels.
     void update(int z, const std::vector<cv::Mat>& slices);
 
     std::uint8_t min(int x, int y, int t) const { return min_[index(x, y, t)]; }

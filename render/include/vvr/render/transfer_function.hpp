@@ -30,11 +30,25 @@ struct TransferFunction {
 TransferFunction from_points(const std::vector<config::ControlPoint>& points);
 
 // "grey": the whole volume, grey levels at low opacity; "objects": background
-// (small object-field values) transparent, moving objects warm and opaque;
+// (small object-field values) transparent, moving objects orange and opaque;
 // "heat": flow magnitude, still transparent, fast red and opaque.
 Result<TransferFunction> preset(std::string_view name);
 
+// A preset's function for the stationary field: "objects" gives the same
+// opacities as its moving field in blue, so what stopped stands apart from
+// what moves; the other presets give their own function.
+Result<TransferFunction> stationary_preset(std::string_view name);
+
 // The settings' points if given, else its preset.
 Result<TransferFunction> make_transfer_function(const config::TransferFunctionSettings& settings);
+
+// The stationary field's: the settings' stationary_points if given, else
+// the preset's stationary function.
+Result<TransferFunction> make_stationary_transfer_function(
+    const config::TransferFunctionSettings& settings);
+
+// a's colours with, per entry, the larger opacity of a and b: a macro-cell
+// of two fields is empty only where both functions are transparent.
+TransferFunction with_max_opacity(TransferFunction a, const TransferFunction& b);
 
 }  // namespace vvr::render

@@ -169,6 +169,7 @@ class VolumeRenderer {
     Texture zebra_;
     float max_line_width_ = 1.0f;
     Texture tf_texture_;
+    Texture tf_stationary_texture_;  // the object field's second channel
 
     cv::Size render_size_;
     cv::Size output_size_;

@@ -18,9 +18,10 @@ namespace vvr::pipeline {
 
 // One frame with its fields, as the flow workers publish it. Immutable.
 struct FieldFrame {
-    FramePtr frame;           // grey and colour at the working resolution
-    std::int64_t index = 0;   // logical frame number: position in the volume's time axis
-    cv::Mat object;           // CV_8UC1 object field
+    FramePtr frame;          // grey and colour at the working resolution
+    std::int64_t index = 0;  // logical frame number: position in the volume's time axis
+    cv::Mat moving;          // CV_8UC1 object fields (SPEC §2; analysis/object_field.hpp)
+    cv::Mat stationary;
     cv::Mat flow;             // CV_32FC2, pixels per frame, motion to the next frame
     std::vector<Seed> seeds;  // SPEC §2
     float mean_flow = 0.0f;   // mean flow magnitude over the frame, pixels per frame

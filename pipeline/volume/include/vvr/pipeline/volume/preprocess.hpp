@@ -1,11 +1,12 @@
 #pragma once
 
 // The filters in front of optical flow (SPEC §2): scaling to the working
-// resolution, Gaussian presmoothing, and the object field |I − R| against a
-// reference frame R, with an optional ignore mask (analysis/object_field.hpp).
+// resolution, Gaussian presmoothing, and the object field — moving and
+// stationary, from the background model or |I − R| against a reference
+// frame R — with an optional ignore mask (analysis/object_field.hpp).
 //
-// Thread: the pipeline's source thread, in frame order (the running-average
-// reference is stateful).
+// Thread: the pipeline's source thread, in frame order (the object field is
+// stateful).
 
 #include <memory>
 #include <optional>
@@ -21,10 +22,11 @@ namespace vvr::pipeline {
 
 // A frame at the working resolution with what the flow workers need.
 struct PreparedFrame {
-    FramePtr frame;      // grey and colour at the working resolution
-    cv::Mat smoothed;    // CV_8UC1, presmoothed grey
-    cv::Mat object;      // CV_8UC1, |smoothed − R|, zero where ignored
-    cv::Mat flow_input;  // smoothed or object, as FlowSettings::input says (shares data)
+    FramePtr frame;    // grey and colour at the working resolution
+    cv::Mat smoothed;  // CV_8UC1, presmoothed grey
+    cv::Mat moving;    // CV_8UC1 object fields, zero where ignored
+    cv::Mat stationary;
+    cv::Mat flow_input;  // smoothed or the object field, as FlowSettings::input says
 };
 
 using PreparedFramePtr = std::shared_ptr<const PreparedFrame>;
@@ -38,7 +40,7 @@ class Preprocessor {
     // Loads the reference image and ignore mask, if configured; errors name
     // the file and the config key.
     static Result<Preprocessor> create(const config::PipelineSettings& settings,
-                                       cv::Size source_size);
+                                       cv::Size source_size, double fps);
 
     cv::Size size() const { return size_; }
     // CV_8UC1 at size(), 255 where ignored, or empty
