@@ -164,7 +164,7 @@ int run_render(const RenderArgs& args) {
         return 1;
     }
 
-    render::FrameWindow window{ring->first_frame(), ring->end_frame()};
+    render::FrameWindow window = render::default_window(*ring);
     if (args.to) {
         if (*args.to > ring->end_frame()) {
             spdlog::error("--to {}: {} has only {} frames", *args.to, args.input,

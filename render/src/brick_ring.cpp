@@ -125,7 +125,7 @@ Status BrickRing::push(const pipeline::BrickPtr& brick) {
     if (!resident_.empty() && brick->index != resident_.back()->index + 1) resident_.clear();
     upload(*brick, 0);
     resident_.push_back(brick);
-    if (static_cast<int>(resident_.size()) > settings_.bricks) resident_.erase(resident_.begin());
+    if (static_cast<int>(resident_.size()) > settings_.slots()) resident_.erase(resident_.begin());
     ++stats_.bricks_pushed;
     return check_gl_errors("brick ring upload");
 }
@@ -140,7 +140,7 @@ Status BrickRing::set_field(config::RenderField field, float flow_max) {
 
 void BrickRing::upload(const pipeline::Brick& brick, int from) {
     const int m = settings_.frames_per_brick;
-    const int slot = static_cast<int>(brick.index % settings_.bricks);
+    const int slot = static_cast<int>(brick.index % settings_.slots());
     const auto w = static_cast<std::size_t>(size_.width);
     const auto h = static_cast<std::size_t>(size_.height);
     const auto count = static_cast<std::size_t>(brick.frame_count);

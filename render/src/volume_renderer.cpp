@@ -79,11 +79,20 @@ cv::Rect screen_bounds(const Camera& cam, const VolumeGeometry& g, cv::Size size
 
 }  // namespace
 
+FrameWindow default_window(const BrickRing& ring) {
+    const std::int64_t end = ring.end_frame();
+    return {std::max(ring.first_frame(), end - ring.settings().window_frames()), end};
+}
+
+float frame_t(const FrameWindow& window, double frame) {
+    return static_cast<float>((static_cast<double>(window.end) - frame - 0.5) /
+                              static_cast<double>(window.frames()));
+}
+
 std::vector<SpanSlice> span_slices(const BrickRing& ring, const FrameWindow& window,
                                    config::SpanMode mode) {
     std::vector<SpanSlice> out;
     if (mode == config::SpanMode::none || window.end <= window.first) return out;
-    const auto n = static_cast<float>(window.end - window.first);
     // The newest frame caps the open end at t_C = 0.
     out.push_back({0.0f, ring.newest_frame() == window.end - 1
                              ? ring.newest_layer()
@@ -96,8 +105,8 @@ std::vector<SpanSlice> span_slices(const BrickRing& ring, const FrameWindow& win
          f -= stride) {
         const int layer = ring.colour_layer(f);
         if (layer < 0) continue;
-        // At the frame's slice centre: φ = f + 0.5 at t_C = (end − φ) / n.
-        out.push_back({(static_cast<float>(window.end - f) - 0.5f) / n, layer});
+        // At the frame's slice centre.
+        out.push_back({frame_t(window, static_cast<double>(f)), layer});
     }
     return out;
 }
@@ -232,7 +241,7 @@ Status VolumeRenderer::draw_strokes(const BrickRing& ring, RingRenderState& stat
     p.set("u_view_proj", view_proj);
     p.set("u_eye", camera_.eye);
     p.set("u_cull", 0);
-    p.set("u_frames", static_cast<float>(window.end - window.first));
+    p.set("u_frames", static_cast<float>(window.frames()));
     const config::IllustrationSettings& ill = s.illustration;
     // Ink that shows on the background: over a dark one the paper's colour.
     const glm::vec3 background = rgb(s.background);
@@ -275,7 +284,7 @@ Status VolumeRenderer::draw_geometry(const RingRenderState& state, const FlowGeo
         set_volume_space(p, geometry_);
         p.set("u_view_proj", view_proj);
         p.set("u_end", static_cast<float>(window.end - g.base));
-        p.set("u_frames", static_cast<float>(window.end - window.first));
+        p.set("u_frames", static_cast<float>(window.frames()));
         p.set("u_frame_size", glm::vec2(frame.width, frame.height));
         p.set("u_vt", s.vt);
         p.set("u_colour_mode", colour == config::GlyphColour::magnitude ? 1 : 0);
@@ -376,8 +385,7 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, RingRenderState& s
                                        const FlowGeometry* given_geometry) {
     const auto t0 = Clock::now();
     state.bind(ring);
-    const FrameWindow window =
-        requested.value_or(FrameWindow{ring.first_frame(), ring.end_frame()});
+    const FrameWindow window = requested.value_or(default_window(ring));
     if (window.end <= window.first || window.first < ring.first_frame() ||
         window.end > ring.end_frame()) {
         return usage_error("frames [" + std::to_string(window.first) + ", " +
@@ -397,6 +405,7 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, RingRenderState& s
     const cv::Size frame = ring.frame_size();
     geometry_ = make_geometry(s, frame.width, frame.height);
     camera_ = orbit_camera(s.camera, geometry_, static_cast<float>(s.width) / s.height);
+    window_ = window;
     const glm::mat4 view_proj = camera_.projection * camera_.view;
     const bool box = s.layout == config::Layout::box;
     const std::string layout_key = box ? "_box" : "";
@@ -495,11 +504,13 @@ Result<cv::Mat> VolumeRenderer::render(const BrickRing& ring, RingRenderState& s
     ray.set("u_inv_view_proj", glm::inverse(view_proj));
     ray.set("u_eye", camera_.eye);
     ray.set("u_viewport", glm::vec4(0.0f, 0.0f, size.width, size.height));
+    // Texture z = (φ + 0.5) / ring frames at t_C = frame_t(window, φ).
     const int ring_frames = ring.ring_frames();
-    const auto n = static_cast<float>(window.end - window.first);
+    const auto n = static_cast<float>(window.frames());
     ray.set("u_z0", static_cast<float>(window.end % ring_frames) / ring_frames);
     ray.set("u_z_per_t", n / ring_frames);
-    ray.set("u_t_range", glm::vec2(0.5f / n, 1.0f - 0.5f / n));
+    ray.set("u_t_range", glm::vec2(frame_t(window, static_cast<double>(window.end - 1)),
+                                   frame_t(window, static_cast<double>(window.first))));
     const float voxel = std::min(geometry_.width / frame.width, geometry_.y_s / frame.height);
     const float step = voxel / s.samples_per_voxel;
     ray.set("u_step", step);

@@ -211,8 +211,8 @@ void RenderService::submit(std::size_t source, std::uint64_t epoch, pipeline::Br
         s.pending.push_back(std::move(brick));
     }
     // Bricks older than the ring holds would be overwritten unseen.
-    const auto k = static_cast<std::size_t>(s.view.render.bricks);
-    if (s.pending.size() > k) s.pending.erase(s.pending.begin());
+    const auto slots = static_cast<std::size_t>(s.view.render.bricks) + 1;
+    if (s.pending.size() > slots) s.pending.erase(s.pending.begin());
     wake_.notify_all();
 }
 
@@ -479,6 +479,7 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
             const pipeline::Frame& frame = *newest.frames.back()->frame;
             const auto& stats = renderer->last();
             const auto& cam = renderer->camera();
+            const render::FrameWindow& shown = renderer->window();
             auto out = std::make_shared<StreamImage>();
             out->source = i;
             out->width = image->cols;
@@ -499,7 +500,7 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                                        {"height", out->height},
                                        {"bytes", out->jpeg.size()},
                                        {"preview", j.preview},
-                                       {"frames", {L.ring->first_frame(), L.ring->end_frame()}},
+                                       {"frames", {shown.first, shown.end}},
                                        {"brick", newest.index},
                                        {"growing", newest.growing},
                                        {"newest_frame", frame.seq},

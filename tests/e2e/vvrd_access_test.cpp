@@ -242,13 +242,14 @@ TEST_F(Vvrd, RingsThatCannotFitTheGpuRefuseToStartNamingTheKeys) {
     EXPECT_NE(budget.log().find("/server/memory_budget_mb"), std::string::npos) << budget.log();
     EXPECT_NE(budget.log().find("a "), std::string::npos) << "names each source's share";
 
-    // 16 bricks of 10 s at 25 fps: 4000 frames, deeper than a 3D texture can be.
+    // 16 bricks of 10 s at 25 fps, and the growing one: a ring of 4250 frames,
+    // deeper than a 3D texture can be.
     std::ofstream(path("deep.json")) << R"({"server": {"port": 0, "memory_budget_mb": 100000},
       "pipeline": {"brick_seconds": 10}, "render": {"bricks": 16}})";
     DaemonProcess deep(VVRD_EXE, {"--config", path("deep.json")}, {}, path("deep.log"));
     EXPECT_EQ(deep.wait(20s), 2);
     EXPECT_NE(deep.log().find("/render/bricks"), std::string::npos) << deep.log();
-    EXPECT_NE(deep.log().find("4000 frames"), std::string::npos) << deep.log();
+    EXPECT_NE(deep.log().find("4250 frames"), std::string::npos) << deep.log();
     EXPECT_NE(deep.log().find("/sources/0 (left-box)"), std::string::npos) << deep.log();
 }
 

@@ -44,10 +44,12 @@ TEST(BrickRingSettings, TheRingOfTheRenderSettingsAndItsGpuMemory) {
     EXPECT_EQ(ring.frames_per_brick, 75);
     EXPECT_EQ(ring.span_stride, 25);
     EXPECT_EQ(ring.field, config::RenderField::flow);
-    EXPECT_EQ(ring.frames(), 375);
-    EXPECT_EQ(ring.colour_layers(), 16);  // every 25th of 375 and the newest
-    // 384x288: 375 R8 slices and 16 RGBA8 layers.
-    EXPECT_EQ(ring.gpu_bytes({384, 288}), 384u * 288u * (375u + 4u * 16u));
+    EXPECT_EQ(ring.window_frames(), 375);  // what is drawn: k·m
+    EXPECT_EQ(ring.slots(), 6);            // k complete bricks and the growing one
+    EXPECT_EQ(ring.frames(), 450);
+    EXPECT_EQ(ring.colour_layers(), 19);  // every 25th of 450 and the newest
+    // 384x288: 450 R8 slices and 19 RGBA8 layers.
+    EXPECT_EQ(ring.gpu_bytes({384, 288}), 384u * 288u * (450u + 4u * 19u));
     EXPECT_EQ(ring_settings_for(render, 30, 10.0).span_stride, 10);
 }
 
@@ -55,7 +57,7 @@ TEST_F(BrickRingTest, SlotsHoldTheNewestBricksAndOneSlotIsUploadedPerBrick) {
     auto ring = BrickRing::create(kSize, settings());
     ASSERT_TRUE(ring.ok()) << ring.error().message;
     EXPECT_EQ(ring->end_frame(), 0);
-    for (int j = 0; j < kK + 2; ++j) {
+    for (int j = 0; j < kK + 3; ++j) {
         const auto before = ring->stats();
         ASSERT_TRUE(ring->push(make_brick(j, kM, kSize, frame_value)).ok());
         EXPECT_EQ(ring->stats().slot_uploads, before.slot_uploads + 1);
@@ -63,19 +65,19 @@ TEST_F(BrickRingTest, SlotsHoldTheNewestBricksAndOneSlotIsUploadedPerBrick) {
         const std::uint64_t colour = 4ull * kSize.area() * (kM / 2 + 1);  // stride frames + newest
         EXPECT_EQ(ring->stats().bytes_uploaded - before.bytes_uploaded, scalar + colour);
     }
-    // Bricks 2, 3, 4 are resident: frames [8, 20).
+    // k + 1 slots: bricks 2, 3, 4, 5 are resident, frames [8, 24).
     EXPECT_EQ(ring->first_frame(), 2 * kM);
-    EXPECT_EQ(ring->end_frame(), (kK + 2) * kM);
-    ASSERT_EQ(ring->resident().size(), static_cast<std::size_t>(kK));
+    EXPECT_EQ(ring->end_frame(), (kK + 3) * kM);
+    ASSERT_EQ(ring->resident().size(), static_cast<std::size_t>(kK + 1));
     EXPECT_EQ(ring->resident().front()->index, 2);
 
-    // Slice z holds frame f with f mod (k·m) = z: slot j mod k has brick j.
-    std::vector<std::uint8_t> texels(static_cast<std::size_t>(kSize.area()) * kK * kM);
+    // Slice z holds frame f with f mod ((k+1)·m) = z: slot j mod (k+1) has brick j.
+    std::vector<std::uint8_t> texels(static_cast<std::size_t>(kSize.area()) * (kK + 1) * kM);
     glGetTextureImage(ring->volume().id(), 0, GL_RED, GL_UNSIGNED_BYTE,
                       static_cast<GLsizei>(texels.size()), texels.data());
-    for (int z = 0; z < kK * kM; ++z) {
+    for (int z = 0; z < (kK + 1) * kM; ++z) {
         const int slot = z / kM;
-        const int brick = slot + (slot < 2 ? kK : 0);  // slots 0, 1: bricks 3, 4; slot 2: brick 2
+        const int brick = slot + (slot < 2 ? kK + 1 : 0);  // slots 0, 1: bricks 4, 5; 2, 3: 2, 3
         const std::int64_t f = brick * kM + z % kM;
         EXPECT_EQ(texels[static_cast<std::size_t>(z) * kSize.area() + 5], frame_value(f, 0, 0))
             << "slice " << z;
@@ -84,7 +86,7 @@ TEST_F(BrickRingTest, SlotsHoldTheNewestBricksAndOneSlotIsUploadedPerBrick) {
     EXPECT_EQ(ring->colour_layer(7), -1);  // no longer resident
     EXPECT_EQ(ring->colour_layer(9), -1);  // not a stride frame
     EXPECT_GE(ring->colour_layer(8), 0);
-    EXPECT_EQ(ring->colour_layer(19), ring->newest_layer());
+    EXPECT_EQ(ring->colour_layer(23), ring->newest_layer());
     std::vector<std::uint8_t> rgba(4 * static_cast<std::size_t>(kSize.area()));
     glGetTextureSubImage(ring->colours().id(), 0, 0, 0, ring->colour_layer(16), kSize.width,
                          kSize.height, 1, GL_RGBA, GL_UNSIGNED_BYTE,
@@ -93,7 +95,7 @@ TEST_F(BrickRingTest, SlotsHoldTheNewestBricksAndOneSlotIsUploadedPerBrick) {
     glGetTextureSubImage(ring->colours().id(), 0, 0, 0, ring->newest_layer(), kSize.width,
                          kSize.height, 1, GL_RGBA, GL_UNSIGNED_BYTE,
                          static_cast<GLsizei>(rgba.size()), rgba.data());
-    EXPECT_EQ(rgba[0], frame_value(19, 0, 0));
+    EXPECT_EQ(rgba[0], frame_value(23, 0, 0));
 }
 
 TEST_F(BrickRingTest, PartialBrickAndGapsAndBadBricks) {
@@ -140,7 +142,7 @@ TEST_F(BrickRingTest, TheNewestBrickGrowsInPlaceUploadingOnlyItsNewFrames) {
     }
     ASSERT_EQ(ring->resident().size(), 2u);
     // Brick 1's slot holds all its frames, the early ones from the first pushes.
-    std::vector<std::uint8_t> texels(static_cast<std::size_t>(area) * kK * kM);
+    std::vector<std::uint8_t> texels(static_cast<std::size_t>(area) * (kK + 1) * kM);
     glGetTextureImage(ring->volume().id(), 0, GL_RED, GL_UNSIGNED_BYTE,
                       static_cast<GLsizei>(texels.size()), texels.data());
     for (int f = kM; f < 2 * kM; ++f) {
@@ -156,7 +158,7 @@ TEST_F(BrickRingTest, TheNewestBrickGrowsInPlaceUploadingOnlyItsNewFrames) {
 }
 
 TEST_F(BrickRingTest, GrowingKeepsTheMacroCellsRight) {
-    // m = 12 has cells of 6 frames: brick 1 (slot 1) owns cells 2 and 3.
+    // m = 12 has cells of 6 frames: brick 1 (slot 1 of 3) owns cells 2 and 3.
     RingSettings s = settings();
     s.bricks = 2;
     s.frames_per_brick = 12;
@@ -166,14 +168,15 @@ TEST_F(BrickRingTest, GrowingKeepsTheMacroCellsRight) {
     ASSERT_EQ(ring->cells().cell_t(), 6);
     ASSERT_TRUE(ring->push(make_brick(0, 12, kSize, frame_value)).ok());
     ASSERT_TRUE(ring->push(make_brick(1, 12, kSize, frame_value)).ok());
-    // Brick 2 takes slot 0 over from brick 0 and grows: 3, 8, then 12 frames.
+    ASSERT_TRUE(ring->push(make_brick(2, 12, kSize, frame_value)).ok());
+    // Brick 3 takes slot 0 over from brick 0 and grows: 3, 8, then 12 frames.
     struct Expect {
         int count;
         int lo0, hi0, lo1, hi1;  // cells 0 and 1; frame f has the value 10 + f
     };
     for (const Expect e :
-         {Expect{3, 0, 36, 0, 0}, Expect{8, 34, 39, 0, 41}, Expect{12, 34, 39, 40, 45}}) {
-        ASSERT_TRUE(ring->push(make_brick(2, 12, kSize, frame_value, e.count)).ok());
+         {Expect{3, 0, 48, 0, 0}, Expect{8, 46, 51, 0, 53}, Expect{12, 46, 51, 52, 57}}) {
+        ASSERT_TRUE(ring->push(make_brick(3, 12, kSize, frame_value, e.count)).ok());
         const MacroCells& cells = ring->cells();
         EXPECT_EQ(cells.min(0, 0, 0), e.lo0) << e.count << " frames";
         EXPECT_EQ(cells.max(0, 0, 0), e.hi0) << e.count << " frames";

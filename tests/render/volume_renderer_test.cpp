@@ -152,6 +152,89 @@ TEST_F(VolumeRendererTest, BrightFrameAppearsWhereEquationOnePutsIt) {
     }
 }
 
+// The window drawn is the k·m frames ending at the newest, once there are
+// that many: it no longer swings with the growing brick (from (k−1)·m + 1 to
+// k·m frames), and the ring keeps it resident throughout.
+TEST_F(VolumeRendererTest, TheWindowIsKmFramesEndingAtTheNewest) {
+    const int k = 3;
+    const int m = 4;
+    auto made = BrickRing::create({16, 8}, ring_settings(k, m));
+    ASSERT_TRUE(made.ok()) << made.error().message;
+    BrickRing& r = *made;
+    const auto value = [](std::int64_t f, int, int) { return static_cast<std::uint8_t>(f); };
+    EXPECT_EQ(default_window(r).frames(), 0);
+    struct Step {
+        std::int64_t brick;
+        int count;
+        std::int64_t first, end;  // the window after the push
+    };
+    for (const Step step : {Step{0, m, 0, 4}, Step{1, 2, 0, 6}, Step{1, m, 0, 8}, Step{2, m, 0, 12},
+                            Step{3, 1, 1, 13}, Step{3, 3, 3, 15}, Step{3, m, 4, 16},
+                            Step{4, 1, 5, 17}, Step{4, m, 8, 20}, Step{5, 2, 10, 22}}) {
+        ASSERT_TRUE(r.push(make_brick(step.brick, m, {16, 8}, value, step.count)).ok());
+        const FrameWindow w = default_window(r);
+        EXPECT_EQ(w.first, step.first) << "brick " << step.brick << " of " << step.count;
+        EXPECT_EQ(w.end, step.end) << "brick " << step.brick << " of " << step.count;
+        EXPECT_GE(w.first, r.first_frame()) << "resident";
+        EXPECT_EQ(w.end, r.end_frame());
+        if (w.end >= k * m) {
+            EXPECT_EQ(w.frames(), k * m);
+        }
+    }
+    // The renderer draws that window unless asked for another.
+    config::RenderSettings s = base_settings();
+    s.bricks = k;
+    s.width = s.height = 64;
+    ASSERT_FALSE(render(r, s).empty());
+    EXPECT_EQ(renderer_->window().first, 10);
+    EXPECT_EQ(renderer_->window().end, 22);
+}
+
+// A frame's place on the time axis moves only because newer frames arrived:
+// across a brick boundary its t_C grows by exactly the new frames over k·m,
+// and the horseshoe draws it there (a bright frame in the top view).
+TEST_F(VolumeRendererTest, AFrameMovesAlongTheAxisByTheFramesThatArrived) {
+    const int k = 3;
+    const int m = 4;
+    const std::int64_t bright = 10;
+    const cv::Size size(64, 48);
+    const auto value = [&](std::int64_t f, int, int) {
+        return static_cast<std::uint8_t>(f == bright ? 255 : 0);
+    };
+    auto made = BrickRing::create(size, ring_settings(k, m));
+    ASSERT_TRUE(made.ok()) << made.error().message;
+    BrickRing& r = *made;
+    for (int j = 0; j < 3; ++j) ASSERT_TRUE(r.push(make_brick(j, m, size, value)).ok());
+    ASSERT_TRUE(r.push(make_brick(3, m, size, value, m - 1)).ok());  // just before the boundary
+    config::RenderSettings s = base_settings();
+    s.bricks = k;
+    s.camera.elevation_deg = 90.0f;  // top view
+    float last_t = frame_t(default_window(r), bright);
+    std::int64_t last_end = r.end_frame();
+    // Brick 3 completes, brick 4 starts, then grows by two.
+    for (const auto& [brick, count] : {std::pair{3, m}, std::pair{4, 1}, std::pair{4, 3}}) {
+        ASSERT_TRUE(r.push(make_brick(brick, m, size, value, count)).ok());
+        const FrameWindow w = default_window(r);
+        ASSERT_EQ(w.frames(), k * m);
+        const float t = frame_t(w, bright);
+        EXPECT_FLOAT_EQ(t - last_t, static_cast<float>(w.end - last_end) / (k * m))
+            << "brick " << brick << " of " << count;
+        const cv::Mat image = render(r, s);
+        ASSERT_FALSE(image.empty());
+        const VolumeGeometry& g = renderer_->geometry();
+        for (const float x : {0.3f, 0.5f, 0.7f}) {
+            const cv::Point2f on = pixel(c_to_p(g, {x, 1.0f, t}), s);
+            EXPECT_GT(brightest_near(image, on, 2), 200) << "x_C " << x << " t_C " << t;
+            // Two frames newer, nothing: the frame is drawn where t_C says.
+            const cv::Point2f newer = pixel(c_to_p(g, {x, 1.0f, t - 2.0f / (k * m)}), s);
+            EXPECT_LT(brightest_near(image, newer, 1), 10) << "x_C " << x << " t_C " << t;
+        }
+        save_on_failure(image, "frame_moves_" + std::to_string(w.end));
+        last_t = t;
+        last_end = w.end;
+    }
+}
+
 TEST_F(VolumeRendererTest, NewestBrickIsAtTheOpenEndOldestAtTheOther) {
     // Frames get brighter with time; in the top view of the box the newest
     // end (t_C = 0) must be the bright one.

@@ -1,12 +1,14 @@
 #pragma once
 
-// The k visible bricks on the GPU (SPEC §3 "Bricking"). One 3D texture holds
-// the scalar field of k·m frames with frame f at slice f mod k·m, so brick j
-// fills slot j mod k and the whole time axis stays in one texture (the ring
-// is a z offset; PLATFORM.md). A 2D array texture holds the colour frames the
-// video span needs: every span_stride-th frame, and the newest. A new brick
-// overwrites the oldest slot with one sub-image upload; nothing else is
-// re-uploaded. Memory is bounded by k·m frames whatever the video's length.
+// The visible bricks on the GPU (SPEC §3 "Bricking"). The window drawn is the
+// k·m frames ending at the newest, which straddles k + 1 bricks while the
+// newest grows, so the ring has k + 1 slots of m frames. One 3D texture holds
+// the scalar field of (k+1)·m frames with frame f at slice f mod (k+1)·m, so
+// brick j fills slot j mod (k+1) and the whole time axis stays in one texture
+// (the ring is a z offset; PLATFORM.md). A 2D array texture holds the colour
+// frames the video span needs: every span_stride-th frame, and the newest. A
+// new brick overwrites the oldest slot with one sub-image upload; nothing else
+// is re-uploaded. Memory is bounded by (k+1)·m frames whatever the video's length.
 //
 // Thread: the render thread (the EglContext's).
 
@@ -30,7 +32,11 @@ struct RingSettings {
     config::RenderField field = config::RenderField::object;
     float flow_max = 4.0f;  // px/frame at the top of the flow field's 8-bit range
 
-    int frames() const { return bricks * frames_per_brick; }  // k·m slices of the 3D texture
+    // k complete bricks and the growing one: a window of k·m frames ending
+    // at the newest frame is always resident.
+    int slots() const { return bricks + 1; }
+    int frames() const { return slots() * frames_per_brick; }  // (k+1)·m slices of the 3D texture
+    int window_frames() const { return bricks * frames_per_brick; }   // k·m: what is drawn
     int colour_layers() const { return frames() / span_stride + 1; }  // the span's, and the newest
     // GPU memory of a ring of frames of `size`: the R8 volume and the RGBA8 layers.
     std::uint64_t gpu_bytes(cv::Size size) const {
@@ -66,12 +72,13 @@ class BrickRing {
 
     const RingSettings& settings() const { return settings_; }
     cv::Size frame_size() const { return size_; }
-    int ring_frames() const { return settings_.bricks * settings_.frames_per_brick; }
+    int ring_frames() const { return settings_.frames(); }
 
     // Frames [first_frame, end_frame) are resident (empty before the first push).
     std::int64_t first_frame() const;
     std::int64_t end_frame() const;
-    const std::vector<pipeline::BrickPtr>& resident() const { return resident_; }  // oldest first
+    // Oldest first: up to k + 1 bricks, the oldest partly outside the window.
+    const std::vector<pipeline::BrickPtr>& resident() const { return resident_; }
 
     const Texture& volume() const { return volume_; }    // GL_R8, ring along z
     const Texture& colours() const { return colours_; }  // GL_RGBA8 2D array

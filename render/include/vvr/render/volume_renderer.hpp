@@ -31,7 +31,18 @@ namespace vvr::render {
 struct FrameWindow {
     std::int64_t first = 0;
     std::int64_t end = 0;
+    std::int64_t frames() const { return end - first; }
 };
+
+// What is drawn unless asked otherwise: the k·m frames ending at the newest
+// (fewer at the stream's start), so the time axis keeps its scale and a frame
+// moves along it only as newer frames arrive. Empty before the first brick.
+FrameWindow default_window(const BrickRing& ring);
+
+// t_C of frame φ's centre in `window`: (end − φ − 0.5) / n. The ray caster,
+// the span, the flow geometry and the strokes all place frames by it (the
+// shaders' frame_to_c, flow/flow_space.glsl).
+float frame_t(const FrameWindow& window, double frame);
 
 // A span slice: t_C and the colour layer it shows.
 struct SpanSlice {
@@ -92,7 +103,7 @@ class VolumeRenderer {
   public:
     static Result<VolumeRenderer> create();
 
-    // Renders `window` (default: all resident frames) at settings.width ×
+    // Renders `window` (default: default_window(ring)) at settings.width ×
     // settings.height; `scale` < 1 casts rays at that fraction of the size
     // and scales the image up (the preview while the view changes). Returns
     // BGR CV_8UC3, top row first.
@@ -127,8 +138,9 @@ class VolumeRenderer {
     };
     const Stats& last() const { return stats_; }
 
-    // The camera of the last render (for tests and picking).
+    // The camera and the window of the last render (for tests and picking).
     const Camera& camera() const { return camera_; }
+    const FrameWindow& window() const { return window_; }
     const VolumeGeometry& geometry() const { return geometry_; }
     const FlowGeometryCache& geometry_cache() const { return own_state_.geometry_cache(); }
     const StrokeCache& stroke_cache() const { return stroke_cache_; }
@@ -179,6 +191,7 @@ class VolumeRenderer {
     Framebuffer out_fb_;
 
     Camera camera_;
+    FrameWindow window_;
     VolumeGeometry geometry_;
     Stats stats_;
 };
