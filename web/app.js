@@ -36,6 +36,7 @@
         render: $('m-render'),
         stage: $('stage'),
         canvas: $('view'),
+        labels: $('labels'),
         overlay: $('overlay'),
         overlayTitle: $('overlay-title'),
         overlayDetail: $('overlay-detail'),
@@ -275,6 +276,7 @@
         state.latencyMs = null;
         // Another camera's picture under this one's name would mislead.
         ctx.clearRect(0, 0, el.canvas.width, el.canvas.height);
+        el.labels.replaceChildren();
         state.haveImage = false;
         hooks.lastImage = null;
         showSource();
@@ -372,6 +374,41 @@
         decode(meta, blob, generation);
     }
 
+    // The image's time labels as elements over the canvas, so the text stays
+    // crisp at any zoom: x/y are pixels of the image, which the canvas shows
+    // scaled to fit (object-fit: contain) and centred.
+    function drawLabels(meta) {
+        const labels = Array.isArray(meta.labels) ? meta.labels : [];
+        const w = meta.width || el.canvas.width;
+        const h = meta.height || el.canvas.height;
+        const cw = el.canvas.clientWidth;
+        const ch = el.canvas.clientHeight;
+        const scale = Math.min(cw / w, ch / h);
+        const left = (cw - w * scale) / 2;
+        const top = (ch - h * scale) / 2;
+        const px = Math.max(10, (meta.label_px || 12) * scale);
+        el.labels.style.setProperty('--label-px', `${px.toFixed(1)}px`);
+        el.labels.style.setProperty('--label-gap', `${(px * 0.35).toFixed(1)}px`);
+        // A dot at the anchor; the text on the label's side of it (beside the volume).
+        const nodes = labels.map((l) => {
+            const node = document.createElement('div');
+            node.className = 'time-label';
+            node.dataset.frame = String(l.frame);
+            node.dataset.side = ['above', 'left', 'right'].includes(l.side) ? l.side : 'below';
+            node.style.left = `${(left + l.x * scale).toFixed(1)}px`;
+            node.style.top = `${(top + l.y * scale).toFixed(1)}px`;
+            const text = document.createElement('span');
+            text.className = 'text';
+            text.textContent = l.text;
+            node.append(text);
+            return node;
+        });
+        el.labels.replaceChildren(...nodes);
+    }
+    new ResizeObserver(() => {
+        if (hooks.lastImage) drawLabels(hooks.lastImage);
+    }).observe(el.canvas);
+
     async function decode(meta, blob, generation) {
         state.decoding = true;
         try {
@@ -395,6 +432,7 @@
             canvas.height = bitmap.height;
         }
         ctx.drawImage(bitmap, 0, 0);
+        drawLabels(meta);
         const now = Date.now();
         // Letterbox in the render's own background colour, so the image has no visible edge.
         if (state.images % 64 === 0) {

@@ -67,6 +67,7 @@ struct RenderArgs {
     std::optional<float> min_flow;
     std::optional<std::string> flow;
     std::string egl = "auto";
+    bool no_labels = false;  // no time labels in the image
 };
 int run_render(const RenderArgs& args);
 

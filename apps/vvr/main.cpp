@@ -132,6 +132,8 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(0.0f, 1000.0f));
     render_cmd->add_option("--flow", render.flow, "Optical flow method (for --field flow)")
         ->check(CLI::IsMember({"hs", "hs-pyramid", "dis", "farneback"}));
+    render_cmd->add_flag("--no-labels", render.no_labels,
+                         "No time labels (brick boundaries and the newest frame) in the image");
     render_cmd->add_option("--egl", render.egl, "EGL platform")
         ->check(CLI::IsMember({"auto", "device", "surfaceless"}))
         ->capture_default_str();

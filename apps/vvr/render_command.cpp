@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include <spdlog/spdlog.h>
+#include <opencv2/imgproc.hpp>
 
 #include "command_support.hpp"
 #include "commands.hpp"
@@ -15,10 +16,36 @@
 #include "vvr/pipeline/volume/pipeline.hpp"
 #include "vvr/render/brick_ring.hpp"
 #include "vvr/render/gl/egl_context.hpp"
+#include "vvr/render/time_labels.hpp"
 #include "vvr/render/volume_renderer.hpp"
 
 namespace vvr::app {
 namespace {
+
+// Draws the labels as the viewer does: light text with a dark outline, on
+// its side of a dot at the anchor (the box LabelLayout gives).
+void draw_labels(cv::Mat& bgr, const std::vector<render::TimeLabel>& labels,
+                 const render::LabelLayout& layout) {
+    constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
+    int baseline = 0;
+    const double scale = layout.font_px / cv::getTextSize("0", kFont, 1.0, 1, &baseline).height;
+    const int thickness = std::max(1, static_cast<int>(std::lround(layout.font_px / 12.0f)));
+    const cv::Scalar ink(255, 255, 255);
+    const cv::Scalar outline(0, 0, 0);
+    for (const render::TimeLabel& l : labels) {
+        const cv::Size text = cv::getTextSize(l.text, kFont, scale, thickness, &baseline);
+        const cv::Point at(static_cast<int>(std::lround(l.x)), static_cast<int>(std::lround(l.y)));
+        // The text's own width, centred in the layout's box (its estimate of the width).
+        const cv::Rect2f box = layout.box(l);
+        const cv::Point origin(
+            static_cast<int>(std::lround(box.x + 0.5f * box.width)) - text.width / 2,
+            static_cast<int>(std::lround(box.y + 0.5f * box.height)) + text.height / 2);
+        cv::circle(bgr, at, 2 + thickness, outline, cv::FILLED, cv::LINE_AA);
+        cv::circle(bgr, at, 1 + thickness / 2, ink, cv::FILLED, cv::LINE_AA);
+        cv::putText(bgr, l.text, origin, kFont, scale, outline, thickness + 2, cv::LINE_AA);
+        cv::putText(bgr, l.text, origin, kFont, scale, ink, thickness, cv::LINE_AA);
+    }
+}
 
 Result<config::VvrConfig> effective_config(const RenderArgs& a) {
     auto config = load_config(a.config_path);
@@ -194,6 +221,15 @@ int run_render(const RenderArgs& args) {
         spdlog::error("{}", image.error().message);
         return exit_code(image.error());
     }
+    std::size_t labelled = 0;
+    if (!args.no_labels) {
+        const cv::Size size = image->size();
+        const auto labels = render::time_labels(
+            *ring, *renderer, size,
+            pipe.source_info().live ? render::LabelClock::wall : render::LabelClock::media);
+        draw_labels(*image, labels, render::LabelLayout::for_image(size));
+        labelled = labels.size();
+    }
     // Like `process --out`, the folder is made if it is not there.
     if (const auto dir = std::filesystem::path(args.out).parent_path(); !dir.empty()) {
         std::error_code ec;
@@ -205,10 +241,10 @@ int run_render(const RenderArgs& args) {
     }
     if (int rc = write_image(args.out, *image); rc != 0) return rc;
     const auto& stats = renderer->last();
-    spdlog::info("{}: frames [{}, {}) as a {}x{} {}, {:.1f} ms{}", args.out, window.first,
-                 window.end, rs.width, rs.height,
+    spdlog::info("{}: frames [{}, {}) as a {}x{} {}, {:.1f} ms{}, {} time labels", args.out,
+                 window.first, window.end, rs.width, rs.height,
                  rs.layout == config::Layout::box ? "box" : "horseshoe", stats.render_ms,
-                 stats.skipped_empty_space ? " (empty space skipped)" : "");
+                 stats.skipped_empty_space ? " (empty space skipped)" : "", labelled);
     if (stats.glyphs > 0 || stats.lines > 0) {
         const auto& cache = renderer->geometry_cache();
         spdlog::info(

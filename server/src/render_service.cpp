@@ -11,6 +11,7 @@
 #include "vvr/config/config.hpp"
 #include "vvr/config/names.hpp"
 #include "vvr/render/brick_ring.hpp"
+#include "vvr/render/time_labels.hpp"
 #include "vvr/render/volume_renderer.hpp"
 #include "vvr/server/jpeg.hpp"
 #include "vvr/server/wall_clock.hpp"
@@ -480,6 +481,18 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
             const auto& stats = renderer->last();
             const auto& cam = renderer->camera();
             const render::FrameWindow& shown = renderer->window();
+            // Live sources are labelled by the wall clock, files and scenes by media time.
+            const auto labels = render::time_labels(
+                *L.ring, *renderer, image->size(),
+                L.shape && L.shape->live ? render::LabelClock::wall : render::LabelClock::media);
+            nlohmann::json labels_json = nlohmann::json::array();
+            for (const render::TimeLabel& l : labels) {
+                labels_json.push_back({{"text", l.text},
+                                       {"x", l.x},
+                                       {"y", l.y},
+                                       {"frame", l.frame},
+                                       {"side", render::label_side_name(l.side)}});
+            }
             auto out = std::make_shared<StreamImage>();
             out->source = i;
             out->width = image->cols;
@@ -515,6 +528,8 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                                        {"fps", slot.images.rate(now)},
                                        {"dropped", j.dropped},
                                        {"view", view_json(j.view)}};
+                meta["labels"] = std::move(labels_json);
+                meta["label_px"] = render::LabelLayout::for_image(image->size()).font_px;
                 out->metadata = meta.dump();
                 if (slot.render_failure.failing()) {
                     slot.render_failure.succeed(slot.id);

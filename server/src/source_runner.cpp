@@ -282,7 +282,8 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
         if (stop_) pipe.request_stop();  // stop() came while this stream was being set up
     }
     const Detach detach{*this, pipe};
-    render_.begin_stream(index_, {epoch, pipe.working_size(), pipe.frames_per_brick(), info.fps});
+    render_.begin_stream(
+        index_, {epoch, pipe.working_size(), pipe.frames_per_brick(), info.fps, info.live});
     pipe.start();
     std::uint64_t frames_counted = 0;
     while (auto brick = pipe.next_brick()) {

@@ -1,7 +1,7 @@
 // Browser test of the viewer that vvrd serves: starts vvrd on a synthetic
 // source, drives the page in headless Chromium (Debian's, through
 // playwright-core) and checks that images stream, that dragging orbits the
-// view, that a transfer function change reaches the server, that the "all"
+// view, that the time labels show and move with the view, that a transfer function change reaches the server, that the "all"
 // render mode animates the trace lines, that the page
 // logs no errors (CSP violations included), that a camera which stops
 // sending shows "No signal" (the fake V4L2 driver preloaded into vvrd) and
@@ -305,6 +305,88 @@ async function main() {
             const deg = (x) => Number(x.toFixed(1));
             return `azimuth ${deg(az0)}° → ${deg(after.view.azimuth)}°, elevation ${deg(before.view.elevation)}° → ` +
                 `${deg(after.view.elevation)}°, ${(diff * 100).toFixed(0)}% of pixels changed`;
+        });
+
+        await step('time labels show beside the horseshoe and move when the view orbits', async () => {
+            // The labels shown, and where the image's metadata puts them on the canvas.
+            const readLabels = () => page.evaluate(() => {
+                const canvas = document.getElementById('view');
+                const c = canvas.getBoundingClientRect();
+                const img = window.vvr.lastImage;
+                const scale = Math.min(c.width / img.width, c.height / img.height);
+                const left = c.left + (c.width - img.width * scale) / 2;
+                const top = c.top + (c.height - img.height * scale) / 2;
+                const shown = Array.from(document.querySelectorAll('#labels .time-label')).map((n) => {
+                    const a = n.getBoundingClientRect();  // the anchor: an empty box
+                    const t = n.querySelector('.text');
+                    const r = t.getBoundingClientRect();
+                    const style = getComputedStyle(t);
+                    return {
+                        text: t.textContent, frame: Number(n.dataset.frame), side: n.dataset.side,
+                        x: a.left, y: a.top, box: { left: r.left, top: r.top, right: r.right, bottom: r.bottom },
+                        width: r.width, height: r.height,
+                        onCanvas: r.right > c.left && r.left < c.right && r.bottom > c.top && r.top < c.bottom,
+                        visible: style.visibility === 'visible' && style.display !== 'none',
+                        outlined: style.textShadow !== 'none', fontPx: parseFloat(style.fontSize),
+                    };
+                });
+                const expected = (img.labels || []).map((l) => ({
+                    frame: l.frame, text: l.text, side: l.side, x: left + l.x * scale, y: top + l.y * scale,
+                }));
+                return { seq: img.seq, azimuth: img.view.azimuth, shown, expected };
+            });
+            const checkShown = (labels, when) => {
+                check(labels.shown.length > 0, `no time labels ${when}`);
+                check(labels.shown.length === labels.expected.length,
+                    `${labels.shown.length} labels shown, the image has ${labels.expected.length} ${when}`);
+                labels.shown.forEach((l, i) => {
+                    const e = labels.expected[i];
+                    check(/^(\d{2}|\d+:\d{2}):\d{2}\.\d$/.test(l.text), `label "${l.text}" is not media time ${when}`);
+                    check(l.text === e.text && l.frame === e.frame, `label ${i} is ${l.text}, the image says ${e.text} ${when}`);
+                    check(l.visible && l.onCanvas && l.width > 10 && l.height >= 10,
+                        `label ${l.text} is not visible on the image ${when}: ${JSON.stringify(l)}`);
+                    check(l.outlined && l.fontPx >= 10, `label ${l.text} has no outline or is tiny ${when}`);
+                    check(Math.abs(l.x - e.x) < 1.5 && Math.abs(l.y - e.y) < 1.5,
+                        `label ${l.text} anchored at (${l.x}, ${l.y}), the image says (${e.x}, ${e.y}) ${when}`);
+                    // The text beside its anchor, on the side the image names.
+                    const b = l.box;
+                    const gap = { below: b.top - l.y, above: l.y - b.bottom, right: b.left - l.x, left: l.x - b.right }[e.side];
+                    check(l.side === e.side && gap >= 0 && gap < l.fontPx,
+                        `label ${l.text} is not ${e.side} its anchor ${when}: ${JSON.stringify(l)}`);
+                });
+            };
+            const before = await waitForImage(page, 0, {}, 'full quality');
+            const first = await readLabels();
+            checkShown(first, 'before the orbit');
+            const box = await page.locator('canvas#view').boundingBox();
+            const x = box.x + box.width / 2;
+            const y = box.y + box.height / 2;
+            await page.mouse.move(x, y);
+            await page.mouse.down();
+            for (let i = 1; i <= 8; i++) {
+                await page.mouse.move(x - i * 15, y);
+                await page.waitForTimeout(40);
+            }
+            await page.mouse.up();
+            const released = (await lastImage(page)).seq;
+            await waitForImage(page, released, { azimuthAwayFrom: before.view.azimuth, by: 20 },
+                `an azimuth 20° away from ${before.view.azimuth}`);
+            const second = await readLabels();
+            checkShown(second, 'after the orbit');
+            // The labels of the brick boundaries shown before and after moved on
+            // the screen. (The newest frame's label is another frame's by now.)
+            let moved = 0;
+            let matched = 0;
+            for (const a of first.shown) {
+                const b = second.shown.find((l) => l.frame === a.frame);
+                if (!b) continue;
+                matched++;
+                moved = Math.max(moved, Math.hypot(b.x - a.x, b.y - a.y));
+            }
+            check(matched > 0, 'no frame is labelled both before and after the orbit');
+            check(moved > 15, `the labels stayed put when the view orbited (${moved.toFixed(1)} px)`);
+            return `${first.shown.map((l) => l.text).join(', ')} → ${second.shown.map((l) => l.text).join(', ')}; ` +
+                `moved ${moved.toFixed(0)} px`;
         });
 
         await step('choosing the grey transfer function re-renders in grey', async () => {

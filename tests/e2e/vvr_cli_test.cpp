@@ -380,6 +380,16 @@ TEST_F(VvrCli, RenderWritesTheHorseshoeAndTheBox) {
     EXPECT_LT(volume_pixels(b), 0.60);
     // The horseshoe's inner hole shows the background under its apex.
     EXPECT_TRUE(red(h, 160, 160));
+
+    // Time labels are drawn into the image unless --no-labels.
+    const std::size_t at = horseshoe.output.find(" time labels");
+    ASSERT_NE(at, std::string::npos) << horseshoe.output;
+    EXPECT_GT(std::stoi(horseshoe.output.substr(horseshoe.output.rfind(' ', at - 1) + 1)), 0)
+        << horseshoe.output;
+    const CommandResult bare = run(common + " --no-labels --out " + path("bare.png"));
+    ASSERT_EQ(bare.rc, 0) << bare.output;
+    EXPECT_NE(bare.output.find(", 0 time labels"), std::string::npos) << bare.output;
+    EXPECT_GT(cv::norm(h, cv::imread(path("bare.png")), cv::NORM_L1), 1e4) << "the labels show";
 }
 
 // Flow geometry alone (a transparent volume on black): glyphs and

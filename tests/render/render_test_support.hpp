@@ -28,6 +28,8 @@ inline pipeline::BrickPtr make_brick(std::int64_t index, int m, cv::Size size,
         const std::int64_t f = brick->first_frame + i;
         auto frame = std::make_shared<pipeline::Frame>();
         frame->seq = f;
+        frame->timestamp_s = static_cast<double>(f) / 25.0;  // media time at 25 fps
+        frame->ingest = pipeline::Clock::now();
         frame->grey.create(size, CV_8UC1);
         for (int y = 0; y < size.height; ++y) {
             for (int x = 0; x < size.width; ++x)

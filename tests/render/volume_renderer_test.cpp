@@ -6,6 +6,7 @@
 
 #include "gl/gl_test_support.hpp"
 #include "render_test_support.hpp"
+#include "vvr/render/time_labels.hpp"
 #include "vvr/render/volume_renderer.hpp"
 
 namespace vvr::render {
@@ -233,6 +234,30 @@ TEST_F(VolumeRendererTest, AFrameMovesAlongTheAxisByTheFramesThatArrived) {
         last_t = t;
         last_end = w.end;
     }
+}
+
+// A time label's anchor is on its frame's slice as drawn: a bright frame at
+// a brick boundary shows at its label's anchor, not at the newest frame's.
+TEST_F(VolumeRendererTest, ATimeLabelsAnchorIsOnItsFramesSlice) {
+    const int m = 20;
+    const std::int64_t bright = 20;  // brick 1's first frame, of frames [0, 40)
+    const BrickRing r = ring(2, m, {64, 48}, [&](std::int64_t f, int, int) {
+        return static_cast<std::uint8_t>(f == bright ? 255 : 0);
+    });
+    config::RenderSettings s = base_settings();
+    const cv::Mat image = render(r, s);
+    ASSERT_FALSE(image.empty());
+    const auto labels = time_labels(r, *renderer_, image.size(), LabelClock::media);
+    const auto of = [&](std::int64_t f) {
+        return std::find_if(labels.begin(), labels.end(),
+                            [&](const TimeLabel& l) { return l.frame == f; });
+    };
+    ASSERT_NE(of(bright), labels.end()) << "the boundary's label is in sight";
+    ASSERT_NE(of(39), labels.end()) << "the newest frame's label is in sight";
+    EXPECT_EQ(of(bright)->text, "00:00.8");  // frame 20 at 25 fps
+    EXPECT_GT(brightest_near(image, {of(bright)->x, of(bright)->y}, 2), 200);
+    EXPECT_LT(brightest_near(image, {of(39)->x, of(39)->y}, 2), 10);
+    save_on_failure(image, "label_anchor");
 }
 
 TEST_F(VolumeRendererTest, NewestBrickIsAtTheOpenEndOldestAtTheOther) {

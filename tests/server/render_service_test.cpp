@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "../render/render_test_support.hpp"
+#include "vvr/render/time_labels.hpp"
 
 namespace vvr::server {
 namespace {
@@ -128,6 +129,62 @@ TEST(RenderService, AFailedRenderOfAStillRingIsRetriedAndTheThreadSleepsMeanwhil
     EXPECT_LE(s.failures, 4u) << "with the backoff";
     EXPECT_NE(s.error.find("render"), std::string::npos) << s.error;
     EXPECT_LT(cpu, 1.0) << "CPU seconds in 2.5 s while backing off (a busy loop takes ~2.5)";
+}
+
+// Each image's metadata carries its time labels in the sent image's pixels:
+// media time for files and scenes, the wall clock for live sources.
+TEST(RenderService, TheImageMetadataCarriesTheTimeLabels) {
+    config::RenderSettings render;
+    render.width = 320;
+    render.height = 240;
+    render.bricks = 2;
+    std::atomic<int> images{0};
+    auto service = start_service(render, images);
+    ASSERT_TRUE(service);
+    const cv::Size size(32, 24);
+    service->begin_stream(0, {1, size, 5, 25.0});
+    service->begin_stream(1, {1, size, 5, 25.0, true});  // a camera
+    service->watch(0, +1);
+    service->watch(1, +1);
+    for (int i = 0; i < 4; ++i) {
+        service->submit(0, 1, brick(i, size), 0);
+        service->submit(1, 1, brick(i, size), 0);
+    }
+    const auto labelled = [&](std::size_t source) {
+        for (int i = 0; i < 200; ++i) {
+            if (auto img = service->latest(source)) {
+                nlohmann::json meta = nlohmann::json::parse(img->metadata);
+                if (meta["newest_frame"] == 19) return meta;
+            }
+            std::this_thread::sleep_for(20ms);
+        }
+        return nlohmann::json();
+    };
+    const nlohmann::json media = labelled(0);
+    ASSERT_TRUE(media.is_object()) << "no image of frames up to 19";
+    EXPECT_EQ(media["frames"], nlohmann::json::array({10, 20})) << "k·m frames ending at 19";
+    ASSERT_TRUE(media["labels"].is_array()) << media.dump();
+    ASSERT_FALSE(media["labels"].empty()) << media.dump();
+    EXPECT_EQ(media["labels"][0]["frame"], 19) << "the newest comes first";
+    EXPECT_EQ(media["labels"][0]["text"], "00:00.8");  // frame 19 at 25 fps
+    for (const auto& l : media["labels"]) {
+        const auto f = l["frame"].get<std::int64_t>();
+        EXPECT_TRUE(f == 19 || f % 5 == 0) << "the newest or a brick's first frame: " << l;
+        EXPECT_GE(f, 10);
+        EXPECT_EQ(l["text"], render::format_media_time(static_cast<double>(f) / 25.0));
+        EXPECT_GE(l["x"].get<double>(), 0.0);
+        EXPECT_LT(l["x"].get<double>(), 320.0);
+        EXPECT_GE(l["y"].get<double>(), 0.0);
+        EXPECT_LT(l["y"].get<double>(), 240.0);
+    }
+    EXPECT_GT(media["label_px"].get<double>(), 0.0);
+    const nlohmann::json live = labelled(1);
+    ASSERT_TRUE(live.is_object());
+    ASSERT_FALSE(live["labels"].empty()) << live.dump();
+    const std::string text = live["labels"][0]["text"];
+    ASSERT_EQ(text.size(), 8u) << text;  // hh:mm:ss, today
+    EXPECT_EQ(text[2], ':');
+    EXPECT_EQ(text[5], ':');
 }
 
 }  // namespace

@@ -43,6 +43,7 @@ struct StreamShape {
     cv::Size frame_size;
     int frames_per_brick = 0;
     double fps = 0.0;
+    bool live = false;  // a camera: frames are labelled by the wall clock
 };
 
 struct RenderStats {
