@@ -1,8 +1,10 @@
-// Background modelling ahead of the adaptive object field (SPEC §2's reference
-// R learnt per pixel): time per frame of OpenCV's MOG2 and KNN subtractors
-// (shadow detection on) on the left-box scene's colour frames, and, as the
-// reference in the same run, DIS-medium flow on the same frames' grey pairs.
-// Benchmarks are background/<method>/<W>x<H>; compare a method with
+// Background modelling for the adaptive object field (SPEC §2's reference R
+// learnt per pixel): time per frame of OpenCV's MOG2 and KNN subtractors
+// (shadow detection on) alone, of the whole background model of the object
+// field (analysis/background_model.hpp: two models, the lighting fit, the
+// cleaning, with MOG2 or KNN), all on the left-box scene's colour frames, and,
+// as the reference in the same run, DIS-medium flow on the same frames' grey
+// pairs. Benchmarks are background/<method>/<W>x<H>; compare a method with
 // background/dis-medium-reference at the same size.
 //
 //   vvr_bench --benchmark_filter=background/
@@ -17,6 +19,7 @@
 #include <opencv2/video/tracking.hpp>
 
 #include "bench_support.hpp"
+#include "vvr/pipeline/analysis/background_model.hpp"
 #include "vvr/pipeline/source/synthetic.hpp"
 
 namespace {
@@ -55,6 +58,53 @@ void run_subtractor(benchmark::State& state, cv::Size size, bool knn) {
     }
 }
 
+void run_model(benchmark::State& state, cv::Size size, vvr::config::BackgroundKind kind) {
+    const auto& f = frames(size);
+    std::vector<cv::Mat> grey(f.size());
+    for (std::size_t i = 0; i < f.size(); ++i) cv::cvtColor(f[i], grey[i], cv::COLOR_BGR2GRAY);
+    vvr::config::ObjectFieldSettings settings;
+    settings.model = kind;
+    auto model = take(vvr::pipeline::BackgroundModel::create(settings, size, 25.0));
+    std::size_t i = 0;
+    for (auto _ : state) {
+        const std::size_t k = i++ % f.size();
+        auto masks = model.update(f[k], grey[k], {});
+        benchmark::DoNotOptimize(masks.moving.data);
+    }
+}
+
+// The default object field over a whole scene: the fraction of voxels (frame
+// pixels over all frames) the objects transfer function does not leave
+// empty, per field, as counters; the time is the scene's.
+void run_occupancy(benchmark::State& state, const std::string& name) {
+    const auto scene = take(vvr::pipeline::parse_synthetic_scene(name));
+    const cv::Size size(scene->params().width, scene->params().height);
+    std::vector<cv::Mat> colour(static_cast<std::size_t>(scene->frame_count()));
+    std::vector<cv::Mat> grey(colour.size());
+    for (std::size_t t = 0; t < colour.size(); ++t) {
+        scene->render(static_cast<std::int64_t>(t), colour[t]);
+        cv::cvtColor(colour[t], grey[t], cv::COLOR_BGR2GRAY);
+        cv::GaussianBlur(grey[t], grey[t], {0, 0}, 1.0, 0, cv::BORDER_REPLICATE);
+    }
+    double moving = 0;
+    double stationary = 0;
+    for (auto _ : state) {
+        auto model = take(vvr::pipeline::BackgroundModel::create({}, size, scene->params().fps));
+        moving = 0;
+        stationary = 0;
+        for (std::size_t t = 0; t < colour.size(); ++t) {
+            const auto masks = model.update(colour[t], grey[t], {});
+            // The objects function is transparent below 0.1 of the range.
+            moving += cv::countNonZero(masks.moving > 25);
+            stationary += cv::countNonZero(masks.stationary > 25);
+        }
+    }
+    const double voxels = static_cast<double>(size.area()) * static_cast<double>(colour.size());
+    state.counters["moving_voxels"] = moving / voxels;
+    state.counters["stationary_voxels"] = stationary / voxels;
+    state.counters["non_empty_voxels"] = (moving + stationary) / voxels;
+}
+
 void run_dis(benchmark::State& state, cv::Size size) {
     const auto& f = frames(size);
     std::vector<cv::Mat> grey(f.size());
@@ -81,10 +131,26 @@ const bool registered = [] {
                                      [size](benchmark::State& s) { run_subtractor(s, size, true); })
             ->Unit(benchmark::kMillisecond)
             ->UseRealTime();
+        benchmark::RegisterBenchmark(
+            ("background/object-field-mog2/" + wh).c_str(),
+            [size](benchmark::State& s) { run_model(s, size, vvr::config::BackgroundKind::mog2); })
+            ->Unit(benchmark::kMillisecond)
+            ->UseRealTime();
+        benchmark::RegisterBenchmark(
+            ("background/object-field-knn/" + wh).c_str(),
+            [size](benchmark::State& s) { run_model(s, size, vvr::config::BackgroundKind::knn); })
+            ->Unit(benchmark::kMillisecond)
+            ->UseRealTime();
         benchmark::RegisterBenchmark(("background/dis-medium-reference/" + wh).c_str(),
                                      [size](benchmark::State& s) { run_dis(s, size); })
             ->Unit(benchmark::kMillisecond)
             ->UseRealTime();
+    }
+    for (const char* scene : {"crowd-start", "lights", "left-bag", "left-box", "fall"}) {
+        benchmark::RegisterBenchmark((std::string("background/occupancy/") + scene).c_str(),
+                                     [scene](benchmark::State& s) { run_occupancy(s, scene); })
+            ->Unit(benchmark::kMillisecond)
+            ->Iterations(1);
     }
     return true;
 }();

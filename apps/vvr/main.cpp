@@ -91,8 +91,10 @@ int main(int argc, char** argv) {
     render_cmd->add_option("--size", render.size, "Image size WxH (default 800x600)");
     render_cmd->add_option("--layout", render.layout, "Volume layout")
         ->check(CLI::IsMember({"horseshoe", "box"}));
-    render_cmd->add_option("--field", render.field, "Scalar field shown")
-        ->check(CLI::IsMember({"intensity", "object", "flow"}));
+    render_cmd
+        ->add_option("--field", render.field,
+                     "Scalar field shown (object: moving and stationary, each in its colour)")
+        ->check(CLI::IsMember({"intensity", "object", "moving", "stationary", "flow"}));
     render_cmd->add_option("--tf", render.tf, "Transfer function preset")
         ->check(CLI::IsMember({"grey", "objects", "heat"}));
     render_cmd->add_option("--span", render.span, "Video span")

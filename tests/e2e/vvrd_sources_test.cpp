@@ -96,6 +96,13 @@ TEST_F(VvrdSources, EachSourcesImageIsTheOneItGetsAlone) {
         }
         for (std::size_t i = 0; i < kSources.size(); ++i) {
             const std::string what = kSources[i].first + ", " + mode.name;
+            if (mode.name == "hatching") {
+                // Strokes are built off the render thread, one source's after the other's
+                // in the shared daemon: wait for them before waiting for quiet.
+                auto has_strokes = [](const json& m) { return m["strokes"].get<int>() > 0; };
+                ASSERT_TRUE(next_image_where(in_shared[i], has_strokes)) << what;
+                ASSERT_TRUE(next_image_where(by_itself[i], has_strokes)) << what;
+            }
             auto got = settled(in_shared[i]);
             auto want = settled(by_itself[i]);
             ASSERT_TRUE(got && want) << what;

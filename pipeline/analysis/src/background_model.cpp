@@ -137,13 +137,14 @@ Result<BackgroundModel> BackgroundModel::create(const config::ObjectFieldSetting
     m.size_ = size;
     m.short_alpha_ = alpha_for(settings.model, settings.short_history_s * fps);
     m.long_alpha_ = alpha_for(settings.model, settings.long_history_s * fps);
-    m.warm_up_frames_ = std::llround(settings.stationary_after_s * fps);
+    m.warm_up_frames_ = std::llround(kWarmUpSeconds * fps);
     m.stationary_frames_ = std::llround(settings.stationary_after_s * fps);
     m.short_ = make_subtractor(settings);
     m.long_ = make_subtractor(settings);
     m.since_ = cv::Mat(size, CV_32SC1, cv::Scalar(-1));
     m.judged_ = cv::Mat::zeros(size, CV_8UC1);
     m.ghost_ = cv::Mat::zeros(size, CV_8UC1);
+    m.real_ = cv::Mat::zeros(size, CV_8UC1);
     m.calm_ = cv::Mat(size, CV_8UC1, cv::Scalar(kCalmFrames));
     m.unchanged_ = cv::Mat::zeros(size, CV_8UC1);
     m.start_frames_ = std::llround(kStartSpan * settings.stationary_after_s * fps);
@@ -170,7 +171,8 @@ cv::Mat BackgroundModel::foreground(cv::BackgroundSubtractor& model, const cv::M
     return fg;
 }
 
-void BackgroundModel::judge_start_changes(const cv::Mat& early, const cv::Mat& grey) {
+void BackgroundModel::judge_start_changes(const cv::Mat& early, const cv::Mat& grey,
+                                          const cv::Mat& long_fg) {
     cv::Mat labels;
     cv::Mat stats;
     cv::Mat centroids;
@@ -196,6 +198,10 @@ void BackgroundModel::judge_start_changes(const cv::Mat& early, const cv::Mat& g
         cv::dilate(blob, band, cv::Mat(), {-1, -1}, 2);
         cv::erode(blob, inner, cv::Mat(), {-1, -1}, 2);
         band &= ~inner;
+        // Beside something that moves (a walker's own still middle, a person
+        // stepping off their start place) there is nothing to judge yet.
+        cv::Mat moving_near = long_fg(roi) & band & (unchanged_(roi) < kStillFrames);
+        if (cv::countNonZero(moving_near) * 5 > cv::countNonZero(band)) continue;
         const double now = edge_energy(grey(roi), band);
         const double before = edge_energy(background_grey(roi), band);
         // The long model's view has the edges: something that was there from
@@ -206,6 +212,7 @@ void BackgroundModel::judge_start_changes(const cv::Mat& early, const cv::Mat& g
             ghost_(roi).setTo(255, whole);
         } else {
             judged_(roi).setTo(kRejudgeFrames, whole);
+            real_(roi).setTo(255, whole);
         }
     }
 }
@@ -227,9 +234,12 @@ ObjectMasks BackgroundModel::update(const cv::Mat& colour, const cv::Mat& grey,
         }
     }
 
-    cv::Mat normalised_grey = grey;
+    // A new image, never the caller's: the grey frame is the flow's input too.
+    cv::Mat normalised_grey;
     if (input != &colour) {
         grey.convertTo(normalised_grey, CV_8U, 1.0 / fit_.gain, -fit_.offset / fit_.gain);
+    } else {
+        normalised_grey = grey;
     }
     if (last_grey_.empty()) last_grey_ = normalised_grey.clone();
 
@@ -250,6 +260,7 @@ ObjectMasks BackgroundModel::update(const cv::Mat& colour, const cv::Mat& grey,
         auto* since = since_.ptr<std::int32_t>(y);
         auto* judged = judged_.ptr<std::uint8_t>(y);
         auto* ghost = ghost_.ptr<std::uint8_t>(y);
+        auto* real = real_.ptr<std::uint8_t>(y);
         auto* calm = calm_.ptr<std::uint8_t>(y);
         auto* still = unchanged_.ptr<std::uint8_t>(y);
         const auto* g = normalised_grey.ptr<std::uint8_t>(y);
@@ -266,6 +277,7 @@ ObjectMasks BackgroundModel::update(const cv::Mat& colour, const cv::Mat& grey,
                     since[x] = -1;
                     judged[x] = 0;
                     ghost[x] = 0;
+                    real[x] = 0;
                 }
             } else {
                 calm[x] = 0;
@@ -282,10 +294,12 @@ ObjectMasks BackgroundModel::update(const cv::Mat& colour, const cv::Mat& grey,
                 any_early = true;
             }
             const bool long_enough = since[x] >= 0 && n - since[x] >= stationary_frames_;
-            out[x] = c[x] && long_enough && !ghost[x] ? 255 : 0;
+            // An early change is stationary once it has been judged no ghost.
+            const bool known = since[x] >= start_frames_ || real[x];
+            out[x] = c[x] && long_enough && known && !ghost[x] ? 255 : 0;
         }
     }
-    if (any_early) judge_start_changes(early, normalised_grey);
+    if (any_early) judge_start_changes(early, normalised_grey, fl);
     normalised_grey.copyTo(last_grey_);
     ObjectMasks masks;
     // Moving: what the long model calls foreground, but what is stationary

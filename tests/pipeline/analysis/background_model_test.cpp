@@ -151,6 +151,23 @@ TEST(BackgroundModel, GlobalLightingChangesAreNotForeground) {
     EXPECT_GT(count(m.moving, person), person.area() / 2);
 }
 
+TEST(BackgroundModel, TheFramesGivenAreLeftAsTheyAre) {
+    // The grey frame is the flow's input too: normalising the lighting must not touch it.
+    Scene scene;
+    auto model = BackgroundModel::create(settings(), kSize, kFps);
+    ASSERT_TRUE(model.ok());
+    for (int t = 0; t < 10; ++t) step(*model, scene.frame({}));
+    const cv::Mat colour = scene.frame({}, 1.3, 20.0);
+    cv::Mat grey;
+    cv::cvtColor(colour, grey, cv::COLOR_BGR2GRAY);
+    const cv::Mat colour_before = colour.clone();
+    const cv::Mat grey_before = grey.clone();
+    model->update(colour, grey, {});
+    EXPECT_NE(model->last_fit().gain, 1.0);  // the frame was normalised
+    EXPECT_EQ(cv::norm(colour, colour_before, cv::NORM_INF), 0.0);
+    EXPECT_EQ(cv::norm(grey, grey_before, cv::NORM_INF), 0.0);
+}
+
 TEST(BackgroundModel, IgnoreMaskAndSmallBlobsStayOut) {
     Scene scene;
     auto model = BackgroundModel::create(settings(), kSize, kFps);

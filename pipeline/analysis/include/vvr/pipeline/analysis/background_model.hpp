@@ -18,14 +18,12 @@
 // robust affine fit I ≈ a·B + b over background pixels, so a global change
 // never becomes foreground.
 //
-// What is in view from the first frame is the scene (there is no other
-// evidence) while the models warm up: for the first stationary_after_s they
-// learn fast, so people who stand in view at the start and then walk
-// away soon leave no ghost. After that each learns at its own rate. A place
-// that changes later but within 2 · stationary_after_s of the start, and
-// turns still, is judged once: if the long model's view of it has the edges
-// along its outline that the frame lacks, what was there from the start has
-// gone (a person who stood there when the stream began), and it is a ghost —
+// What is in view from the first frame is the scene: there is no other
+// evidence. A place that changes within 2 · stationary_after_s of the start
+// and turns still (the frame stops changing there, or the short model takes
+// it in) is judged: if the long model's view of it has the edges along its
+// outline that the frame lacks, what was there from the start has gone (a
+// person who stood there when the stream began), and it is a ghost —
 // background until the long model learns the place. A thing put down shows
 // its edges in the frame and stays stationary; a thing taken away later than
 // that is a removed object, stationary.
@@ -93,9 +91,14 @@ class BackgroundModel {
 
     double rate(std::int64_t n, double alpha) const;
     // Judges the candidates that changed early (in `early`): ghosts of
-    // what was in view from the start, or things put there.
-    void judge_start_changes(const cv::Mat& early, const cv::Mat& grey);
+    // what was in view from the start, or things put there. `long_fg`:
+    // the long model's.
+    void judge_start_changes(const cv::Mat& early, const cv::Mat& grey, const cv::Mat& long_fg);
 
+    // The models learn fast for this long at the start, to settle their
+    // variances; longer, and whatever stays still in a short clip's first
+    // seconds (a person who falls) would be taken in.
+    static constexpr double kWarmUpSeconds = 1.0;
     // Changes within this many stationary_after_s of the start are judged.
     static constexpr double kStartSpan = 2.0;
     // Frames of agreement with the long model before a pixel is background again.
@@ -122,6 +125,7 @@ class BackgroundModel {
     cv::Mat ghost_;       // CV_8UC1: ghosts of the start, background until the long model learns
     cv::Mat unchanged_;   // CV_8UC1: frames the grey level has hardly changed, to 255
     cv::Mat last_grey_;   // CV_8UC1: the last frame, at the background's brightness
+    cv::Mat real_;        // CV_8UC1: early changes judged no ghost (at least once)
     cv::Mat calm_;  // CV_8UC1: frames the long model has called a pixel background, to kCalmFrames
     std::int64_t start_frames_ = 0;
     cv::Mat previous_;    // CV_8UC1: the last frame's long-model foreground
