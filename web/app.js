@@ -816,6 +816,29 @@
     });
     el.sourceSelect.addEventListener('change', () => switchSource(el.sourceSelect.value));
 
+    // --- Mask tuner ----------------------------------------------------
+
+    // The newest frame with its masks, fetched about twice a second while shown.
+    const maskView = $('mask-view');
+    const maskToggle = $('masks');
+    let maskTimer = 0;
+    function refreshMasks() {
+        const id = state.source || (state.sources[0] && state.sources[0].id) || '';
+        if (!id) return;
+        maskView.src = withToken('/api/masks.jpg?source=' + encodeURIComponent(id) + '&t=' + Date.now());
+    }
+    maskView.addEventListener('load', () => { maskView.hidden = !maskToggle.checked; });
+    maskToggle.addEventListener('change', () => {
+        clearInterval(maskTimer);
+        maskTimer = 0;
+        if (!maskToggle.checked) {
+            maskView.hidden = true;
+            return;
+        }
+        refreshMasks();
+        maskTimer = setInterval(refreshMasks, 500);
+    });
+
     // --- Replay --------------------------------------------------------
 
     function setPlayButton(paused) {

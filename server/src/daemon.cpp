@@ -5,10 +5,12 @@
 
 #include <cmath>
 
+#include "vvr/pipeline/analysis/background_model.hpp"
 #include "vvr/pipeline/source/source.hpp"
 #include "vvr/pipeline/volume/brick.hpp"
 #include "vvr/pipeline/volume/preprocess.hpp"
 #include "vvr/render/brick_ring.hpp"
+#include "vvr/server/jpeg.hpp"
 #include "vvr/version.hpp"
 
 namespace vvr::server {
@@ -257,6 +259,20 @@ std::string Daemon::source_status(std::size_t source) const {
 }
 
 std::string Daemon::api_status() const { return status_json(snapshot()).dump(2) + "\n"; }
+
+std::optional<std::vector<std::uint8_t>> Daemon::mask_view(std::size_t source) const {
+    const pipeline::FieldFramePtr frame = runners_.at(source)->newest_frame();
+    if (!frame) return std::nullopt;
+    const cv::Mat image =
+        pipeline::overlay_masks(frame->frame->colour, frame->moving, frame->stationary);
+    // A handle per request: the service thread is the only caller, and a
+    // tuner asks about twice a second.
+    auto encoder = JpegEncoder::create();
+    if (!encoder) return std::nullopt;
+    auto jpeg = encoder->encode(image, 85);
+    if (!jpeg) return std::nullopt;
+    return std::move(jpeg).value();
+}
 
 std::string Daemon::api_sources() const {
     nlohmann::json out = nlohmann::json::array();

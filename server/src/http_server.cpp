@@ -278,6 +278,25 @@ struct HttpServer::Impl {
             return respond_text(wsi, s, HTTP_STATUS_OK, backend.metrics(),
                                 "text/plain; version=0.0.4; charset=utf-8");
         }
+        if (path == "/api/masks.jpg") {
+            bool given = false;
+            const auto source = source_index(wsi, &given);
+            if (!source) {
+                count([](ServerCounters& c) { ++c.rejected; });
+                return respond_text(wsi, s, HTTP_STATUS_NOT_FOUND,
+                                    unknown_source_message(wsi) + "\n");
+            }
+            auto jpeg = backend.mask_view(*source);
+            if (!jpeg) {
+                return respond_text(
+                    wsi, s, HTTP_STATUS_SERVICE_UNAVAILABLE,
+                    "source " + backend.source_ids().at(*source) + ": no frame yet\n",
+                    "text/plain; charset=utf-8", {"retry-after: 1"});
+            }
+            // cache-control: no-store comes with every response.
+            return respond_text(wsi, s, HTTP_STATUS_OK, std::string(jpeg->begin(), jpeg->end()),
+                                "image/jpeg");
+        }
         if (path == "/api/snapshot.jpg" || path == "/stream.mjpg") {
             bool given = false;
             const auto source = source_index(wsi, &given);

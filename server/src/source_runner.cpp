@@ -112,6 +112,11 @@ Status SourceRunner::seek(double position_s) {
     return {};
 }
 
+pipeline::FieldFramePtr SourceRunner::newest_frame() const {
+    std::lock_guard lock(mu_);
+    return newest_;
+}
+
 SourceStatus SourceRunner::status() const {
     std::lock_guard lock(mu_);
     SourceStatus s = status_;
@@ -295,6 +300,7 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
                          static_cast<double>(stats.frames_in - frames_counted));
         frames_counted = stats.frames_in;
         status_.last_frame_unix_ms = unix_ms_of(newest.ingest);
+        newest_ = (*brick)->frames.back();
         if (!(*brick)->growing) ++status_.bricks;
         if (!logged_failure_.empty()) {
             spdlog::info("source {}: streaming again", source_.id);

@@ -389,6 +389,25 @@ async function main() {
                 `moved ${moved.toFixed(0)} px`;
         });
 
+        await step('the legend names the object field\'s colours and Masks shows the mask tuner', async () => {
+            await waitForImage(page, 0, {}, 'full quality');
+            const legend = await page.$eval('#legend', (l) => ({
+                hidden: l.hidden,
+                items: [...l.querySelectorAll('li')].filter((i) => !i.hidden).map((i) => i.textContent.trim()),
+            }));
+            check(!legend.hidden, 'the legend is hidden for the object field');
+            check(legend.items.length === 2, `the legend shows ${JSON.stringify(legend.items)}`);
+            await page.check('#masks');
+            await page.waitForFunction(() => {
+                const img = document.getElementById('mask-view');
+                return !img.hidden && img.naturalWidth > 0;
+            }, null, { timeout: 15000 });
+            const size = await page.$eval('#mask-view', (i) => `${i.naturalWidth}x${i.naturalHeight}`);
+            await page.uncheck('#masks');
+            check(await page.$eval('#mask-view', (i) => i.hidden), 'the mask view stays after Masks is off');
+            return `legend: ${legend.items.join(', ')}; mask view ${size}`;
+        });
+
         await step('choosing the grey transfer function re-renders in grey', async () => {
             const before = await waitForImage(page, 0, {}, 'full quality');
             check(before.view.transfer_function !== 'grey',
@@ -401,6 +420,7 @@ async function main() {
             check(diff > 0.02, `the canvas barely changed with grey (${(diff * 100).toFixed(1)}% of pixels)`);
             const shown = await page.$eval('#tf', (s) => s.value);
             check(shown === 'grey', `the menu shows "${shown}" after the change`);
+            check(await page.$eval('#legend', (l) => l.hidden), 'the legend stays with grey colours');
             return `${before.view.transfer_function} → ${after.view.transfer_function}, ` +
                 `${(diff * 100).toFixed(0)}% of pixels changed`;
         });

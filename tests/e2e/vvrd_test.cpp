@@ -335,6 +335,27 @@ TEST_F(Vvrd, RestEndpointsAnswer) {
     EXPECT_EQ(http_get(port, "/no-such-page").status, 404);
 }
 
+// The mask tuner: the newest frame with its object-field masks over it. A
+// texture that moves everywhere is all foreground, so the frame is tinted
+// the moving field's orange.
+TEST_F(Vvrd, TheMaskViewShowsTheNewestFramesMasks) {
+    const int port = start({"--source", "walk=synthetic:translate?vx=2&seconds=20"});
+    auto ws = WsClient::connect(port, "/ws?source=walk");
+    ASSERT_TRUE(ws);
+    ASSERT_TRUE(next_image_where(*ws, [](const json& m) { return m["brick"].get<int>() >= 1; }));
+    const auto masks = http_get(port, "/api/masks.jpg?source=walk");
+    ASSERT_EQ(masks.status, 200) << masks.body;
+    EXPECT_EQ(masks.header("content-type"), "image/jpeg");
+    EXPECT_EQ(masks.header("cache-control"), "no-store");
+    const cv::Mat image = decode(masks.body);
+    ASSERT_EQ(image.size(), cv::Size(384, 288));  // the working size
+    std::vector<cv::Mat> bgr;
+    cv::split(image, bgr);
+    cv::Mat orange = bgr[2] > bgr[0] + 60;
+    EXPECT_GT(cv::countNonZero(orange), image.total() / 2);
+    EXPECT_EQ(http_get(port, "/api/masks.jpg?source=nope").status, 404);
+}
+
 TEST_F(Vvrd, MjpegStreamDeliversJpegParts) {
     const int port = start();
     auto s = vvr::test::Socket::connect(port);
@@ -396,7 +417,7 @@ TEST_F(Vvrd, WithATokenEveryRequestNeedsIt) {
     const int port = start({}, {"VVR_TOKEN=s3cret-token"});
     ASSERT_GT(port, 0);
     for (const std::string target : {"/", "/healthz", "/api/status", "/metrics", "/app.js",
-                                     "/api/snapshot.jpg", "/stream.mjpg"}) {
+                                     "/api/snapshot.jpg", "/api/masks.jpg", "/stream.mjpg"}) {
         const auto r = http_get(port, target);
         EXPECT_EQ(r.status, 401) << target;
         EXPECT_NE(r.header("www-authenticate").find("Bearer"), std::string::npos) << target;

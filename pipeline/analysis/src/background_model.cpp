@@ -99,6 +99,28 @@ LightingFit fit_lighting(const cv::Mat& grey, const cv::Mat& background, const c
     return fit;
 }
 
+cv::Mat overlay_masks(const cv::Mat& bgr, const cv::Mat& moving, const cv::Mat& stationary) {
+    VVR_CHECK(bgr.type() == CV_8UC3);
+    cv::Mat out = bgr.clone();
+    // The objects transfer function's colours (render/transfer_function.cpp), BGR.
+    const std::pair<const cv::Mat*, cv::Scalar> layers[] = {{&moving, {38, 140, 255}},
+                                                            {&stationary, {255, 140, 51}}};
+    for (const auto& [mask, colour] : layers) {
+        if (mask->empty()) continue;
+        cv::Mat m;
+        cv::resize(*mask, m, bgr.size(), 0, 0, cv::INTER_NEAREST);
+        cv::threshold(m, m, 0, 255, cv::THRESH_BINARY);
+        cv::Mat tint(bgr.size(), CV_8UC3, colour);
+        cv::Mat blended;
+        cv::addWeighted(out, 0.5, tint, 0.5, 0.0, blended);
+        blended.copyTo(out, m);
+        std::vector<std::vector<cv::Point>> contours;
+        cv::findContours(m, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+        cv::drawContours(out, contours, -1, colour, 1, cv::LINE_AA);
+    }
+    return out;
+}
+
 void clean_mask(cv::Mat& mask, int min_area) {
     static const cv::Mat open = cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3});
     static const cv::Mat close = cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5});

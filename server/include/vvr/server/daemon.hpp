@@ -56,6 +56,7 @@ class Daemon final : public StreamBackend {
     std::string source_status(std::size_t source) const override;
     std::string api_status() const override;
     std::string api_sources() const override;
+    std::optional<std::vector<std::uint8_t>> mask_view(std::size_t source) const override;
     std::string metrics() const override;
 
   private:

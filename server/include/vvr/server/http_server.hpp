@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -44,6 +45,9 @@ class StreamBackend {
     virtual std::string api_status() const = 0;
     virtual std::string api_sources() const = 0;
     virtual std::string metrics() const = 0;
+    // The newest video frame with its object-field masks over it (JPEG), or
+    // nothing before the source's first frame.
+    virtual std::optional<std::vector<std::uint8_t>> mask_view(std::size_t source) const = 0;
 };
 
 struct ServerCounters {

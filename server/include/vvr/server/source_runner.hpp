@@ -80,6 +80,8 @@ class SourceRunner {
     Status seek(double position_s);
 
     SourceStatus status() const;
+    // The newest frame with its fields, or null before the first.
+    pipeline::FieldFramePtr newest_frame() const;
 
   private:
     void run();
@@ -104,6 +106,7 @@ class SourceRunner {
     bool stop_ = false;                           // guarded by mu_
     std::optional<std::int64_t> seek_frame_;      // guarded by mu_
     SourceStatus status_;                         // guarded by mu_
+    pipeline::FieldFramePtr newest_;              // guarded by mu_
     std::string logged_failure_;                  // guarded by mu_: until a stream delivers again
     std::uint64_t epoch_ = 0;                     // guarded by mu_
     std::uint64_t frames_before_ = 0;             // guarded by mu_: of earlier pipelines

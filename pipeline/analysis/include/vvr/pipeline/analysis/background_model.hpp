@@ -65,6 +65,11 @@ struct LightingFit {
 LightingFit fit_lighting(const cv::Mat& grey, const cv::Mat& background, const cv::Mat& exclude,
                          int step = 4);
 
+// The frame with its masks over it, as a motion tuner shows them: moving
+// orange, stationary blue, half opaque, each outlined. BGR CV_8UC3 of the
+// frame's size; the masks are scaled to it.
+cv::Mat overlay_masks(const cv::Mat& bgr, const cv::Mat& moving, const cv::Mat& stationary);
+
 // Cleans a 0/255 mask in place: opening, closing, then blobs under min_area
 // (8-connected) removed.
 void clean_mask(cv::Mat& mask, int min_area);
