@@ -29,6 +29,7 @@ void read_object_field(ObjectReader r, ObjectFieldSettings& out) {
     r.number("long_history_s", out.long_history_s, {0.0, 86400.0, true, false});
     r.number("stationary_after_s", out.stationary_after_s, {0.0, 3600.0, true, false});
     r.integer("min_blob_area", out.min_blob_area, {0, 1000000});
+    r.number("model_scale", out.model_scale, {0.1, 1.0});
     r.choice("shadows", out.shadows,
              {{"ignore", ShadowMode::ignore},
               {"foreground", ShadowMode::foreground},

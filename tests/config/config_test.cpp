@@ -32,7 +32,7 @@ TEST(Config, ReadsEveryKind) {
             "max_width": 640, "presmooth_sigma": 0, "brick_seconds": 2.5,
             "object_field": {"reference": "running-average", "adapt_rate": 0.1, "model": "knn",
                              "short_history_s": 2, "stationary_after_s": 8,
-                             "long_history_s": 120, "min_blob_area": 12,
+                             "long_history_s": 120, "min_blob_area": 12, "model_scale": 1,
                              "shadows": "foreground", "normalise_lighting": false},
             "flow": {"method": "hs", "input": "object", "alpha2": 50, "iterations": 7,
                      "pyramid": {"warps": 1, "median": 3}},
@@ -56,6 +56,7 @@ TEST(Config, ReadsEveryKind) {
     EXPECT_DOUBLE_EQ(c.pipeline.object_field.stationary_after_s, 8.0);
     EXPECT_DOUBLE_EQ(c.pipeline.object_field.long_history_s, 120.0);
     EXPECT_EQ(c.pipeline.object_field.min_blob_area, 12);
+    EXPECT_DOUBLE_EQ(c.pipeline.object_field.model_scale, 1.0);
     EXPECT_EQ(c.pipeline.object_field.shadows, ShadowMode::foreground);
     EXPECT_FALSE(c.pipeline.object_field.normalise_lighting);
     EXPECT_EQ(c.pipeline.flow.method, FlowMethod::hs);

@@ -597,11 +597,16 @@ TEST_F(Vvrd, RecordedFilesReplayAndSeek) {
     ASSERT_TRUE(next_image(*ws));
     ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"pause"})"));
     ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"seek","position_s":3.0})"));
-    auto seeked = next_image_where(*ws, [](const json& m) {
+    std::vector<double> times;  // of every image seen, for the message
+    auto seeked = next_image_where(*ws, [&times](const json& m) {
         const double t = m["media_time_s"].get<double>();
-        return t > 2.7 && t < 3.0;
+        times.push_back(t);
+        // The newest frame at the seek target (frame 75, 3.0 s) or just before it.
+        return t > 2.7 && t <= 3.0 + 1e-6;
     });
-    ASSERT_TRUE(seeked) << "the window ending at 3 s";
+    std::string seen;
+    for (const double t : times) seen += " " + std::to_string(t);
+    ASSERT_TRUE(seeked) << "the window ending at 3 s; images at media times:" << seen;
     EXPECT_EQ(seeked->pixels.cols, kWidth);
 }
 

@@ -24,7 +24,9 @@ cv::Ptr<cv::BackgroundSubtractor> make_subtractor(const config::ObjectFieldSetti
     if (s.model == config::BackgroundKind::knn) {
         return cv::createBackgroundSubtractorKNN(500, 400.0, shadows);
     }
-    return cv::createBackgroundSubtractorMOG2(500, 16.0, shadows);
+    auto mog2 = cv::createBackgroundSubtractorMOG2(500, 16.0, shadows);
+    mog2->setNMixtures(3);  // enough for flicker and sway, and cheaper than 5
+    return mog2;
 }
 
 double median(std::vector<float>& v) {
@@ -156,21 +158,26 @@ Result<BackgroundModel> BackgroundModel::create(const config::ObjectFieldSetting
     }
     BackgroundModel m;
     m.settings_ = settings;
-    m.size_ = size;
+    m.out_size_ = size;
+    const double scale = settings.model_scale;
+    m.size_ = cv::Size(std::max(8, static_cast<int>(std::lround(size.width * scale))),
+                       std::max(8, static_cast<int>(std::lround(size.height * scale))));
+    m.min_area_ =
+        std::max(1, static_cast<int>(std::lround(settings.min_blob_area * scale * scale)));
     m.short_alpha_ = alpha_for(settings.model, settings.short_history_s * fps);
     m.long_alpha_ = alpha_for(settings.model, settings.long_history_s * fps);
     m.warm_up_frames_ = std::llround(kWarmUpSeconds * fps);
     m.stationary_frames_ = std::llround(settings.stationary_after_s * fps);
     m.short_ = make_subtractor(settings);
     m.long_ = make_subtractor(settings);
-    m.since_ = cv::Mat(size, CV_32SC1, cv::Scalar(-1));
-    m.judged_ = cv::Mat::zeros(size, CV_8UC1);
-    m.ghost_ = cv::Mat::zeros(size, CV_8UC1);
-    m.real_ = cv::Mat::zeros(size, CV_8UC1);
-    m.calm_ = cv::Mat(size, CV_8UC1, cv::Scalar(kCalmFrames));
-    m.unchanged_ = cv::Mat::zeros(size, CV_8UC1);
+    m.since_ = cv::Mat(m.size_, CV_32SC1, cv::Scalar(-1));
+    m.judged_ = cv::Mat::zeros(m.size_, CV_8UC1);
+    m.ghost_ = cv::Mat::zeros(m.size_, CV_8UC1);
+    m.real_ = cv::Mat::zeros(m.size_, CV_8UC1);
+    m.calm_ = cv::Mat(m.size_, CV_8UC1, cv::Scalar(kCalmFrames));
+    m.unchanged_ = cv::Mat::zeros(m.size_, CV_8UC1);
     m.start_frames_ = std::llround(kStartSpan * settings.stationary_after_s * fps);
-    m.previous_ = cv::Mat::zeros(size, CV_8UC1);
+    m.previous_ = cv::Mat::zeros(m.size_, CV_8UC1);
     return m;
 }
 
@@ -203,7 +210,7 @@ void BackgroundModel::judge_start_changes(const cv::Mat& early, const cv::Mat& g
     cv::Mat background_grey;
     for (int i = 1; i < n; ++i) {
         // Fragments wait until they have grown into something to judge.
-        if (stats.at<int>(i, cv::CC_STAT_AREA) < std::max(settings_.min_blob_area, 16)) continue;
+        if (stats.at<int>(i, cv::CC_STAT_AREA) < std::max(min_area_, 8)) continue;
         if (background.empty()) {
             long_->getBackgroundImage(background);
             cv::cvtColor(background, background_grey, cv::COLOR_BGR2GRAY);
@@ -241,9 +248,33 @@ void BackgroundModel::judge_start_changes(const cv::Mat& early, const cv::Mat& g
 
 ObjectMasks BackgroundModel::update(const cv::Mat& colour, const cv::Mat& grey,
                                     const cv::Mat& ignore) {
-    VVR_CHECK(colour.type() == CV_8UC3 && grey.type() == CV_8UC1 && colour.size() == size_ &&
-                  grey.size() == size_,
+    VVR_CHECK(colour.type() == CV_8UC3 && grey.type() == CV_8UC1 && colour.size() == out_size_ &&
+                  grey.size() == out_size_,
               "background model: frame size or type differs");
+    if (size_ != out_size_) {
+        // The models work on smaller frames (model_scale): the masks come back
+        // to the working size smoothly, and the ignore mask applies at both.
+        cv::Mat small_colour;
+        cv::Mat small_grey;
+        cv::Mat small_ignore;
+        cv::resize(colour, small_colour, size_, 0, 0, cv::INTER_AREA);
+        cv::resize(grey, small_grey, size_, 0, 0, cv::INTER_AREA);
+        if (!ignore.empty()) cv::resize(ignore, small_ignore, size_, 0, 0, cv::INTER_NEAREST);
+        ObjectMasks small = update_at_model_size(small_colour, small_grey, small_ignore);
+        ObjectMasks masks;
+        for (auto [from, to] : {std::pair{&small.moving, &masks.moving},
+                                std::pair{&small.stationary, &masks.stationary}}) {
+            cv::resize(*from, *to, out_size_, 0, 0, cv::INTER_LINEAR);
+            cv::threshold(*to, *to, 127, 255, cv::THRESH_BINARY);
+            if (!ignore.empty()) to->setTo(0, ignore);
+        }
+        return masks;
+    }
+    return update_at_model_size(colour, grey, ignore);
+}
+
+ObjectMasks BackgroundModel::update_at_model_size(const cv::Mat& colour, const cv::Mat& grey,
+                                                  const cv::Mat& ignore) {
     const std::int64_t n = frames_++;
     const cv::Mat* input = &colour;
     if (settings_.normalise_lighting) {
@@ -336,8 +367,8 @@ ObjectMasks BackgroundModel::update(const cv::Mat& colour, const cv::Mat& grey,
         masks.moving.setTo(0, ignore);
         masks.stationary.setTo(0, ignore);
     }
-    clean_mask(masks.moving, settings_.min_blob_area);
-    clean_mask(masks.stationary, settings_.min_blob_area);
+    clean_mask(masks.moving, min_area_);
+    clean_mask(masks.stationary, min_area_);
 
     if (settings_.normalise_lighting) {
         // The brightness model learns where the long model sees background

@@ -186,7 +186,11 @@ void Pipeline::run_source() {
             if (stopping_.wait_until(lock, due, [this] { return stop_.load(); })) break;
         }
         frame.ingest = Clock::now();
-        PreparedFramePtr prepared = preprocessor_.process(std::move(frame));
+        // The object fields are made on the bricker thread, in frame order,
+        // beside the flow, unless the flow is of the object field.
+        PreparedFramePtr prepared = preprocessor_.flow_needs_fields()
+                                        ? preprocessor_.process(std::move(frame))
+                                        : preprocessor_.prepare(std::move(frame));
         ++count;
         {
             std::lock_guard lock(mu_);
@@ -229,13 +233,14 @@ void Pipeline::run_worker() {
             flow_ms_total_ += out->flow_ms;
             ++flow_count_;
         }
-        if (!results_.push({index, std::move(out)})) break;
+        PreparedFramePtr fields_from = out->moving.empty() ? work.frame : nullptr;
+        if (!results_.push({index, std::move(out), std::move(fields_from)})) break;
     }
 }
 
 void Pipeline::run_bricker() {
     Bricker bricker(frames_per_brick_);
-    std::map<std::uint64_t, FieldFramePtr> pending;  // results that came out of order
+    std::map<std::uint64_t, Numbered> pending;  // results that came out of order
     std::uint64_t next_index = 0;
     const auto live_edge = options_.live_edge_hz > 0.0
                                ? std::chrono::duration_cast<Clock::duration>(
@@ -283,10 +288,17 @@ void Pipeline::run_bricker() {
             result = results_.pop();
         }
         if (!result) break;
-        pending.emplace(result->index, std::move(result->frame));
+        const std::uint64_t index = result->index;
+        pending.emplace(index, std::move(*result));
         for (auto it = pending.begin(); it != pending.end() && it->first == next_index;
              it = pending.erase(it), ++next_index) {
-            if (!emit(bricker.add(std::move(it->second)))) {
+            Numbered& r = it->second;
+            if (r.prepared) {
+                ObjectMasks masks = preprocessor_.object_fields(*r.prepared);
+                r.frame->moving = std::move(masks.moving);
+                r.frame->stationary = std::move(masks.stationary);
+            }
+            if (!emit(bricker.add(std::move(r.frame)))) {
                 open = false;
                 break;
             }

@@ -31,6 +31,20 @@ Result<Preprocessor> Preprocessor::create(const config::PipelineSettings& settin
 }
 
 PreparedFramePtr Preprocessor::process(Frame frame) {
+    PreparedFramePtr prepared = prepare(std::move(frame));
+    ObjectMasks masks = object_fields(*prepared);
+    auto out = std::make_shared<PreparedFrame>(*prepared);
+    out->moving = std::move(masks.moving);
+    out->stationary = std::move(masks.stationary);
+    if (flow_needs_fields()) cv::max(out->moving, out->stationary, out->flow_input);
+    return out;
+}
+
+ObjectMasks Preprocessor::object_fields(const PreparedFrame& prepared) {
+    return object_field_->update(prepared.smoothed, prepared.frame->colour);  // SPEC §2
+}
+
+PreparedFramePtr Preprocessor::prepare(Frame frame) {
     VVR_CHECK(frame.colour.size() == source_size_, "frame size differs from the source's");
     auto out = std::make_shared<PreparedFrame>();
     if (size_ != source_size_) {
@@ -48,15 +62,7 @@ PreparedFramePtr Preprocessor::process(Frame frame) {
     } else {
         out->smoothed = frame.grey;
     }
-
-    ObjectMasks masks = object_field_->update(out->smoothed, frame.colour);  // SPEC §2
-    out->moving = std::move(masks.moving);
-    out->stationary = std::move(masks.stationary);
-    if (settings_.flow.input == config::FlowInput::object) {
-        cv::max(out->moving, out->stationary, out->flow_input);
-    } else {
-        out->flow_input = out->smoothed;
-    }
+    out->flow_input = out->smoothed;
     out->frame = std::make_shared<const Frame>(std::move(frame));
     return out;
 }

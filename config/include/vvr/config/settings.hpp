@@ -105,6 +105,7 @@ struct ObjectFieldSettings {
     double long_history_s = 600.0;    // ... and in the long model after this
     double stationary_after_s = 5.0;  // still this long: stationary (>= short_history_s)
     int min_blob_area = 40;           // smaller foreground blobs are noise, pixels at working size
+    double model_scale = 0.5;         // the models run at this fraction of the working size
     ShadowMode shadows = ShadowMode::ignore;
     bool normalise_lighting = true;  // undo global brightness changes before the models
 

@@ -95,6 +95,8 @@ class BackgroundModel {
     BackgroundModel() = default;
 
     double rate(std::int64_t n, double alpha) const;
+    ObjectMasks update_at_model_size(const cv::Mat& colour, const cv::Mat& grey,
+                                     const cv::Mat& ignore);
     // Judges the candidates that changed early (in `early`): ghosts of
     // what was in view from the start, or things put there. `long_fg`:
     // the long model's.
@@ -117,7 +119,9 @@ class BackgroundModel {
     cv::Mat foreground(cv::BackgroundSubtractor& model, const cv::Mat& colour, double rate);
 
     config::ObjectFieldSettings settings_;
-    cv::Size size_;
+    cv::Size out_size_;         // the working size: frames in, masks out
+    cv::Size size_;             // the models' (model_scale of it)
+    int min_area_ = 1;          // min_blob_area at the models' size
     double short_alpha_ = 0.0;  // per frame, after the start
     double long_alpha_ = 0.0;
     std::int64_t warm_up_frames_ = 0;

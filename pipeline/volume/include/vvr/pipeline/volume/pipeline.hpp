@@ -4,7 +4,8 @@
 //
 //   source thread: Source::next → pacing → Preprocessor → frame queue
 //   flow workers (N): flow + seeds for frame t from frames (t, t+1)
-//   bricker thread: restores frame order → Bricker → brick queue → next_brick()
+//   bricker thread: restores frame order → object fields (in frame order) → Bricker →
+//                   brick queue → next_brick()
 //
 // Queue policies (STYLE.md): the frame queue drops the oldest frame when the
 // source is live or paced at real time and the workers lag (counted as
@@ -101,7 +102,8 @@ class Pipeline {
     };
     struct Numbered {
         std::uint64_t index;
-        FieldFramePtr frame;
+        std::shared_ptr<FieldFrame> frame;
+        PreparedFramePtr prepared;  // for its object fields, unless it has them
     };
 
     Pipeline(std::unique_ptr<Source> source, const PipelineOptions& options,
@@ -117,7 +119,9 @@ class Pipeline {
 
     std::unique_ptr<Source> source_;
     PipelineOptions options_;
-    Preprocessor preprocessor_;  // used by the source thread only
+    // prepare() on the source thread; object_fields() on the bricker thread (or, when the
+    // flow is of the object field, process() on the source thread)
+    Preprocessor preprocessor_;
     int frames_per_brick_;
     Overflow frame_policy_;
 

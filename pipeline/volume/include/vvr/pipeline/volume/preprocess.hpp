@@ -5,8 +5,8 @@
 // stationary, from the background model or |I − R| against a reference
 // frame R — with an optional ignore mask (analysis/object_field.hpp).
 //
-// Thread: the pipeline's source thread, in frame order (the object field is
-// stateful).
+// Thread: prepare() on any one thread; object_fields() in frame order on one
+// thread (the object field is stateful).
 
 #include <memory>
 #include <optional>
@@ -46,8 +46,14 @@ class Preprocessor {
     // CV_8UC1 at size(), 255 where ignored, or empty
     const cv::Mat& ignore_mask() const { return object_field_->ignore_mask(); }
 
-    // Frame must have the source size given to create().
+    // Frame must have the source size given to create(). process() is
+    // prepare() and the object fields; the pipeline prepares frames on its
+    // source thread and makes their fields on the bricker thread, in frame
+    // order, unless the flow needs them first.
     PreparedFramePtr process(Frame frame);
+    PreparedFramePtr prepare(Frame frame);                     // moving and stationary left empty
+    ObjectMasks object_fields(const PreparedFrame& prepared);  // in frame order
+    bool flow_needs_fields() const { return settings_.flow.input == config::FlowInput::object; }
 
   private:
     Preprocessor() = default;
