@@ -173,7 +173,7 @@ class Vvrd : public ::testing::Test {
                                                  std::chrono::milliseconds timeout = 30s) {
         const auto deadline = vvr::test::Clock::now() + timeout;
         while (vvr::test::Clock::now() < deadline) {
-            auto img = next_image(ws, 20s);
+            auto img = next_image(ws, scaled(20s));
             if (!img) return std::nullopt;
             if (predicate(img->meta)) return img;
         }

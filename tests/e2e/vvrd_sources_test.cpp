@@ -32,6 +32,9 @@ class VvrdSources : public Vvrd {
         const std::vector<std::pair<std::string, std::string>>& sources, const std::string& name,
         int* port) {
         json config = json::parse(kConfig);
+        // The object field's background model is not what this test is about,
+        // and four pipelines on two cores (under a sanitizer) are enough work.
+        config["pipeline"]["object_field"]["reference"] = "first-frame";
         config["sources"] = json::array();
         for (const auto& [id, input] : sources)
             config["sources"].push_back({{"id", id}, {"input", input}});
@@ -51,12 +54,15 @@ class VvrdSources : public Vvrd {
         ASSERT_TRUE(ws.send_text(R"({"type":"playback","action":"pause"})"));
         ASSERT_TRUE(ws.send_text(R"({"type":"playback","action":"seek","position_s":6.0})"));
         json last;
-        auto seeked = next_image_where(ws, [&](const json& m) {
-            last = m;
-            // The ring full (4 bricks of 25 frames), ending at frame 150 of the scene.
-            return m["newest_frame"].get<int>() == 150 &&
-                   m["frames"][1].get<int>() - m["frames"][0].get<int>() == 100;
-        });
+        auto seeked = next_image_where(
+            ws,
+            [&](const json& m) {
+                last = m;
+                // The ring full (4 bricks of 25 frames), ending at frame 150 of the scene.
+                return m["newest_frame"].get<int>() == 150 &&
+                       m["frames"][1].get<int>() - m["frames"][0].get<int>() == 100;
+            },
+            scaled(30s));
         ASSERT_TRUE(seeked) << "no image of the window ending at 6 s; the last: " << last.dump();
     }
 };

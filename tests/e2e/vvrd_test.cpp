@@ -342,7 +342,8 @@ TEST_F(Vvrd, TheMaskViewShowsTheNewestFramesMasks) {
     const int port = start({"--source", "walk=synthetic:translate?vx=2&seconds=20"});
     auto ws = WsClient::connect(port, "/ws?source=walk");
     ASSERT_TRUE(ws);
-    ASSERT_TRUE(next_image_where(*ws, [](const json& m) { return m["brick"].get<int>() >= 1; }));
+    ASSERT_TRUE(next_image_where(
+        *ws, [](const json& m) { return m["brick"].get<int>() >= 2; }, scaled(30s)));
     const auto masks = http_get(port, "/api/masks.jpg?source=walk");
     ASSERT_EQ(masks.status, 200) << masks.body;
     EXPECT_EQ(masks.header("content-type"), "image/jpeg");
@@ -351,8 +352,9 @@ TEST_F(Vvrd, TheMaskViewShowsTheNewestFramesMasks) {
     ASSERT_EQ(image.size(), cv::Size(384, 288));  // the working size
     std::vector<cv::Mat> bgr;
     cv::split(image, bgr);
+    // Where the texture is flat it does not change as it moves: not all of it is foreground.
     cv::Mat orange = bgr[2] > bgr[0] + 60;
-    EXPECT_GT(cv::countNonZero(orange), image.total() / 2);
+    EXPECT_GT(cv::countNonZero(orange), image.total() / 4);
     EXPECT_EQ(http_get(port, "/api/masks.jpg?source=nope").status, 404);
 }
 
