@@ -23,7 +23,9 @@ import readline from 'node:readline';
 const TEST_BUDGET_MS = 55_000;
 const STARTUP_MS = 20_000;
 const STEP_MS = 15_000;
-const EXIT_MS = 2_000;
+// Sanitizer builds run several times slower; their test presets say by how much.
+const TIME_SCALE = Math.max(1, Number(process.env.VVR_TEST_TIME_SCALE) || 1);
+const EXIT_MS = 2_000 * TIME_SCALE;
 
 const [vvrdPath, artifactDir, fakeCameraLib] = process.argv.slice(2);
 if (!vvrdPath || !artifactDir || !fakeCameraLib) {
