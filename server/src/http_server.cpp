@@ -278,7 +278,7 @@ struct HttpServer::Impl {
             return respond_text(wsi, s, HTTP_STATUS_OK, backend.metrics(),
                                 "text/plain; version=0.0.4; charset=utf-8");
         }
-        if (path == "/api/masks.jpg") {
+        if (path == "/api/masks.jpg" || path == "/api/snapshot.jpg" || path == "/stream.mjpg") {
             bool given = false;
             const auto source = source_index(wsi, &given);
             if (!source) {
@@ -286,25 +286,7 @@ struct HttpServer::Impl {
                 return respond_text(wsi, s, HTTP_STATUS_NOT_FOUND,
                                     unknown_source_message(wsi) + "\n");
             }
-            auto jpeg = backend.mask_view(*source);
-            if (!jpeg) {
-                return respond_text(
-                    wsi, s, HTTP_STATUS_SERVICE_UNAVAILABLE,
-                    "source " + backend.source_ids().at(*source) + ": no frame yet\n",
-                    "text/plain; charset=utf-8", {"retry-after: 1"});
-            }
-            // cache-control: no-store comes with every response.
-            return respond_text(wsi, s, HTTP_STATUS_OK, std::string(jpeg->begin(), jpeg->end()),
-                                "image/jpeg");
-        }
-        if (path == "/api/snapshot.jpg" || path == "/stream.mjpg") {
-            bool given = false;
-            const auto source = source_index(wsi, &given);
-            if (!source) {
-                count([](ServerCounters& c) { ++c.rejected; });
-                return respond_text(wsi, s, HTTP_STATUS_NOT_FOUND,
-                                    unknown_source_message(wsi) + "\n");
-            }
+            if (path == "/api/masks.jpg") return respond_masks(wsi, s, *source);
             return path == "/stream.mjpg" ? start_mjpeg(wsi, s, *source)
                                           : start_snapshot(wsi, s, *source);
         }
@@ -352,6 +334,19 @@ struct HttpServer::Impl {
             wsi, s, HTTP_STATUS_SERVICE_UNAVAILABLE,
             "too many clients (/server/max_clients " + std::to_string(settings.max_clients) + ")\n",
             "text/plain; charset=utf-8", {"retry-after: 5"});
+    }
+
+    // The mask tuner's image, made now from the newest frame.
+    int respond_masks(lws* wsi, HttpSession& s, std::size_t source) {
+        auto jpeg = backend.mask_view(source);
+        if (!jpeg) {
+            return respond_text(wsi, s, HTTP_STATUS_SERVICE_UNAVAILABLE,
+                                "source " + backend.source_ids().at(source) + ": no frame yet\n",
+                                "text/plain; charset=utf-8", {"retry-after: 1"});
+        }
+        // cache-control: no-store comes with every response.
+        return respond_text(wsi, s, HTTP_STATUS_OK, std::string(jpeg->begin(), jpeg->end()),
+                            "image/jpeg");
     }
 
     int start_snapshot(lws* wsi, HttpSession& s, std::size_t source) {
