@@ -1,11 +1,19 @@
 // End-to-end throughput of the pipeline (decode, preprocess, flow, seeds,
-// bricks) over a synthetic scene written to a video file, as `vvr process`
-// runs it. Reports frames/s and the multiple of real time.
+// object fields, bricks) over a video file, as `vvr process` runs it: a
+// synthetic scene written losslessly, and real footage (vtest.avi from
+// OpenCV's samples, scaled to 384×288 and written as 25 fps MJPEG, as a
+// camera's recording would be). Reports frames/s and the multiple of real
+// time. The real-footage pair compares the default background model with the
+// first-frame reference on the same file; run it with
+// --benchmark_repetitions=N --benchmark_enable_random_interleaving=true so
+// both see the same machine.
 
 #include <benchmark/benchmark.h>
 
+#include <cstdlib>
 #include <filesystem>
 
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "bench_support.hpp"
@@ -38,7 +46,31 @@ const std::string& left_box_file(int seconds) {
     return path;
 }
 
-void run_pipeline(benchmark::State& state, const std::string& input, config::FlowMethod method) {
+// vtest.avi (768×576, 10 fps; $VVR_VTEST or Debian's opencv-doc) at half size
+// as 25 fps MJPEG, written once per process; empty when the clip is missing.
+const std::string& vtest_384_file() {
+    static const std::string path = []() -> std::string {
+        const char* env = std::getenv("VVR_VTEST");
+        const std::string in = env ? env : "/usr/share/doc/opencv-doc/examples/data/vtest.avi";
+        cv::VideoCapture capture(in);
+        if (!capture.isOpened()) return {};
+        const fs::path p = fs::temp_directory_path() / "vvr_bench_vtest_384.avi";
+        cv::VideoWriter writer(p.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0,
+                               {384, 288});
+        if (!writer.isOpened()) throw std::runtime_error(p.string() + ": cannot write");
+        cv::Mat frame;
+        cv::Mat half;
+        while (capture.read(frame)) {
+            cv::resize(frame, half, {384, 288}, 0, 0, cv::INTER_AREA);
+            writer.write(half);
+        }
+        return p.string();
+    }();
+    return path;
+}
+
+void run_pipeline(benchmark::State& state, const std::string& input,
+                  const config::PipelineSettings& settings) {
     std::int64_t frames = 0;
     double fps = 0.0;
     for (auto _ : state) {
@@ -48,7 +80,7 @@ void run_pipeline(benchmark::State& state, const std::string& input, config::Flo
             return;
         }
         pipeline::PipelineOptions options;
-        options.pipeline.flow.method = method;
+        options.pipeline = settings;
         auto pipe = pipeline::Pipeline::create(std::move(source).value(), options);
         if (!pipe.ok()) {
             state.SkipWithError(pipe.error().message.c_str());
@@ -65,12 +97,29 @@ void run_pipeline(benchmark::State& state, const std::string& input, config::Flo
         benchmark::Counter(static_cast<double>(frames) / fps, benchmark::Counter::kIsRate);
 }
 
+config::PipelineSettings with_flow(config::FlowMethod method) {
+    config::PipelineSettings settings;
+    settings.flow.method = method;
+    return settings;
+}
+
 void BM_PipelineFile(benchmark::State& state, config::FlowMethod method) {
-    run_pipeline(state, left_box_file(20), method);
+    run_pipeline(state, left_box_file(20), with_flow(method));
 }
 
 void BM_PipelineSynthetic(benchmark::State& state) {
-    run_pipeline(state, "synthetic:left-box?seconds=20", config::FlowMethod::hs_pyramid);
+    run_pipeline(state, "synthetic:left-box?seconds=20", with_flow(config::FlowMethod::hs_pyramid));
+}
+
+void BM_PipelineRealFootage(benchmark::State& state, config::ReferenceMode reference) {
+    const std::string& file = vtest_384_file();
+    if (file.empty()) {
+        state.SkipWithError("vtest.avi not found (set VVR_VTEST or install opencv-doc)");
+        return;
+    }
+    config::PipelineSettings settings;
+    settings.object_field.reference = reference;
+    run_pipeline(state, file, settings);
 }
 
 BENCHMARK_CAPTURE(BM_PipelineFile, hs_pyramid, config::FlowMethod::hs_pyramid)
@@ -88,5 +137,15 @@ BENCHMARK(BM_PipelineSynthetic)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(2);
+BENCHMARK_CAPTURE(BM_PipelineRealFootage, background, config::ReferenceMode::background)
+    ->Name("pipeline/vtest-mjpeg-background/384x288")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1);
+BENCHMARK_CAPTURE(BM_PipelineRealFootage, first_frame, config::ReferenceMode::first_frame)
+    ->Name("pipeline/vtest-mjpeg-first-frame/384x288")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1);
 
 }  // namespace

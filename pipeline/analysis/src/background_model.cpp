@@ -7,6 +7,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "vvr/pipeline/analysis/gaussian_mixture.hpp"
+
 namespace vvr::pipeline {
 namespace {
 
@@ -24,9 +26,16 @@ cv::Ptr<cv::BackgroundSubtractor> make_subtractor(const config::ObjectFieldSetti
     if (s.model == config::BackgroundKind::knn) {
         return cv::createBackgroundSubtractorKNN(500, 400.0, shadows);
     }
-    auto mog2 = cv::createBackgroundSubtractorMOG2(500, 16.0, shadows);
-    mog2->setNMixtures(3);  // enough for flicker and sway, and cheaper than 5
-    return mog2;
+    // MOG2's model with three modes (enough for flicker and sway): ours eight
+    // pixels at a time where the CPU has the vectors, OpenCV's otherwise.
+    if (!GaussianMixture::vectorised()) {
+        auto mog2 = cv::createBackgroundSubtractorMOG2(500, 16.0, shadows);
+        mog2->setNMixtures(GaussianMixture::kModes);
+        return mog2;
+    }
+    MixtureParams params;
+    params.detect_shadows = shadows;
+    return cv::makePtr<GaussianMixture>(params);
 }
 
 double median(std::vector<float>& v) {
@@ -124,21 +133,26 @@ cv::Mat overlay_masks(const cv::Mat& bgr, const cv::Mat& moving, const cv::Mat& 
 }
 
 void clean_mask(cv::Mat& mask, int min_area) {
+    if (cv::countNonZero(mask) == 0) return;  // the common case of the stationary mask
     static const cv::Mat open = cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3});
     static const cv::Mat close = cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5});
     cv::morphologyEx(mask, mask, cv::MORPH_OPEN, open);
     cv::morphologyEx(mask, mask, cv::MORPH_CLOSE, close);
     if (min_area <= 1) return;
     cv::Mat labels;
-    cv::Mat stats;
-    cv::Mat centroids;
-    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+    const int n = cv::connectedComponents(mask, labels, 8, CV_32S);
+    if (n <= 1) return;
+    // The areas from the labels (cheaper than OpenCV's full statistics).
+    std::vector<int> area(static_cast<std::size_t>(n), 0);
+    for (int y = 0; y < mask.rows; ++y) {
+        const int* l = labels.ptr<int>(y);
+        for (int x = 0; x < mask.cols; ++x) ++area[static_cast<std::size_t>(l[x])];
+    }
     std::vector<std::uint8_t> keep(static_cast<std::size_t>(n), 0);
     bool any_small = false;
-    for (int i = 1; i < n; ++i) {
-        const bool big = stats.at<int>(i, cv::CC_STAT_AREA) >= min_area;
-        keep[static_cast<std::size_t>(i)] = big ? 255 : 0;
-        any_small |= !big;
+    for (std::size_t i = 1; i < keep.size(); ++i) {
+        keep[i] = area[i] >= min_area ? 255 : 0;
+        any_small |= keep[i] == 0;
     }
     if (!any_small) return;
     for (int y = 0; y < mask.rows; ++y) {
@@ -146,6 +160,29 @@ void clean_mask(cv::Mat& mask, int min_area) {
         auto* m = mask.ptr<std::uint8_t>(y);
         for (int x = 0; x < mask.cols; ++x) m[x] = keep[static_cast<std::size_t>(l[x])];
     }
+}
+
+void upscale_mask(const cv::Mat& small, cv::Mat& out, cv::Size size) {
+    if (cv::countNonZero(small) == 0) {
+        out = cv::Mat::zeros(size, CV_8UC1);
+        return;
+    }
+    if (size.width == 2 * small.cols && size.height == 2 * small.rows) {
+        // Bilinear at exactly 2× gives the nearest pixel 9/16 of the weight and
+        // the other three 7/16 together, so the threshold keeps exactly the
+        // nearest pixel: each pixel becomes a 2 × 2 block.
+        out.create(size, CV_8UC1);
+        for (int y = 0; y < small.rows; ++y) {
+            const auto* in = small.ptr<std::uint8_t>(y);
+            auto* top = out.ptr<std::uint8_t>(2 * y);
+            for (int x = 0; x < small.cols; ++x)
+                top[2 * x] = top[2 * x + 1] = in[x] > 127 ? 255 : 0;
+            std::copy(top, top + size.width, out.ptr<std::uint8_t>(2 * y + 1));
+        }
+        return;
+    }
+    cv::resize(small, out, size, 0, 0, cv::INTER_LINEAR);
+    cv::threshold(out, out, 127, 255, cv::THRESH_BINARY);
 }
 
 Result<BackgroundModel> BackgroundModel::create(const config::ObjectFieldSettings& settings,
@@ -264,8 +301,7 @@ ObjectMasks BackgroundModel::update(const cv::Mat& colour, const cv::Mat& grey,
         ObjectMasks masks;
         for (auto [from, to] : {std::pair{&small.moving, &masks.moving},
                                 std::pair{&small.stationary, &masks.stationary}}) {
-            cv::resize(*from, *to, out_size_, 0, 0, cv::INTER_LINEAR);
-            cv::threshold(*to, *to, 127, 255, cv::THRESH_BINARY);
+            upscale_mask(*from, *to, out_size_);
             if (!ignore.empty()) to->setTo(0, ignore);
         }
         return masks;

@@ -2,8 +2,8 @@
 
 // The object field of real footage (SPEC §2, adapted): no camera gives an
 // empty-scene reference, so two adaptive per-pixel background models
-// (OpenCV's MOG2 or KNN) learn the scene while people move through it, at two
-// rates:
+// (GaussianMixture, MOG2's model, or OpenCV's KNN) learn the scene while
+// people move through it, at two rates:
 //   short model: takes in a thing that stays still after short_history_s;
 //   long model:  after long_history_s (minutes).
 // A pixel that differs from the long model is an object. If it has for
@@ -73,6 +73,10 @@ cv::Mat overlay_masks(const cv::Mat& bgr, const cv::Mat& moving, const cv::Mat& 
 // Cleans a 0/255 mask in place: opening, closing, then blobs under min_area
 // (8-connected) removed.
 void clean_mask(cv::Mat& mask, int min_area);
+
+// A 0/255 mask scaled up to `size` as bilinear interpolation and a
+// threshold at half would (a 2 × 2 block per pixel at exactly twice the size).
+void upscale_mask(const cv::Mat& small, cv::Mat& out, cv::Size size);
 
 class BackgroundModel {
   public:
