@@ -306,6 +306,19 @@ void read_pipeline_settings(ObjectReader& r, PipelineSettings& out) {
     r.finish();
 }
 
+void read_event_rule_fields(ObjectReader& r, EventRuleSettings& out) {
+    r.boolean("enabled", out.enabled);
+    r.number("min_track_s", out.min_track_s, {0.0, 60.0});
+    r.number("stopped_after_s", out.stopped_after_s, {0.0, 3600.0, true, false});
+    r.number("abandoned_after_s", out.abandoned_after_s, {0.0, 86400.0, true, false});
+    r.number("attended_radius", out.attended_radius, {0.0, 1.0});
+    r.number("empty_after_s", out.empty_after_s, {0.0, 3600.0, true, false});
+    r.number("fell_ratio", out.fell_ratio, {0.0, 1.0, true, false});
+    r.number("fell_within_s", out.fell_within_s, {0.0, 60.0, true, false});
+    r.number("border", out.border, {0.0, 0.5});
+    r.integer("min_area", out.min_area, {1, 1000000});
+}
+
 Result<nlohmann::json> parse_json_text(std::string_view text, std::string_view origin) {
     try {
         return nlohmann::json::parse(text.begin(), text.end());
@@ -372,6 +385,9 @@ Result<VvrConfig> parse_config(std::string_view text, std::string_view origin) {
     VvrConfig config;
     const Status read = read_config_json(text, origin, [&config](ObjectReader& root) {
         read_common_sections(root, config.input, config.pipeline, config.render);
+        auto e = root.object("events");
+        read_event_rule_fields(e, config.events);
+        e.finish();
     });
     if (!read) return read.error();
     return config;

@@ -100,6 +100,11 @@ void read_stream(ObjectReader r, StreamSettings& out) {
     r.finish();
 }
 
+void read_events(ObjectReader r, EventSettings& out) {
+    read_event_rule_fields(r, out.rules);
+    r.finish();
+}
+
 }  // namespace
 
 Result<DaemonConfig> parse_daemon_config(std::string_view text, std::string_view origin) {
@@ -108,6 +113,7 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, std::string_view
         read_server(root.object("server"), config.server);
         read_stream(root.object("stream"), config.stream);
         read_common_sections(root, config.input, config.pipeline, config.render);
+        read_events(root.object("events"), config.events);
         std::vector<SourceSettings> sources;
         const bool given = root.objects("sources", 1, kMaxSources, [&](ObjectReader& r) {
             SourceSettings s;

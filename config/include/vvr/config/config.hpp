@@ -39,6 +39,9 @@ void read_transfer_function_settings(ObjectReader& reader, TransferFunctionSetti
 // /render/illustration (and vvr illustrate's defaults); calls finish().
 void read_illustration_settings(ObjectReader& reader, IllustrationSettings& out);
 
+// The /events rule keys (vvr's whole /events; vvrd's beside store and mqtt), without finish().
+void read_event_rule_fields(ObjectReader& reader, EventRuleSettings& out);
+
 // Parses `text` and calls `read` on its root object, then reports unknown keys; every error at
 // once, "origin: invalid config:" and one line per error (ErrorKind::usage).
 Status read_config_json(std::string_view text, std::string_view origin,

@@ -126,6 +126,56 @@ struct PipelineSettings {
     bool operator==(const PipelineSettings&) const = default;
 };
 
+// Events from the moving and stationary fields (analysis/events.hpp); the
+// rules are in the README. Times in seconds of the source's media time.
+struct EventRuleSettings {
+    bool enabled = true;
+    double min_track_s = 0.6;         // entered: a track that lasts this long
+    double stopped_after_s = 3.0;     // stopped: a moving track still this long
+    double abandoned_after_s = 30.0;  // abandoned: left behind, unattended this long
+    double attended_radius = 0.15;    // ... nobody within this fraction of the frame's width
+    double empty_after_s = 5.0;       // scene_empty: no moving track this long after some
+    double fell_ratio = 0.6;          // fell: height/width falls to under this of its upright ...
+    double fell_within_s = 2.0;       // ... within this long, then stays low and still
+    double border = 0.04;             // left_scene: its box ends this close (fraction) to the edge
+    int min_area = 60;                // smaller components are no objects, pixels at working size
+
+    bool operator==(const EventRuleSettings&) const = default;
+};
+
+// Where the daemon keeps its events (SQLite) and for how long.
+struct EventStoreSettings {
+    std::string dir;            // empty: $XDG_STATE_HOME/vvr or ~/.local/state/vvr
+    double retain_days = 30.0;  // older events are deleted
+    double retain_mb = 1024.0;  // ... and the oldest while the store is larger
+    int queue = 256;            // writes waiting; when full, thumbnails are dropped first
+
+    bool operator==(const EventStoreSettings&) const = default;
+};
+
+// MQTT publishing of events (host empty: off).
+struct MqttSettings {
+    std::string host;
+    int port = 1883;
+    std::string topic_prefix = "vvr";
+    std::string client_id;  // empty: vvr-<hostname>
+    std::string username;
+    std::string password_file;  // the password, read at start
+    bool tls = false;
+    std::string ca_file;  // for tls; empty: the system's certificates
+    int queue = 1000;     // messages kept while the broker is away; the oldest dropped beyond
+
+    bool operator==(const MqttSettings&) const = default;
+};
+
+struct EventSettings {
+    EventRuleSettings rules;   // /events/... (vvr and vvrd)
+    EventStoreSettings store;  // /events/store (vvrd)
+    MqttSettings mqtt;         // /events/mqtt (vvrd)
+
+    bool operator==(const EventSettings&) const = default;
+};
+
 enum class Pacing {
     fast,      // as fast as possible (review, offline); never drops
     realtime,  // at the source's frame rate (live-like replay); drops oldest when behind
@@ -312,6 +362,7 @@ struct VvrConfig {
     InputSettings input;
     PipelineSettings pipeline;
     RenderSettings render;
+    EventRuleSettings events;
 
     bool operator==(const VvrConfig&) const = default;
 };

@@ -28,6 +28,7 @@
 
 #include "vvr/config/result.hpp"
 #include "vvr/config/settings.hpp"
+#include "vvr/pipeline/analysis/event.hpp"
 #include "vvr/pipeline/source/source.hpp"
 #include "vvr/pipeline/volume/bounded_queue.hpp"
 #include "vvr/pipeline/volume/brick.hpp"
@@ -51,6 +52,14 @@ struct PipelineOptions {
     // Log the error that ends the stream (the command line's report); the
     // daemon reports its sources' errors itself, once per change.
     bool log_errors = true;
+    // Events (analysis/events.hpp), detected from the fields on the
+    // pipeline's event thread in frame order; each change and each change of
+    // the track counts is handed to these on that thread. Neither set, or
+    // events.enabled false: no detection.
+    config::EventRuleSettings events;
+    std::string source_id;  // names the events' source and is part of their ids
+    std::function<void(const EventUpdate&)> on_event;
+    std::function<void(const TrackCounts&)> on_track_counts;
 };
 
 struct PipelineStats {
