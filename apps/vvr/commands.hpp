@@ -23,6 +23,7 @@ struct ProcessArgs {
     bool loop = false;
     bool json = false;
     bool progress = true;
+    bool events_table = false;  // vvr events: the events as a table instead of the bricks
 };
 int run_process(const ProcessArgs& args);
 

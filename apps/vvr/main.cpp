@@ -53,6 +53,19 @@ int main(int argc, char** argv) {
     bool no_progress = false;
     process_cmd->add_flag("--no-progress", no_progress, "No progress bar on the terminal");
 
+    ProcessArgs events;
+    events.events_table = true;
+    auto* events_cmd = app.add_subcommand(
+        "events",
+        "Detect the events of an input (who entered, stopped, left something) and "
+        "print them as a table");
+    events_cmd->add_option("input", events.input, "As for process")->required();
+    events_cmd->add_option("--config", events.config_path, "JSON config (see config/vvr.json)");
+    events_cmd->add_option("--out", events.out_dir, "Write DIR/events.json and DIR/events/ID.jpg");
+    events_cmd->add_option("--max-frames", events.max_frames, "Stop after N frames")
+        ->check(CLI::Range(std::int64_t{1}, std::int64_t{1} << 40));
+    events_cmd->add_flag("--json", events.json, "Print the summary with the events as JSON");
+
     FlowArgs flow;
     auto* flow_cmd =
         app.add_subcommand("flow", "Optical flow between two images, as a Middlebury .flo file");
@@ -238,6 +251,10 @@ int main(int argc, char** argv) {
     if (process_cmd->parsed()) {
         process.progress = !no_progress && isatty(STDERR_FILENO);
         return run_process(process);
+    }
+    if (events_cmd->parsed()) {
+        events.progress = isatty(STDERR_FILENO);
+        return run_process(events);
     }
     if (flow_cmd->parsed()) return run_flow(flow);
     if (render_cmd->parsed()) {

@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
+#include <mutex>
 
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
@@ -85,6 +87,41 @@ Status write_masks(const pipeline::Brick& brick, const std::string& dir) {
     return {};
 }
 
+// DIR/events.json ({"events": [...]}) and DIR/events/ID.jpg, the frame around each event's box.
+Status write_events(const nlohmann::json& events, const std::map<std::string, cv::Mat>& thumbnails,
+                    const std::string& dir) {
+    const std::filesystem::path root(dir);
+    std::error_code ec;
+    std::filesystem::create_directories(root / "events", ec);
+    if (ec) return runtime_error((root / "events").string() + ": cannot create directory");
+    for (const auto& [id, image] : thumbnails) {
+        const std::string path = (root / "events" / (id + ".jpg")).string();
+        if (!cv::imwrite(path, image)) return runtime_error(path + ": cannot write image");
+    }
+    const std::string path = (root / "events.json").string();
+    std::ofstream out(path);
+    out << nlohmann::json{{"events", events}}.dump(2) << '\n';
+    if (!out) return runtime_error(path + ": cannot write");
+    return {};
+}
+
+void print_events(const std::string& input, const std::vector<pipeline::Event>& events) {
+    std::printf("%s: %zu events\n", input.c_str(), events.size());
+    std::printf("%-12s %9s %9s %7s %7s %-20s %6s %5s\n", "type", "start_s", "end_s", "first",
+                "last", "bbox", "track", "score");
+    for (const auto& e : events) {
+        char end[16] = "open";
+        if (e.end_s) std::snprintf(end, sizeof end, "%.2f", *e.end_s);
+        char box[48];
+        std::snprintf(box, sizeof box, "%d,%d %dx%d", e.bbox.x, e.bbox.y, e.bbox.width,
+                      e.bbox.height);
+        std::printf("%-12s %9.2f %9s %7lld %7lld %-20s %6lld %5.2f\n", pipeline::to_string(e.type),
+                    e.start_s, end, static_cast<long long>(e.first_frame),
+                    static_cast<long long>(e.last_frame), box, static_cast<long long>(e.track),
+                    e.score);
+    }
+}
+
 Result<config::VvrConfig> effective_config(const ProcessArgs& args) {
     auto config = load_config(args.config_path);
     if (!config) return config;
@@ -129,6 +166,23 @@ int run_process(const ProcessArgs& args) {
     options.pipeline = config->pipeline;
     options.pace = config->input.pace;
     options.max_frames = args.max_frames.value_or(0);
+    // Events: each one as it is now, in the order they opened, with the
+    // thumbnail of its opening (on the pipeline's event thread; read after stop()).
+    std::mutex events_mu;
+    std::vector<pipeline::Event> events;             // guarded by events_mu
+    std::map<std::string, std::size_t> event_index;  // guarded by events_mu
+    std::map<std::string, cv::Mat> thumbnails;       // guarded by events_mu
+    options.events = config->events;
+    options.on_event = [&](const pipeline::EventUpdate& u) {
+        std::lock_guard lock(events_mu);
+        const auto [it, added] = event_index.emplace(u.event.id, events.size());
+        if (added) {
+            events.push_back(u.event);
+        } else {
+            events[it->second] = u.event;
+        }
+        if (!u.thumbnail.empty()) thumbnails[u.event.id] = u.thumbnail;
+    };
     auto created = open_pipeline(args.input, config->input, options);
     if (!created) {
         spdlog::error("{}", created.error().message);
@@ -186,6 +240,17 @@ int run_process(const ProcessArgs& args) {
     if (Status status = pipe.status(); !status) return exit_code(status.error());
 
     const pipeline::PipelineStats stats = pipe.stats();
+    std::lock_guard events_lock(events_mu);  // the event thread has ended
+    std::stable_sort(events.begin(), events.end(),
+                     [](const auto& a, const auto& b) { return a.start_s < b.start_s; });
+    nlohmann::json events_json = nlohmann::json::array();
+    for (const auto& e : events) events_json.push_back(pipeline::to_json(e));
+    if (!args.out_dir.empty()) {
+        if (Status st = write_events(events_json, thumbnails, args.out_dir); !st) {
+            spdlog::error("{}", st.error().message);
+            return 1;
+        }
+    }
     nlohmann::json summary = {
         {"input", info.name},
         {"width", size.width},
@@ -210,7 +275,12 @@ int run_process(const ProcessArgs& args) {
         }
     }
     if (args.json) {
+        summary["events"] = events_json;
         std::cout << summary.dump(2) << '\n';
+        return 0;
+    }
+    if (args.events_table) {
+        print_events(info.name, events);
         return 0;
     }
     std::printf(

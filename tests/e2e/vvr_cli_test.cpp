@@ -582,3 +582,34 @@ TEST_F(VvrCli, IllustrateDrawsEveryModeOfSyntheticAndRawVolumes) {
               2);
     EXPECT_FALSE(fs::exists(path("x.png")));
 }
+
+// The fall scene's events through the whole pipeline (flow included): vvr
+// events prints them, vvr process --out writes events.json and a thumbnail per event.
+TEST_F(VvrCli, EventsOfTheFallSceneAreTabledAndWritten) {
+    const CommandResult events = run("events synthetic:fall");
+    ASSERT_EQ(events.rc, 0) << events.output;
+    EXPECT_NE(events.output.find("entered"), std::string::npos) << events.output;
+    EXPECT_NE(events.output.find("fell"), std::string::npos) << events.output;
+    EXPECT_NE(events.output.find("left_scene"), std::string::npos) << events.output;
+
+    const CommandResult process = run("process synthetic:fall --no-progress --out " + path("out"));
+    ASSERT_EQ(process.rc, 0) << process.output;
+    std::ifstream in(path("out/events.json"));
+    ASSERT_TRUE(in.good());
+    const nlohmann::json j = nlohmann::json::parse(in);
+    ASSERT_TRUE(j["events"].is_array());
+    bool fell = false;
+    for (const auto& e : j["events"]) {
+        EXPECT_TRUE(e["id"].is_string());
+        EXPECT_EQ(e["bbox"].size(), 4u);
+        if (e["type"] == "fell") {
+            fell = true;
+            EXPECT_NEAR(e["start_s"].get<double>(), 5.92, 1.0);
+        }
+        if (e["type"] != "scene_empty") {
+            EXPECT_TRUE(fs::exists(path("out/events/" + e["id"].get<std::string>() + ".jpg")))
+                << e["id"];
+        }
+    }
+    EXPECT_TRUE(fell) << j.dump(2);
+}

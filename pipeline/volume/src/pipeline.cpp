@@ -69,7 +69,21 @@ Pipeline::Pipeline(std::unique_ptr<Source> source, const PipelineOptions& option
                         : Overflow::block),
       jobs_(static_cast<std::size_t>(options.pipeline.queue_capacity), frame_policy_),
       results_(static_cast<std::size_t>(options.pipeline.queue_capacity), Overflow::block),
-      bricks_(static_cast<std::size_t>(options.pipeline.queue_capacity), Overflow::block) {}
+      bricks_(static_cast<std::size_t>(options.pipeline.queue_capacity), Overflow::block),
+      event_frames_(static_cast<std::size_t>(options.pipeline.queue_capacity) * 4,
+                    Overflow::block) {
+    if (detects_events()) {
+        const SourceInfo& info = source_->info();
+        detector_ = std::make_unique<EventDetector>(
+            options_.events, options_.pipeline.object_field.stationary_after_s,
+            preprocessor_.size(), cv::Size(info.width, info.height), info.fps,
+            options_.source_id.empty() ? info.name : options_.source_id);
+    }
+}
+
+bool Pipeline::detects_events() const {
+    return options_.events.enabled && (options_.on_event || options_.on_track_counts);
+}
 
 Pipeline::~Pipeline() { stop(); }
 
@@ -79,6 +93,9 @@ void Pipeline::start() {
     const int n = options_.pipeline.workers;
     workers_running_ = n;
     bricker_thread_ = std::thread([this] { guarded("bricker", [this] { run_bricker(); }); });
+    if (detector_) {
+        event_thread_ = std::thread([this] { guarded("events", [this] { run_events(); }); });
+    }
     for (int i = 0; i < n; ++i) {
         workers_.emplace_back([this] {
             guarded("flow worker", [this] { run_worker(); });
@@ -117,6 +134,7 @@ void Pipeline::fail(Error error) {
     jobs_.close();
     results_.close();
     bricks_.close();
+    event_frames_.close();
 }
 
 void Pipeline::request_stop() {
@@ -128,6 +146,7 @@ void Pipeline::request_stop() {
     jobs_.close();
     results_.close();
     bricks_.close();
+    event_frames_.close();
 }
 
 void Pipeline::stop() {
@@ -137,6 +156,7 @@ void Pipeline::stop() {
         if (w.joinable()) w.join();
     }
     if (bricker_thread_.joinable()) bricker_thread_.join();
+    if (event_thread_.joinable()) event_thread_.join();
 }
 
 std::optional<BrickPtr> Pipeline::next_brick() { return bricks_.pop(); }
@@ -298,6 +318,10 @@ void Pipeline::run_bricker() {
                 r.frame->moving = std::move(masks.moving);
                 r.frame->stationary = std::move(masks.stationary);
             }
+            if (detector_ && !event_frames_.push(r.frame)) {
+                open = false;
+                break;
+            }
             if (!emit(bricker.add(std::move(r.frame)))) {
                 open = false;
                 break;
@@ -312,6 +336,39 @@ void Pipeline::run_bricker() {
     // unless stop() cut the stream short.
     if (open && !stop_) emit(bricker.finish());
     bricks_.close();
+    event_frames_.close();
+}
+
+void Pipeline::run_events() {
+    const bool live = source_->info().live;
+    TrackCounts counts;
+    while (auto next = event_frames_.pop()) {
+        const FieldFrame& field = **next;
+        EventFrame f;
+        f.index = field.index;
+        f.t = field.frame->timestamp_s;
+        if (live) {
+            // The wall time of its arrival, from the steady clock's ingest time.
+            const auto age = Clock::now() - field.frame->ingest;
+            f.wall = std::chrono::duration<double>(
+                         (std::chrono::system_clock::now() -
+                          std::chrono::duration_cast<std::chrono::system_clock::duration>(age))
+                             .time_since_epoch())
+                         .count();
+        }
+        f.colour = field.frame->colour;
+        f.grey = field.frame->grey;
+        f.moving = field.moving;
+        f.stationary = field.stationary;
+        f.flow = field.flow;
+        for (const EventUpdate& u : detector_->update(f)) {
+            if (options_.on_event) options_.on_event(u);
+        }
+        if (options_.on_track_counts && detector_->counts() != counts) {
+            counts = detector_->counts();
+            options_.on_track_counts(counts);
+        }
+    }
 }
 
 }  // namespace vvr::pipeline

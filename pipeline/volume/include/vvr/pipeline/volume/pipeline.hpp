@@ -6,6 +6,8 @@
 //   flow workers (N): flow + seeds for frame t from frames (t, t+1)
 //   bricker thread: restores frame order → object fields (in frame order) → Bricker →
 //                   brick queue → next_brick()
+//   event thread (when events are asked for): frames in order → EventDetector →
+//                   on_event / on_track_counts
 //
 // Queue policies (STYLE.md): the frame queue drops the oldest frame when the
 // source is live or paced at real time and the workers lag (counted as
@@ -29,6 +31,7 @@
 #include "vvr/config/result.hpp"
 #include "vvr/config/settings.hpp"
 #include "vvr/pipeline/analysis/event.hpp"
+#include "vvr/pipeline/analysis/events.hpp"
 #include "vvr/pipeline/source/source.hpp"
 #include "vvr/pipeline/volume/bounded_queue.hpp"
 #include "vvr/pipeline/volume/brick.hpp"
@@ -121,6 +124,8 @@ class Pipeline {
     void run_source();
     void run_worker();
     void run_bricker();
+    void run_events();
+    bool detects_events() const;
     // Runs one thread's body; an exception ends the stream with an error
     // naming the stage (the first fault wins) and wakes every thread.
     void guarded(const char* stage, const std::function<void()>& body);
@@ -137,10 +142,14 @@ class Pipeline {
     BoundedQueue<FlowJob> jobs_;
     BoundedQueue<Numbered> results_;
     BoundedQueue<BrickPtr> bricks_;
+    // Frames in order, fields made, for the event thread (blocks: a gap would break the tracks).
+    BoundedQueue<FieldFramePtr> event_frames_;
+    std::unique_ptr<EventDetector> detector_;  // used on the event thread only
 
     std::thread source_thread_;
     std::vector<std::thread> workers_;
     std::thread bricker_thread_;
+    std::thread event_thread_;
     std::atomic<bool> stop_{false};
     std::condition_variable stopping_;  // with mu_: wakes the source thread's pacing
     std::atomic<int> workers_running_{0};

@@ -1,0 +1,634 @@
+#include "vvr/pipeline/analysis/events.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <tuple>
+
+#include <opencv2/imgproc.hpp>
+
+namespace vvr::pipeline {
+namespace {
+
+constexpr double kEndAfterS = 0.5;        // a track unseen this long has ended
+constexpr double kOccludedS = 5.0;        // ... or this long while another covers it
+constexpr double kStartSpan = 2.0;        // ... as are those away from the border this early
+constexpr double kStillWindowS = 1.0;     // stillness: where the centre was this long ago
+constexpr double kLowForS = 1.0;          // fell: low this long
+constexpr double kThingSettleS = 0.3;     // a stationary component judged after this long
+constexpr double kHistoryS = 20.0;        // box history kept per track
+constexpr double kBeforeS = 60.0;         // the views from before, one a second
+constexpr double kMaxBlobFraction = 0.5;  // larger: the camera moved, no object
+
+double overlap(const cv::Rect& a, const cv::Rect& b) {
+    const double inter = (a & b).area();
+    const double smaller = std::min(a.area(), b.area());
+    return smaller > 0 ? inter / smaller : 0.0;
+}
+
+cv::Point2d centre_of(const cv::Rect& r) { return {r.x + r.width / 2.0, r.y + r.height / 2.0}; }
+
+cv::Rect shifted(const cv::Rect& r, cv::Point2d by) {
+    return {r.x + static_cast<int>(std::lround(by.x)), r.y + static_cast<int>(std::lround(by.y)),
+            r.width, r.height};
+}
+
+double aspect(const cv::Rect& r) { return r.width > 0 ? double(r.height) / r.width : 0.0; }
+
+// Mean gradient magnitude of `grey` over `band`.
+double edge_energy(const cv::Mat& grey, const cv::Mat& band) {
+    cv::Mat gx;
+    cv::Mat gy;
+    cv::Sobel(grey, gx, CV_32F, 1, 0);
+    cv::Sobel(grey, gy, CV_32F, 0, 1);
+    cv::Mat magnitude;
+    cv::magnitude(gx, gy, magnitude);
+    return cv::mean(magnitude, band)[0];
+}
+
+}  // namespace
+
+EventDetector::EventDetector(const config::EventRuleSettings& rules, double stationary_after_s,
+                             cv::Size working, cv::Size input, double fps, std::string source)
+    : rules_(rules),
+      stationary_after_s_(stationary_after_s),
+      working_(working),
+      input_(input),
+      fps_(fps > 0.0 ? fps : 25.0),
+      source_(std::move(source)) {}
+
+std::vector<EventDetector::Blob> EventDetector::blobs(const cv::Mat& mask,
+                                                      const cv::Mat& flow) const {
+    std::vector<Blob> out;
+    if (mask.empty()) return out;
+    const int on = cv::countNonZero(mask);
+    // Nothing, or so much that the camera moved or the whole view changed.
+    if (on < rules_.min_area || on > kMaxBlobFraction * 0.6 * mask.total()) return out;
+    // Parts of one body (limbs, a carried bag, a gap from a shadow) a few
+    // pixels apart are one object: components of the mask grown by 4 px, each
+    // with the box and area of its own pixels.
+    static const cv::Mat grow = cv::getStructuringElement(cv::MORPH_ELLIPSE, {9, 9});
+    cv::Mat grown;
+    cv::dilate(mask, grown, grow);
+    cv::Mat labels;
+    const int n = cv::connectedComponents(grown, labels, 8, CV_32S);
+    labels.setTo(0, mask == 0);
+    std::vector<Blob> found(static_cast<std::size_t>(n));
+    std::vector<int> x0(found.size(), mask.cols), y0(found.size(), mask.rows), x1(found.size(), -1),
+        y1(found.size(), -1);
+    std::vector<double> sx(found.size(), 0.0), sy(found.size(), 0.0);
+    for (int y = 0; y < mask.rows; ++y) {
+        const int* l = labels.ptr<int>(y);
+        for (int x = 0; x < mask.cols; ++x) {
+            const auto i = static_cast<std::size_t>(l[x]);
+            if (i == 0) continue;
+            ++found[i].area;
+            x0[i] = std::min(x0[i], x);
+            x1[i] = std::max(x1[i], x);
+            y0[i] = std::min(y0[i], y);
+            y1[i] = std::max(y1[i], y);
+            sx[i] += x;
+            sy[i] += y;
+        }
+    }
+    for (std::size_t i = 1; i < found.size(); ++i) {
+        Blob& b = found[i];
+        if (b.area < rules_.min_area) continue;
+        b.box = {x0[i], y0[i], x1[i] - x0[i] + 1, y1[i] - y0[i] + 1};
+        b.centre = {sx[i] / b.area, sy[i] / b.area};
+        if (!flow.empty()) {
+            const cv::Scalar m = cv::mean(flow(b.box), labels(b.box) == static_cast<int>(i));
+            b.flow = {m[0], m[1]};
+        }
+        out.push_back(b);
+    }
+    return out;
+}
+
+cv::Rect EventDetector::to_input(cv::Rect r) const {
+    const double sx = double(input_.width) / working_.width;
+    const double sy = double(input_.height) / working_.height;
+    const cv::Rect out(
+        static_cast<int>(std::lround(r.x * sx)), static_cast<int>(std::lround(r.y * sy)),
+        static_cast<int>(std::lround(r.width * sx)), static_cast<int>(std::lround(r.height * sy)));
+    return out & cv::Rect({}, input_);
+}
+
+bool EventDetector::near_border(cv::Rect b) const {
+    const int m = std::max(1, static_cast<int>(std::lround(rules_.border * working_.width)));
+    return b.x <= m || b.y <= m || b.x + b.width >= working_.width - m ||
+           b.y + b.height >= working_.height - m;
+}
+
+std::size_t EventDetector::open_event(EventType type, const EventFrame& f, std::int64_t first_frame,
+                                      double start_t, std::optional<double> wall,
+                                      cv::Rect working_box, std::int64_t track, double score,
+                                      const cv::Mat& colour) {
+    Event e;
+    e.source = source_;
+    e.type = type;
+    e.start_s = start_t;
+    e.first_frame = first_frame;
+    e.last_frame = f.index;
+    e.wall_start = wall;
+    e.bbox = to_input(working_box);
+    e.track = track;
+    e.score = std::clamp(score, 0.0, 1.0);
+    // Deterministic for files (a replay gives the same ids); wall time for live sources.
+    const std::string when =
+        wall ? std::to_string(std::llround(*wall * 1000.0)) : std::to_string(first_frame);
+    e.id =
+        source_ + "-" + to_string(type) + "-" + when + "-" + std::to_string(track < 0 ? 0 : track);
+    EventUpdate u;
+    u.phase = EventPhase::opened;
+    u.event = e;
+    if (!colour.empty() && working_box.area() > 0) {
+        // The box with half its size around it.
+        const cv::Rect around(working_box.x - working_box.width / 2,
+                              working_box.y - working_box.height / 2, working_box.width * 2,
+                              working_box.height * 2);
+        u.thumbnail = colour(around & cv::Rect({}, colour.size())).clone();
+    }
+    events_.push_back(e);
+    out_.push_back(std::move(u));
+    return events_.size() - 1;
+}
+
+void EventDetector::close_event(std::size_t index, const EventFrame& f) {
+    Event& e = events_.at(index);
+    if (!e.open()) return;
+    e.end_s = f.t;
+    e.last_frame = f.index;
+    e.wall_end = f.wall;
+    out_.push_back({EventPhase::closed, e, {}});
+}
+
+std::vector<EventUpdate> EventDetector::update(const EventFrame& f) {
+    out_.clear();
+    if (!rules_.enabled) return {};
+    ++frames_;
+    if (stationary_since_.empty()) stationary_since_ = cv::Mat(working_, CV_32SC1, cv::Scalar(-1));
+    for (int y = 0; y < working_.height && !f.stationary.empty(); ++y) {
+        const auto* s = f.stationary.ptr<std::uint8_t>(y);
+        auto* since = stationary_since_.ptr<std::int32_t>(y);
+        for (int x = 0; x < working_.width; ++x) {
+            if (!s[x]) {
+                since[x] = -1;
+            } else if (since[x] < 0) {
+                since[x] = static_cast<std::int32_t>(f.index);
+            }
+        }
+    }
+    const std::vector<Blob> moving = blobs(f.moving, f.flow);
+    const std::vector<Blob> still = blobs(f.stationary, {});
+    track_things(f, still);
+    track_moving(f, moving, still);
+    apply_rules(f);
+
+    const auto second = std::llround(fps_);
+    if (before_.empty() || f.index - before_.back().index >= second) {
+        Before b{f.index, {}, {}};
+        cv::resize(f.grey, b.grey, {}, 0.5, 0.5, cv::INTER_AREA);
+        cv::resize(f.moving, b.moving, b.grey.size(), 0, 0, cv::INTER_NEAREST);
+        before_.push_back(std::move(b));
+        while (!before_.empty() &&
+               f.index - before_.front().index > std::llround(kBeforeS * fps_)) {
+            before_.pop_front();
+        }
+    }
+    return std::move(out_);
+}
+
+void EventDetector::track_things(const EventFrame& f, const std::vector<Blob>& found) {
+    std::vector<bool> taken(found.size(), false);
+    for (auto& [id, thing] : things_) {
+        double best = 0.3;
+        std::optional<std::size_t> pick;
+        for (std::size_t i = 0; i < found.size(); ++i) {
+            const double o = overlap(thing.box, found[i].box);
+            if (!taken[i] && o > best) {
+                best = o;
+                pick = i;
+            }
+        }
+        if (pick) {
+            taken[*pick] = true;
+            thing.box = found[*pick].box;
+            thing.last_seen = f.index;
+        }
+    }
+    for (std::size_t i = 0; i < found.size(); ++i) {
+        if (taken[i]) continue;
+        Thing t;
+        t.id = next_thing_++;
+        t.box = found[i].box;
+        t.first_frame = f.index;
+        t.last_seen = f.index;
+        things_.emplace(t.id, t);
+    }
+    const auto end_after = std::llround(kEndAfterS * fps_);
+    for (auto it = things_.begin(); it != things_.end();) {
+        Thing& thing = it->second;
+        if (f.index - thing.last_seen > end_after) {
+            // Taken away, or learnt into the background.
+            if (thing.abandoned) close_event(*thing.abandoned, f);
+            if (thing.event) close_event(*thing.event, f);
+            it = things_.erase(it);
+        } else {
+            ++it;
+        }
+    }
+}
+
+void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& found,
+                                 const std::vector<Blob>& still_things) {
+    // Candidate pairs: a track's box moved on by its velocity against each component.
+    std::vector<std::tuple<double, std::int64_t, std::size_t>> pairs;
+    for (const auto& [id, track] : tracks_) {
+        const double gap = static_cast<double>(f.index - track.last_seen);
+        const cv::Rect predicted =
+            track.hidden ? track.box : shifted(track.box, track.velocity * gap);
+        for (std::size_t i = 0; i < found.size(); ++i) {
+            const double o = overlap(predicted, found[i].box);
+            if (o > 0.2) pairs.emplace_back(o + (track.hidden ? 0.0 : 0.01), id, i);
+        }
+    }
+    std::sort(pairs.begin(), pairs.end(), [](const auto& a, const auto& b) { return a > b; });
+    std::vector<bool> taken(found.size(), false);
+    std::map<std::int64_t, std::size_t> matched;
+    for (const auto& [score, id, i] : pairs) {
+        if (taken[i] || matched.count(id)) continue;
+        taken[i] = true;
+        matched[id] = i;
+    }
+    const auto history = std::llround(kHistoryS * fps_);
+    for (const auto& [id, i] : matched) {
+        Track& t = tracks_.at(id);
+        const Blob& b = found[i];
+        const double gap = std::max<double>(1.0, static_cast<double>(f.index - t.last_seen));
+        t.velocity = f.flow.empty() ? (b.centre - t.centre) / gap : b.flow;
+        t.box = b.box;
+        t.centre = b.centre;
+        t.last_seen = f.index;
+        t.last_t = f.t;
+        t.last_colour = f.colour;
+        t.hidden = false;
+        t.history.emplace_back(f.index, b.box);
+        while (!t.history.empty() && f.index - t.history.front().first > history) {
+            t.history.pop_front();
+        }
+        t.body = t.box;
+        for (const auto& [index, box] : t.history) {
+            if (f.index - index <= std::llround(fps_) && box.area() > t.body.area()) t.body = box;
+        }
+    }
+    // Many components at once: texture moving everywhere (the camera moved), no objects.
+    const bool clutter = found.size() > 12;
+    for (std::size_t i = 0; i < found.size(); ++i) {
+        if (taken[i]) continue;
+        const Blob& b = found[i];
+        Track t;
+        t.id = next_track_++;
+        t.first_frame = f.index;
+        t.first_t = f.t;
+        t.first_wall = f.wall;
+        t.first_box = t.box = t.body = b.box;
+        t.centre = b.centre;
+        t.velocity = b.flow;
+        t.last_seen = f.index;
+        t.last_t = f.t;
+        t.last_colour = f.colour;
+        t.history.emplace_back(f.index, b.box);
+        // Split off a track this frame matched: its box grown by a quarter touches it.
+        t.split = clutter;
+        for (const auto& [id, j] : matched) {
+            const cv::Rect p = found[j].box | tracks_.at(id).body;
+            const cv::Rect grown(p.x - p.width / 4, p.y - p.height / 4, p.width * 3 / 2,
+                                 p.height * 3 / 2);
+            if ((grown & b.box).area() > 0) t.split = true;
+        }
+        t.at_start = f.t < kStartSpan * stationary_after_s_ && !near_border(b.box);
+        // Born over a stationary thing or a hidden track: a part of what is
+        // there already (a standing person's arm, a bag picked up).
+        for (const Blob& s : still_things) {
+            if (overlap(s.box, b.box) > 0.3) t.split = true;
+        }
+        for (const auto& [id, other] : tracks_) {
+            if (other.hidden && overlap(other.body, b.box) > 0.3) t.split = true;
+        }
+        tracks_.emplace(t.id, std::move(t));
+    }
+
+    const auto end_after = std::llround(kEndAfterS * fps_);
+    const auto occluded_for = std::llround(kOccludedS * fps_);
+    for (auto it = tracks_.begin(); it != tracks_.end();) {
+        Track& t = it->second;
+        if (matched.count(t.id) || t.last_seen == f.index) {
+            ++it;
+            continue;
+        }
+        // Under a stationary component: the body of the last second (its
+        // moving parts may have shrunk to fragments as the rest turned stationary).
+        cv::Rect body = t.box;
+        for (const auto& [index, box] : t.history) {
+            if (f.index - index <= std::llround(fps_) && box.area() > body.area()) body = box;
+        }
+        const bool under_thing =
+            std::any_of(still_things.begin(), still_things.end(),
+                        [&](const Blob& s) { return overlap(body, s.box) > 0.2; });
+        const cv::Rect predicted =
+            shifted(t.box, t.velocity * static_cast<double>(f.index - t.last_seen));
+        const bool under_track = std::any_of(matched.begin(), matched.end(), [&](const auto& m) {
+            return overlap(predicted, found[m.second].box) > 0.3;
+        });
+        const auto unseen = f.index - t.last_seen;
+        if (under_thing || (under_track && unseen <= occluded_for)) {
+            if (!t.hidden) t.body = body;
+            t.hidden = true;
+            t.history.emplace_back(f.index, t.box);
+            while (!t.history.empty() && f.index - t.history.front().first > history) {
+                t.history.pop_front();
+            }
+            ++it;
+            continue;
+        }
+        // Lost in the middle of the view, it may be found again nearby.
+        if (unseen <= (near_border(t.box) ? end_after : 4 * end_after)) {
+            ++it;
+            continue;
+        }
+        // Left: it ended at the border (one lost in the middle of the view is
+        // a tracking failure, not a person who left).
+        if (t.confirmed && !t.split && near_border(t.box)) {
+            const double score = std::min(1.0, (t.last_t - t.first_t) / 2.0);
+            EventFrame at_end = f;
+            at_end.index = t.last_seen;
+            at_end.t = t.last_t;
+            const std::size_t e = open_event(EventType::left_scene, at_end, t.last_seen, t.last_t,
+                                             f.wall, t.box, t.id, score, t.last_colour);
+            close_event(e, at_end);
+        }
+        if (t.stopped_event) close_event(*t.stopped_event, f);
+        if (t.fell_event) close_event(*t.fell_event, f);
+        it = tracks_.erase(it);
+    }
+}
+
+void EventDetector::judge_thing(const EventFrame& f, Thing& thing) {
+    thing.judged = true;
+    for (const auto& [id, other] : things_) {
+        if (other.id != thing.id && other.event && events_[*other.event].open() &&
+            overlap(other.box, thing.box) > 0.5) {
+            return;  // the same thing, already told
+        }
+    }
+    // A person who stood still long enough to turn stationary is no thing.
+    for (const auto& [id, t] : tracks_) {
+        if (!t.split && (t.hidden || t.still_since >= 0) &&
+            overlap(t.hidden ? t.body : t.box, thing.box) > 0.5) {
+            thing.person = true;
+            return;
+        }
+    }
+    const auto stationary_frames = std::llround(stationary_after_s_ * fps_);
+    // The place changed stationary_after_s before its pixels turned stationary (their median).
+    std::vector<std::int32_t> since;
+    const cv::Rect inside = thing.box & cv::Rect({}, working_);
+    for (int y = inside.y; y < inside.y + inside.height; ++y) {
+        const auto* row = stationary_since_.ptr<std::int32_t>(y);
+        for (int x = inside.x; x < inside.x + inside.width; ++x) {
+            if (row[x] >= 0) since.push_back(row[x]);
+        }
+    }
+    std::int64_t turned = thing.first_frame;
+    if (!since.empty()) {
+        std::nth_element(since.begin(), since.begin() + since.size() / 2, since.end());
+        turned = since[since.size() / 2];
+    }
+    const std::int64_t changed = turned - stationary_frames;
+    // The newest view from before the change in which nothing moved over the place.
+    const cv::Rect half(thing.box.x / 2, thing.box.y / 2, std::max(1, thing.box.width / 2),
+                        std::max(1, thing.box.height / 2));
+    const Before* view = nullptr;
+    for (auto it = before_.rbegin(); it != before_.rend(); ++it) {
+        if (it->index >= changed - std::llround(fps_)) continue;
+        const cv::Rect r = half & cv::Rect({}, it->moving.size());
+        if (r.area() > 0 && cv::countNonZero(it->moving(r)) * 10 < r.area()) {
+            view = &*it;
+            break;
+        }
+    }
+    if (!view) return;  // no view of the place from before: nothing to tell
+    cv::Mat now_grey;
+    cv::resize(f.grey, now_grey, view->grey.size(), 0, 0, cv::INTER_AREA);
+    cv::Mat shape;
+    cv::resize(f.stationary, shape, view->grey.size(), 0, 0, cv::INTER_NEAREST);
+    const cv::Rect roi = cv::Rect(half.x - 4, half.y - 4, half.width + 8, half.height + 8) &
+                         cv::Rect({}, shape.size());
+    cv::Mat blob = shape(roi) > 0;
+    cv::Mat band;
+    cv::Mat inner;
+    cv::dilate(blob, band, cv::Mat(), {-1, -1}, 2);
+    cv::erode(blob, inner, cv::Mat(), {-1, -1}, 2);
+    band &= ~inner;
+    if (cv::countNonZero(band) == 0) return;
+    const double now = edge_energy(now_grey(roi), band);
+    const double before = edge_energy(view->grey(roi), band);
+    const double contrast = std::abs(now - before) / std::max(1.0, now + before);
+    if (contrast < 0.05) return;
+    const double start_t = std::max(0.0, f.t - (f.index - changed) / fps_);
+    const std::int64_t start = std::max<std::int64_t>(0, changed);
+    // The track that covered the place when it changed.
+    std::int64_t owner = -1;
+    double best = 0.2;
+    for (const auto& [id, t] : tracks_) {
+        if (t.split) continue;
+        for (const auto& [index, box] : t.history) {
+            if (std::abs(index - changed) > std::llround(fps_)) continue;
+            const double o = overlap(box, thing.box);
+            if (o > best) {
+                best = o;
+                owner = id;
+            }
+        }
+    }
+    if (now > before) {
+        thing.owner = owner;
+        thing.event = open_event(EventType::left_behind, f, start, start_t, f.wall, thing.box,
+                                 owner, std::min(1.0, 2.0 * contrast), f.colour);
+        // Unattended from when its owner moved away (from the owner's boxes).
+        const double radius = rules_.attended_radius * working_.width;
+        thing.unattended_since = f.index;
+        thing.unattended_since_t = f.t;
+        if (auto o = tracks_.find(owner); o != tracks_.end()) {
+            for (const auto& [index, box] : o->second.history) {
+                if (index < start) continue;
+                if (cv::norm(centre_of(box) - centre_of(thing.box)) > radius) {
+                    thing.unattended_since = index;
+                    thing.unattended_since_t = f.t - (f.index - index) / fps_;
+                    break;
+                }
+            }
+        }
+    } else {
+        thing.event = open_event(EventType::removed, f, start, start_t, f.wall, thing.box, owner,
+                                 std::min(1.0, 2.0 * contrast), f.colour);
+    }
+}
+
+void EventDetector::apply_rules(const EventFrame& f) {
+    const auto min_track = std::llround(rules_.min_track_s * fps_);
+    const auto window = std::max<std::int64_t>(1, std::llround(kStillWindowS * fps_));
+    const auto stopped_frames = std::llround(rules_.stopped_after_s * fps_);
+    const auto fell_frames = std::llround(rules_.fell_within_s * fps_);
+    const auto low_frames = std::llround(kLowForS * fps_);
+    int people = 0;
+    for (auto& [id, t] : tracks_) {
+        if (!t.confirmed && f.index - t.first_frame >= min_track) {
+            t.confirmed = true;
+            if (!t.split && !t.at_start) {
+                const double score = std::min(1.0, double(t.box.area()) / (4.0 * rules_.min_area));
+                // A moment, not a state: closed as it opens.
+                close_event(open_event(EventType::entered, f, t.first_frame, t.first_t,
+                                       t.first_wall, t.first_box, t.id, score, f.colour),
+                            f);
+            }
+        }
+        if (!t.confirmed || t.split) continue;
+        ++people;
+
+        // Still: the centre has stayed put for the window (hidden under a stationary component
+        // too).
+        bool still = t.hidden;
+        if (!t.hidden && t.history.size() > 1) {
+            const auto& [then, box] = t.history.front();
+            auto past = std::find_if(t.history.begin(), t.history.end(),
+                                     [&](const auto& h) { return h.first >= f.index - window; });
+            if (f.index - then >= window && past != t.history.end()) {
+                const double tol = std::max(3.0, t.box.height / 10.0);
+                still = cv::norm(centre_of(past->second) - centre_of(t.box)) < tol;
+            }
+            (void)box;
+        }
+        if (still && t.still_since < 0) {
+            t.still_since = f.index - window;
+            t.still_since_t = f.t - window / fps_;
+        } else if (!still && t.still_since >= 0) {
+            t.still_since = -1;
+            if (t.stopped_event) close_event(*t.stopped_event, f);
+            t.stopped_event.reset();
+        }
+        if (t.still_since >= 0 && !t.stopped_event && !t.fell_event &&
+            f.index - t.still_since >= stopped_frames) {
+            t.stopped_event =
+                open_event(EventType::stopped, f, std::max<std::int64_t>(0, t.still_since),
+                           std::max(0.0, t.still_since_t), f.wall, t.box, t.id, 1.0, f.colour);
+        }
+
+        // Fell: upright within fell_within_s, now low, and low for a second.
+        if (!t.hidden && t.body.height >= working_.height / 4) {
+            double upright = 0.0;
+            cv::Rect upright_box;
+            std::int64_t upright_at = -1;
+            for (const auto& [index, box] : t.history) {
+                if (f.index - index <= fell_frames) upright = std::max(upright, aspect(box));
+            }
+            // The fall began at the last frame still near upright.
+            for (const auto& [index, box] : t.history) {
+                if (f.index - index <= fell_frames && aspect(box) >= 0.8 * upright) {
+                    upright_box = box;
+                    upright_at = index;
+                }
+            }
+            // Low and wide: lying, not a body whose upper part turned stationary.
+            const bool low = upright >= 1.2 && aspect(t.box) <= rules_.fell_ratio * upright &&
+                             t.box.height <= 0.75 * upright_box.height &&
+                             t.box.width >= 1.5 * upright_box.width;
+            if (low && t.low_since < 0) {
+                t.low_since = f.index;
+                t.fall_start = upright_at;
+                t.fall_start_t = f.t - (f.index - upright_at) / fps_;
+                t.fall_box = upright_box;
+            }
+            if (!low && aspect(t.box) >= 1.0) {
+                t.low_since = -1;
+                if (t.fell_event) close_event(*t.fell_event, f);
+                t.fell_event.reset();
+            }
+        }
+        if (t.low_since >= 0 && !t.fell_event && f.index - t.low_since >= low_frames) {
+            if (t.stopped_event) {
+                close_event(*t.stopped_event, f);
+                t.stopped_event.reset();
+            }
+            t.fell_event = open_event(EventType::fell, f, t.fall_start, t.fall_start_t, f.wall,
+                                      t.fall_box, t.id, 1.0, f.colour);
+        }
+    }
+
+    const auto settle = std::llround(kThingSettleS * fps_);
+    const auto abandoned_frames = std::llround(rules_.abandoned_after_s * fps_);
+    const double radius = rules_.attended_radius * working_.width;
+    int things = 0;
+    for (auto& [id, thing] : things_) {
+        if (thing.person) {
+            // The person walked off: what stays is judged anew (a box they put down).
+            const bool covered = std::any_of(tracks_.begin(), tracks_.end(), [&](const auto& kv) {
+                const Track& t = kv.second;
+                return !t.split && (t.hidden || t.still_since >= 0) &&
+                       overlap(t.hidden ? t.body : t.box, thing.box) > 0.3;
+            });
+            thing.person_gone = covered ? 0 : thing.person_gone + 1;
+            if (thing.person_gone > 5 * settle) {
+                thing.person = false;
+                thing.judged = false;
+                thing.first_frame = f.index;
+            }
+        }
+        if (!thing.judged && f.index - thing.first_frame >= settle) judge_thing(f, thing);
+        if (!thing.person && thing.judged) ++things;
+        if (!thing.event || events_[*thing.event].type != EventType::left_behind) continue;
+        // Attended: someone standing still near it (not passers-by, not itself).
+        const bool attended = std::any_of(tracks_.begin(), tracks_.end(), [&](const auto& kv) {
+            const Track& t = kv.second;
+            return t.confirmed && !t.split && t.still_since >= 0 &&
+                   overlap(t.box, thing.box) < 0.5 &&
+                   cv::norm(centre_of(t.box) - centre_of(thing.box)) <= radius;
+        });
+        if (attended) {
+            thing.unattended_since = -1;
+            if (thing.abandoned) close_event(*thing.abandoned, f);
+            thing.abandoned.reset();
+        } else if (thing.unattended_since < 0) {
+            thing.unattended_since = f.index;
+            thing.unattended_since_t = f.t;
+        }
+        if (thing.unattended_since >= 0 && !thing.abandoned &&
+            f.index - thing.unattended_since >= abandoned_frames) {
+            const double start_t = thing.unattended_since_t + rules_.abandoned_after_s;
+            thing.abandoned =
+                open_event(EventType::abandoned, f, thing.unattended_since + abandoned_frames,
+                           start_t, f.wall, thing.box, thing.owner, 1.0, f.colour);
+        }
+    }
+
+    if (people > 0) {
+        had_tracks_ = true;
+        empty_since_ = -1;
+        if (empty_event_) close_event(*empty_event_, f);
+        empty_event_.reset();
+    } else if (had_tracks_) {
+        if (empty_since_ < 0) {
+            empty_since_ = f.index;
+            empty_since_t_ = f.t;
+            empty_since_wall_ = f.wall;
+        }
+        if (!empty_event_ && f.index - empty_since_ >= std::llround(rules_.empty_after_s * fps_)) {
+            empty_event_ = open_event(EventType::scene_empty, f, empty_since_, empty_since_t_,
+                                      empty_since_wall_, cv::Rect({}, working_), -1, 1.0, {});
+        }
+    }
+    counts_ = {people, things};
+}
+
+}  // namespace vvr::pipeline
