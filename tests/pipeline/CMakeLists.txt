@@ -4,7 +4,7 @@ set(extra_libs_estimator_test vvr::pipeline::source)  # synthetic scenes with tr
 set(extra_libs_playback_test vvr::pipeline::volume)   # playback drives a pipeline
 set(extra_libs_background_scenes_test vvr::pipeline::source)  # scenes with true masks
 set(extra_libs_gaussian_mixture_test vvr::pipeline::source)   # scenes to compare with MOG2
-set(extra_libs_event_scenes_test vvr::pipeline::source)       # scenes with true events
+set(extra_libs_event_scenes_test vvr::pipeline::source spdlog::spdlog)  # scenes with true events
 foreach(part source flow analysis volume illustration)
     set(VVR_TEST_LIBS vvr::pipeline::${part})
     vvr_add_tests(pipeline DIR ${part} EXCLUDE v4l2_test)

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <tuple>
 
+#include <spdlog/spdlog.h>
 #include <opencv2/imgproc.hpp>
 
 namespace vvr::pipeline {
@@ -93,7 +94,7 @@ std::vector<EventDetector::Blob> EventDetector::blobs(const cv::Mat& mask,
     }
     for (std::size_t i = 1; i < found.size(); ++i) {
         Blob& b = found[i];
-        if (b.area < rules_.min_area) continue;
+        if (b.area == 0) continue;
         b.box = {x0[i], y0[i], x1[i] - x0[i] + 1, y1[i] - y0[i] + 1};
         b.centre = {sx[i] / b.area, sy[i] / b.area};
         if (!flow.empty()) {
@@ -102,6 +103,36 @@ std::vector<EventDetector::Blob> EventDetector::blobs(const cv::Mat& mask,
         }
         out.push_back(b);
     }
+    // A body cut across (a belt of background colour, the ghost of a start
+    // place over it) is one object: parts stacked over each other, sharing
+    // most of their width, with a gap under a third of their height, merge.
+    for (bool merged = true; merged;) {
+        merged = false;
+        for (std::size_t i = 0; i < out.size() && !merged; ++i) {
+            for (std::size_t j = i + 1; j < out.size() && !merged; ++j) {
+                const cv::Rect& a = out[i].box;
+                const cv::Rect& b = out[j].box;
+                const int shared = std::min(a.x + a.width, b.x + b.width) - std::max(a.x, b.x);
+                const int gap = std::max(a.y, b.y) - std::min(a.y + a.height, b.y + b.height);
+                if (shared < 0.5 * std::min(a.width, b.width) ||
+                    gap > std::max(a.height, b.height) / 3) {
+                    continue;
+                }
+                Blob& into = out[i];
+                const Blob& from = out[j];
+                const double total = into.area + from.area;
+                into.centre = (into.centre * into.area + from.centre * from.area) / total;
+                into.flow = (into.flow * into.area + from.flow * from.area) / total;
+                into.area += from.area;
+                into.box |= from.box;
+                out.erase(out.begin() + static_cast<std::ptrdiff_t>(j));
+                merged = true;
+            }
+        }
+    }
+    out.erase(std::remove_if(out.begin(), out.end(),
+                             [&](const Blob& b) { return b.area < rules_.min_area; }),
+              out.end());
     return out;
 }
 
@@ -181,7 +212,7 @@ std::vector<EventUpdate> EventDetector::update(const EventFrame& f) {
     }
     const std::vector<Blob> moving = blobs(f.moving, f.flow);
     const std::vector<Blob> still = blobs(f.stationary, {});
-    track_things(f, still);
+    track_things(f, still, moving);
     track_moving(f, moving, still);
     apply_rules(f);
 
@@ -199,7 +230,8 @@ std::vector<EventUpdate> EventDetector::update(const EventFrame& f) {
     return std::move(out_);
 }
 
-void EventDetector::track_things(const EventFrame& f, const std::vector<Blob>& found) {
+void EventDetector::track_things(const EventFrame& f, const std::vector<Blob>& found,
+                                 const std::vector<Blob>& moving) {
     std::vector<bool> taken(found.size(), false);
     for (auto& [id, thing] : things_) {
         double best = 0.3;
@@ -215,6 +247,9 @@ void EventDetector::track_things(const EventFrame& f, const std::vector<Blob>& f
             taken[*pick] = true;
             thing.box = found[*pick].box;
             thing.last_seen = f.index;
+        } else if (std::any_of(moving.begin(), moving.end(),
+                               [&](const Blob& m) { return overlap(m.box, thing.box) > 0.3; })) {
+            thing.last_seen = f.index;  // someone in front of it
         }
     }
     for (std::size_t i = 0; i < found.size(); ++i) {
@@ -262,6 +297,9 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
         matched[id] = i;
     }
     const auto history = std::llround(kHistoryS * fps_);
+    // Many components at once: texture moving everywhere (the camera moved),
+    // no objects; what is tracked then is no one.
+    const bool clutter = found.size() > 12;
     for (const auto& [id, i] : matched) {
         Track& t = tracks_.at(id);
         const Blob& b = found[i];
@@ -273,6 +311,9 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
         t.last_t = f.t;
         t.last_colour = f.colour;
         t.hidden = false;
+        t.moved |= cv::norm(t.centre - centre_of(t.first_box)) > std::max(10.0, t.box.height / 2.0);
+        t.clutter |= clutter;
+        t.split |= clutter;
         t.history.emplace_back(f.index, b.box);
         while (!t.history.empty() && f.index - t.history.front().first > history) {
             t.history.pop_front();
@@ -282,8 +323,6 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
             if (f.index - index <= std::llround(fps_) && box.area() > t.body.area()) t.body = box;
         }
     }
-    // Many components at once: texture moving everywhere (the camera moved), no objects.
-    const bool clutter = found.size() > 12;
     for (std::size_t i = 0; i < found.size(); ++i) {
         if (taken[i]) continue;
         const Blob& b = found[i];
@@ -300,12 +339,17 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
         t.last_colour = f.colour;
         t.history.emplace_back(f.index, b.box);
         // Split off a track this frame matched: its box grown by a quarter touches it.
-        t.split = clutter;
-        for (const auto& [id, j] : matched) {
+        t.split = t.clutter = clutter;
+        // At the border a new component is someone coming or going, never a part of another.
+        for (const auto& [id, j] :
+             near_border(b.box) ? std::map<std::int64_t, std::size_t>{} : matched) {
             const cv::Rect p = found[j].box | tracks_.at(id).body;
             const cv::Rect grown(p.x - p.width / 4, p.y - p.height / 4, p.width * 3 / 2,
                                  p.height * 3 / 2);
-            if ((grown & b.box).area() > 0) t.split = true;
+            if ((grown & b.box).area() > 0) {
+                t.split = true;
+                t.parent = id;
+            }
         }
         t.at_start = f.t < kStartSpan * stationary_after_s_ && !near_border(b.box);
         // Born over a stationary thing or a hidden track: a part of what is
@@ -314,9 +358,44 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
             if (overlap(s.box, b.box) > 0.3) t.split = true;
         }
         for (const auto& [id, other] : tracks_) {
-            if (other.hidden && overlap(other.body, b.box) > 0.3) t.split = true;
+            if (other.hidden && overlap(other.body, b.box) > 0.3) {
+                t.split = true;
+                t.parent = id;
+            }
         }
+        spdlog::trace("{}: frame {}: track {} born at {},{} {}x{}{}{}", source_, f.index, t.id,
+                      t.box.x, t.box.y, t.box.width, t.box.height, t.split ? " (split)" : "",
+                      t.at_start ? " (at start)" : "");
         tracks_.emplace(t.id, std::move(t));
+    }
+
+    // A part that walks off person-sized is the person: when it split off a
+    // track hidden under a stationary component (the rest of the body had
+    // turned stationary), it continues that track; otherwise it is one of its own.
+    for (auto it = tracks_.begin(); it != tracks_.end();) {
+        Track& c = it->second;
+        if (!c.split || c.clutter || !c.moved || c.body.height < working_.height / 4) {
+            ++it;
+            continue;
+        }
+        auto parent = tracks_.find(c.parent);
+        if (parent != tracks_.end() && parent->second.hidden) {
+            Track& p = parent->second;
+            p.box = c.box;
+            p.body = c.body;
+            p.centre = c.centre;
+            p.velocity = c.velocity;
+            p.last_seen = c.last_seen;
+            p.last_t = c.last_t;
+            p.last_colour = c.last_colour;
+            p.hidden = false;
+            p.history.insert(p.history.end(), c.history.begin(), c.history.end());
+            spdlog::trace("{}: frame {}: track {} continues as {}", source_, f.index, c.id, p.id);
+            it = tracks_.erase(it);
+            continue;
+        }
+        c.split = false;
+        ++it;
     }
 
     const auto end_after = std::llround(kEndAfterS * fps_);
@@ -368,6 +447,9 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
                                              f.wall, t.box, t.id, score, t.last_colour);
             close_event(e, at_end);
         }
+        spdlog::trace("{}: frame {}: track {} ended at {},{} {}x{} (last seen {}{})", source_,
+                      f.index, t.id, t.box.x, t.box.y, t.box.width, t.box.height, t.last_seen,
+                      near_border(t.box) ? ", at the border" : "");
         if (t.stopped_event) close_event(*t.stopped_event, f);
         if (t.fell_event) close_event(*t.fell_event, f);
         it = tracks_.erase(it);
@@ -454,7 +536,15 @@ void EventDetector::judge_thing(const EventFrame& f, Thing& thing) {
     }
     if (now > before) {
         thing.owner = owner;
-        thing.event = open_event(EventType::left_behind, f, start, start_t, f.wall, thing.box,
+        // Left behind when its owner moved away from it: the owner's last box over it.
+        std::int64_t left_at = start;
+        if (auto o = tracks_.find(owner); o != tracks_.end()) {
+            for (const auto& [index, box] : o->second.history) {
+                if (index >= start && overlap(box, thing.box) > 0.2) left_at = index;
+            }
+        }
+        const double left_t = std::max(0.0, f.t - (f.index - left_at) / fps_);
+        thing.event = open_event(EventType::left_behind, f, left_at, left_t, f.wall, thing.box,
                                  owner, std::min(1.0, 2.0 * contrast), f.colour);
         // Unattended from when its owner moved away (from the owner's boxes).
         const double radius = rules_.attended_radius * working_.width;
@@ -486,7 +576,12 @@ void EventDetector::apply_rules(const EventFrame& f) {
     for (auto& [id, t] : tracks_) {
         if (!t.confirmed && f.index - t.first_frame >= min_track) {
             t.confirmed = true;
-            if (!t.split && !t.at_start) {
+            // Born at the border, it entered if it came inward (not someone
+            // found again on their way out).
+            const cv::Point2d mid(working_.width / 2.0, working_.height / 2.0);
+            const bool inward = !near_border(t.first_box) ||
+                                cv::norm(t.centre - mid) < cv::norm(centre_of(t.first_box) - mid);
+            if (!t.split && !t.at_start && inward) {
                 const double score = std::min(1.0, double(t.box.area()) / (4.0 * rules_.min_area));
                 // A moment, not a state: closed as it opens.
                 close_event(open_event(EventType::entered, f, t.first_frame, t.first_t,
@@ -511,14 +606,15 @@ void EventDetector::apply_rules(const EventFrame& f) {
             (void)box;
         }
         if (still && t.still_since < 0) {
-            t.still_since = f.index - window;
-            t.still_since_t = f.t - window / fps_;
+            // Still for the window, give or take: half of it back.
+            t.still_since = f.index - window / 2;
+            t.still_since_t = f.t - double(window / 2) / fps_;
         } else if (!still && t.still_since >= 0) {
             t.still_since = -1;
             if (t.stopped_event) close_event(*t.stopped_event, f);
             t.stopped_event.reset();
         }
-        if (t.still_since >= 0 && !t.stopped_event && !t.fell_event &&
+        if (t.still_since >= 0 && t.moved && !t.stopped_event && !t.fell_event &&
             f.index - t.still_since >= stopped_frames) {
             t.stopped_event =
                 open_event(EventType::stopped, f, std::max<std::int64_t>(0, t.still_since),

@@ -4,10 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <spdlog/spdlog.h>
 #include <opencv2/imgproc.hpp>
 
 #include "vvr/pipeline/analysis/events.hpp"
@@ -18,6 +20,7 @@ namespace vvr::pipeline {
 namespace {
 
 std::vector<Event> detect(const std::string& spec) {
+    if (std::getenv("VVR_TRACE_EVENTS")) spdlog::set_level(spdlog::level::trace);
     auto scene = parse_synthetic_scene(spec);
     EXPECT_TRUE(scene.ok()) << scene.error().message;
     const cv::Size size((*scene)->params().width, (*scene)->params().height);
@@ -25,7 +28,7 @@ std::vector<Event> detect(const std::string& spec) {
     config::ObjectFieldSettings settings;
     auto field = ObjectField::create(settings, 1.0f, size, fps);
     EXPECT_TRUE(field.ok());
-    EventDetector detector({}, settings.stationary_after_s, size, size, fps, "scene");
+    EventDetector detector({}, settings.stationary_after_s, size, size, fps, spec);
     std::vector<Event> events;
     cv::Mat bgr;
     cv::Mat grey;
@@ -61,12 +64,13 @@ struct Truth {
 
 // The scenes' stories (synthetic.hpp) at the default rules: stopped_after_s 3,
 // empty_after_s 5, abandoned_after_s 30 (the left-bag carrier is 0.15 of the
-// width away 1.3 s after the bag is down).
+// width away 1.3 s after the bag is down); a thing is left behind when its
+// owner walks off (left-box 14.40, left-bag 8.56).
 std::vector<Truth> truth(const std::string& scene) {
     using T = EventType;
     if (scene == "left-box") {
         return {{T::entered, 4.24},      {T::stopped, 7.16},     {T::stopped, 11.28},
-                {T::left_behind, 11.28}, {T::left_scene, 18.88}, {T::scene_empty, 18.88}};
+                {T::left_behind, 14.40}, {T::left_scene, 18.88}, {T::scene_empty, 18.88}};
     }
     if (scene == "fall") {
         return {
@@ -84,7 +88,7 @@ std::vector<Truth> truth(const std::string& scene) {
         return {{T::entered, 1.04},     {T::entered, 3.76},     {T::entered, 14.04},
                 {T::entered, 20.56},    {T::entered, 30.04},    {T::left_scene, 8.20},
                 {T::left_scene, 13.48}, {T::left_scene, 21.20}, {T::left_scene, 29.80},
-                {T::left_scene, 37.20}, {T::left_behind, 8.04}, {T::removed, 23.88},
+                {T::left_scene, 37.20}, {T::left_behind, 8.56}, {T::removed, 23.88},
                 {T::abandoned, 39.34},  {T::scene_empty, 37.20}};
     }
     return {};  // translate, rotate: nothing happens to an operator
@@ -123,9 +127,11 @@ Score score(const std::string& scene, const std::vector<Event>& events) {
     return s;
 }
 
-// Every scene scored; the fall scene in full, and the rest above the floor
-// measured when detection came in (recall 0.61, precision 0.65 over all
-// scenes): a change that loses events fails here.
+// Every scene scored: fall, crowd-start and left-bag in full, and all of them
+// above the floor measured when detection came in (recall 0.86, precision
+// 0.91 over all scenes; left-box misses its second stop and tells the box
+// twice, lights follows one walker through a crossing at the border as the
+// other, translate makes a track of texture): a change that loses events fails here.
 TEST(EventScenes, TrueEventsAreFoundOnEveryScene) {
     Score all;
     for (const std::string scene :
@@ -133,9 +139,9 @@ TEST(EventScenes, TrueEventsAreFoundOnEveryScene) {
         const Score s = score(scene, detect(scene));
         std::printf("%s: %d of %zu true events found, %d extra\n", scene.c_str(), s.found,
                     truth(scene).size(), s.extra);
-        if (scene == "fall") {
-            EXPECT_EQ(s.missed, 0);
-            EXPECT_EQ(s.extra, 0);
+        if (scene == "fall" || scene == "crowd-start" || scene == "left-bag") {
+            EXPECT_EQ(s.missed, 0) << scene;
+            EXPECT_EQ(s.extra, 0) << scene;
         }
         all.found += s.found;
         all.missed += s.missed;
@@ -144,8 +150,8 @@ TEST(EventScenes, TrueEventsAreFoundOnEveryScene) {
     const double recall = double(all.found) / (all.found + all.missed);
     const double precision = double(all.found) / std::max(1, all.found + all.extra);
     std::printf("all scenes: recall %.2f, precision %.2f\n", recall, precision);
-    EXPECT_GE(recall, 0.6);
-    EXPECT_GE(precision, 0.6);
+    EXPECT_GE(recall, 0.85);
+    EXPECT_GE(precision, 0.9);
 }
 
 }  // namespace

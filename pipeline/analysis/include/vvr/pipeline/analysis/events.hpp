@@ -27,7 +27,7 @@
 //                that then stays low for 1 s; closes when it is upright again;
 //   left_behind  a stationary component appears that has edges along its outline
 //                the view from before lacked, and a track covered it and moved
-//                away; it starts stationary_after_s before it turned stationary;
+//                away; it starts when that track last covered it;
 //   removed      a stationary component along whose outline the view from before
 //                had the edges: what stood there is gone;
 //   abandoned    a left_behind thing with no still track within attended_radius
@@ -95,9 +95,12 @@ class EventDetector {
         std::int64_t last_seen = 0;
         double last_t = 0.0;
         cv::Mat last_colour;
-        bool split = false;     // split off another track (or clutter)
-        bool at_start = false;  // in view from the stream's start
+        bool split = false;        // split off another track (or clutter)
+        std::int64_t parent = -1;  // the track it split off
+        bool clutter = false;      // seen among texture moving everywhere: no one
+        bool at_start = false;     // in view from the stream's start
         bool confirmed = false;
+        bool moved = false;   // has gone half its height from where it was born
         bool hidden = false;  // under a stationary component or another track
         std::int64_t still_since = -1;
         double still_since_t = 0.0;
@@ -132,7 +135,8 @@ class EventDetector {
     std::vector<Blob> blobs(const cv::Mat& mask, const cv::Mat& flow) const;
     void track_moving(const EventFrame& f, const std::vector<Blob>& found,
                       const std::vector<Blob>& still_things);
-    void track_things(const EventFrame& f, const std::vector<Blob>& found);
+    void track_things(const EventFrame& f, const std::vector<Blob>& found,
+                      const std::vector<Blob>& moving);
     void apply_rules(const EventFrame& f);
     void judge_thing(const EventFrame& f, Thing& thing);
     std::size_t open_event(EventType type, const EventFrame& f, std::int64_t first_frame,
