@@ -100,8 +100,52 @@ void read_stream(ObjectReader r, StreamSettings& out) {
     r.finish();
 }
 
+void read_event_store(ObjectReader r, EventStoreSettings& out) {
+    r.string("dir", out.dir);
+    r.number("retain_days", out.retain_days, {0.0, 36500.0, true, false});
+    r.number("retain_mb", out.retain_mb, {1.0, 100000.0});
+    r.integer("queue", out.queue, {1, 65536});
+    r.finish();
+}
+
+void read_mqtt(ObjectReader r, MqttSettings& out) {
+    r.string("host", out.host);
+    if (!out.host.empty() && std::any_of(out.host.begin(), out.host.end(), [](char c) {
+            return std::isspace(static_cast<unsigned char>(c)) || c == '/';
+        })) {
+        r.error("host",
+                "must be a host name or address such as \"broker.lan\", got \"" + out.host + "\"");
+    }
+    r.integer("port", out.port, {1, 65535});
+    r.string("topic_prefix", out.topic_prefix);
+    // MQTT topics: levels split by '/', no wildcards in a topic that is published to.
+    const std::string& t = out.topic_prefix;
+    if (t.empty() || t.size() > 200 || t.front() == '/' || t.back() == '/' ||
+        t.find("//") != std::string::npos || std::any_of(t.begin(), t.end(), [](char c) {
+            return c == '+' || c == '#' || std::iscntrl(static_cast<unsigned char>(c)) || c == ' ';
+        })) {
+        r.error("topic_prefix",
+                "must be 1 to 200 characters of MQTT topic levels without '+', '#', spaces or "
+                "an empty level, such as \"vvr\" or \"site/vvr\", got \"" +
+                    t + "\"");
+    }
+    r.string("client_id", out.client_id);
+    if (out.client_id.size() > 128) r.error("client_id", "must be at most 128 characters");
+    r.string("username", out.username);
+    r.string("password_file", out.password_file);
+    if (!out.password_file.empty() && out.username.empty())
+        r.error("password_file", "a password needs /events/mqtt/username");
+    r.boolean("tls", out.tls);
+    r.string("ca_file", out.ca_file);
+    if (!out.ca_file.empty() && !out.tls) r.error("ca_file", "is for TLS: set tls to true");
+    r.integer("queue", out.queue, {1, 100000});
+    r.finish();
+}
+
 void read_events(ObjectReader r, EventSettings& out) {
     read_event_rule_fields(r, out.rules);
+    read_event_store(r.object("store"), out.store);
+    read_mqtt(r.object("mqtt"), out.mqtt);
     r.finish();
 }
 
@@ -169,6 +213,19 @@ Status load_token_files(DaemonConfig& config) {
     }
     if (!errors.empty()) return usage_error(errors.joined());
     return {};
+}
+
+Result<std::string> load_mqtt_password(const MqttSettings& mqtt) {
+    if (mqtt.password_file.empty()) return std::string();
+    auto text = read_text_file(mqtt.password_file);
+    if (!text) return usage_error("/events/mqtt/password_file: " + text.error().message);
+    std::string password = *text;
+    while (!password.empty() && (password.back() == '\n' || password.back() == '\r'))
+        password.pop_back();
+    if (password.empty())
+        return usage_error("/events/mqtt/password_file: " + mqtt.password_file +
+                           " holds no password");
+    return password;
 }
 
 Status check_daemon_config(const DaemonConfig& config) {

@@ -187,5 +187,94 @@ TEST(DaemonConfig, TokenFilesAreReadAndTokensMustDiffer) {
     std::remove(file.c_str());
 }
 
+TEST(DaemonConfig, EventStoreAndMqttAreRead) {
+    auto c = parse(R"({"events": {
+        "min_track_s": 1.0,
+        "store": {"dir": "/var/lib/vvr", "retain_days": 7, "retain_mb": 64, "queue": 16},
+        "mqtt": {"host": "broker.lan", "port": 8883, "topic_prefix": "site/vvr",
+                 "client_id": "vvr-gate", "username": "vvr", "password_file": "/etc/vvr/mqtt",
+                 "tls": true, "ca_file": "/etc/ssl/ca.pem", "queue": 50}}})");
+    ASSERT_TRUE(c.ok()) << c.error().message;
+    EXPECT_EQ(c->events.rules.min_track_s, 1.0);
+    EXPECT_EQ(c->events.store.dir, "/var/lib/vvr");
+    EXPECT_EQ(c->events.store.retain_days, 7.0);
+    EXPECT_EQ(c->events.store.retain_mb, 64.0);
+    EXPECT_EQ(c->events.store.queue, 16);
+    const auto& m = c->events.mqtt;
+    EXPECT_EQ(m.host, "broker.lan");
+    EXPECT_EQ(m.port, 8883);
+    EXPECT_EQ(m.topic_prefix, "site/vvr");
+    EXPECT_EQ(m.client_id, "vvr-gate");
+    EXPECT_EQ(m.username, "vvr");
+    EXPECT_EQ(m.password_file, "/etc/vvr/mqtt");
+    EXPECT_TRUE(m.tls);
+    EXPECT_EQ(m.ca_file, "/etc/ssl/ca.pem");
+    EXPECT_EQ(m.queue, 50);
+}
+
+TEST(DaemonConfig, BadEventStoreAndMqttKeysNameTheirKeys) {
+    const std::string e = errors_of(R"({"events": {
+        "store": {"retain_days": 0, "retain_mb": 0.5, "queue": 0, "path": "/x"},
+        "mqtt": {"host": "broker lan", "port": 0, "topic_prefix": "vvr/#", "client_id": 5,
+                 "password_file": "/etc/vvr/mqtt", "tls": "yes", "ca_file": "ca.pem",
+                 "queue": 0, "qos": 2}}})");
+    for (const char* expected : {
+             "/events/store/retain_days: must be in (0, 36500], got 0",
+             "/events/store/retain_mb: must be in [1, 100000], got 0.5",
+             "/events/store/queue: must be in [1, 65536], got 0",
+             "/events/store/path: unknown key",
+             "/events/mqtt/host: must be a host name",
+             "/events/mqtt/port: must be in [1, 65535], got 0",
+             "/events/mqtt/topic_prefix: must be 1 to 200 characters",
+             "/events/mqtt/client_id:",
+             "/events/mqtt/password_file: a password needs /events/mqtt/username",
+             "/events/mqtt/tls:",
+             "/events/mqtt/ca_file: is for TLS",
+             "/events/mqtt/queue: must be in [1, 100000], got 0",
+             "/events/mqtt/qos: unknown key",
+         }) {
+        EXPECT_NE(e.find(expected), std::string::npos) << "missing: " << expected << "\n" << e;
+    }
+    for (const char* prefix : {"", "/vvr", "vvr/", "a//b", "a b", "a+b"}) {
+        const std::string p =
+            errors_of(std::string(R"({"events": {"mqtt": {"topic_prefix": ")") + prefix + "\"}}}");
+        EXPECT_NE(p.find("/events/mqtt/topic_prefix:"), std::string::npos) << prefix;
+    }
+}
+
+TEST(DaemonConfig, MqttPasswordIsReadFromItsFile) {
+    MqttSettings m;
+    auto none = load_mqtt_password(m);
+    ASSERT_TRUE(none.ok());
+    EXPECT_EQ(*none, "");
+    const std::string file = ::testing::TempDir() + "/vvr_mqtt.password";
+    {
+        std::FILE* f = std::fopen(file.c_str(), "w");
+        ASSERT_TRUE(f);
+        std::fputs("p4ss word\n", f);
+        std::fclose(f);
+    }
+    m.password_file = file;
+    auto read = load_mqtt_password(m);
+    ASSERT_TRUE(read.ok()) << read.error().message;
+    EXPECT_EQ(*read, "p4ss word");  // spaces kept, the newline dropped
+    {
+        std::FILE* f = std::fopen(file.c_str(), "w");
+        ASSERT_TRUE(f);
+        std::fclose(f);
+    }
+    auto empty = load_mqtt_password(m);
+    ASSERT_FALSE(empty.ok());
+    EXPECT_NE(empty.error().message.find("/events/mqtt/password_file: " + file + " holds no"),
+              std::string::npos)
+        << empty.error().message;
+    m.password_file = "/nonexistent/vvr.mqtt";
+    auto missing = load_mqtt_password(m);
+    ASSERT_FALSE(missing.ok());
+    EXPECT_EQ(missing.error().message.rfind("/events/mqtt/password_file:", 0), 0u);
+    EXPECT_NE(missing.error().message.find("/nonexistent/vvr.mqtt"), std::string::npos);
+    std::remove(file.c_str());
+}
+
 }  // namespace
 }  // namespace vvr::config

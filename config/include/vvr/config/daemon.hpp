@@ -92,6 +92,11 @@ Result<DaemonConfig> load_daemon_config_file(const std::string& path);
 // the entry); then checks that no two tokens are the same.
 Status load_token_files(DaemonConfig& config);
 
+// The MQTT password from /events/mqtt/password_file (read at start; its
+// trailing newline dropped), empty without one; an error names the key and
+// the file.
+Result<std::string> load_mqtt_password(const MqttSettings& mqtt);
+
 // The checks that hold after the command line and the environment have had
 // their say: a listen address other than loopback needs a token.
 Status check_daemon_config(const DaemonConfig& config);
