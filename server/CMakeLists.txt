@@ -1,6 +1,10 @@
 # server: what the daemon adds on top of the pipeline and the renderer (the render thread, the
 # sources' runners, libwebsockets, the embedded viewer). It wires them; they know nothing of it.
 pkg_check_modules(LWS REQUIRED IMPORTED_TARGET libwebsockets>=4.1)
+# The event store and MQTT publishing (README "Events: storage, API and MQTT"); GLOBAL: the
+# tests look into the store's file and subscribe to the broker themselves.
+pkg_check_modules(SQLITE3 REQUIRED IMPORTED_TARGET GLOBAL sqlite3>=3.35)
+pkg_check_modules(MOSQUITTO REQUIRED IMPORTED_TARGET GLOBAL libmosquitto>=2.0)
 
 # web/ (the viewer) embedded into the binary, so vvrd runs from anywhere.
 file(GLOB_RECURSE VVR_WEB_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/web/*.html
@@ -23,4 +27,5 @@ add_library(vvr::server ALIAS vvr_server)
 target_include_directories(vvr_server PUBLIC include PRIVATE src ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(vvr_server
     PUBLIC vvr::render vvr::pipeline::volume vvr::pipeline::source vvr::config nlohmann_json::nlohmann_json ${OpenCV_LIBS}
-    PRIVATE vvr_warnings PkgConfig::TURBOJPEG PkgConfig::LWS spdlog::spdlog)
+    PRIVATE vvr_warnings PkgConfig::TURBOJPEG PkgConfig::LWS PkgConfig::SQLITE3 PkgConfig::MOSQUITTO
+            spdlog::spdlog)

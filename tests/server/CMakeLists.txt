@@ -5,3 +5,5 @@ foreach(src ${tests})
     get_filename_component(name ${src} NAME_WE)
     vvr_add_test(server_${name} unit ${src})
 endforeach()
+# The store's test looks into its SQLite file; the publisher's subscribes to its broker.
+target_link_libraries(server_event_store_test PRIVATE PkgConfig::SQLITE3)
