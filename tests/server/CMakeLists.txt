@@ -7,3 +7,4 @@ foreach(src ${tests})
 endforeach()
 # The store's test looks into its SQLite file; the publisher's subscribes to its broker.
 target_link_libraries(server_event_store_test PRIVATE PkgConfig::SQLITE3)
+target_link_libraries(server_mqtt_publisher_test PRIVATE PkgConfig::MOSQUITTO nlohmann_json::nlohmann_json)

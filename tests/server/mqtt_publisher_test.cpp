@@ -1,0 +1,383 @@
+// The MQTT publisher (mqtt_publisher.hpp) against a real broker: Debian's
+// mosquitto on a free loopback port, started and stopped by each test.
+
+#include <arpa/inet.h>
+#include <gtest/gtest.h>
+#include <mosquitto.h>
+#include <netinet/in.h>
+#include <pwd.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+#include <vector>
+
+#include "vvr/server/mqtt_publisher.hpp"
+
+namespace vvr::server {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+using pipeline::Event;
+using pipeline::EventPhase;
+using pipeline::EventType;
+
+int free_port() {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+    socklen_t n = sizeof a;
+    ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
+    ::close(fd);
+    return ntohs(a.sin_port);
+}
+
+bool port_open(int port) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    const bool ok = ::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    ::close(fd);
+    return ok;
+}
+
+// Waits for `done` with a deadline; true if it came.
+template <typename F>
+bool eventually(F done, std::chrono::milliseconds limit = 8000ms) {
+    const auto end = Clock::now() + limit;
+    while (Clock::now() < end) {
+        if (done()) return true;
+        std::this_thread::sleep_for(10ms);
+    }
+    return done();
+}
+
+// A mosquitto broker of our own. Persistent sessions survive its restarts
+// (its store is written at SIGTERM), so a subscriber misses nothing published
+// while it reconnects.
+class Broker {
+  public:
+    Broker() : port_(free_port()) {
+        dir_ = fs::path(::testing::TempDir()) /
+               ("vvr_mqtt_" + std::to_string(::getpid()) + "_" + std::to_string(port_));
+        fs::create_directories(dir_);
+        const passwd* pw = ::getpwuid(::getuid());
+        std::ofstream(dir_ / "mosquitto.conf")
+            << "listener " << port_ << " 127.0.0.1\nallow_anonymous true\n"
+            << "persistence true\npersistence_location " << dir_.string() << "/\n"
+            << "autosave_interval 0\nlog_dest none\n"
+            << "user " << (pw ? pw->pw_name : "root") << "\n";
+    }
+    ~Broker() {
+        stop();
+        fs::remove_all(dir_);
+    }
+
+    bool start() {
+        const char* exe = fs::exists("/usr/sbin/mosquitto") ? "/usr/sbin/mosquitto" : "mosquitto";
+        const std::string conf = (dir_ / "mosquitto.conf").string();
+        pid_ = ::fork();
+        if (pid_ == 0) {
+            ::execlp(exe, exe, "-c", conf.c_str(), static_cast<char*>(nullptr));
+            ::_exit(127);
+        }
+        return eventually([&] { return port_open(port_); });
+    }
+
+    void stop() {
+        if (pid_ <= 0) return;
+        ::kill(pid_, SIGTERM);
+        int status = 0;
+        ::waitpid(pid_, &status, 0);
+        pid_ = -1;
+    }
+
+    int port() const { return port_; }
+
+  private:
+    int port_;
+    fs::path dir_;
+    pid_t pid_ = -1;
+};
+
+struct Received {
+    std::string topic;
+    std::string payload;
+    bool retain = false;
+};
+
+// A subscriber to PREFIX/#, QoS 1, on libmosquitto's own thread.
+class Subscriber {
+  public:
+    Subscriber(int port, const std::string& id, bool persistent) {
+        mosquitto_lib_init();
+        m_ = mosquitto_new(id.c_str(), !persistent, this);
+        mosquitto_message_callback_set(m_, [](mosquitto*, void* obj, const mosquitto_message* msg) {
+            auto* self = static_cast<Subscriber*>(obj);
+            std::lock_guard lock(self->mu_);
+            self->got_.push_back({msg->topic,
+                                  std::string(static_cast<const char*>(msg->payload),
+                                              static_cast<std::size_t>(msg->payloadlen)),
+                                  msg->retain});
+        });
+        mosquitto_connect_callback_set(m_, [](mosquitto* m, void* obj, int rc) {
+            if (rc == 0) mosquitto_subscribe(m, nullptr, "vvrtest/#", 1);
+            auto* self = static_cast<Subscriber*>(obj);
+            std::lock_guard lock(self->mu_);
+            ++self->connects_;
+        });
+        mosquitto_subscribe_callback_set(m_, [](mosquitto*, void* obj, int, int, const int*) {
+            auto* self = static_cast<Subscriber*>(obj);
+            std::lock_guard lock(self->mu_);
+            ++self->subscribed_;
+        });
+        mosquitto_reconnect_delay_set(m_, 1, 1, false);
+        mosquitto_connect(m_, "127.0.0.1", port, 30);
+        mosquitto_loop_start(m_);
+    }
+    ~Subscriber() {
+        mosquitto_disconnect(m_);
+        mosquitto_loop_stop(m_, false);
+        mosquitto_destroy(m_);
+    }
+    bool wait_subscribed(int n = 1) {
+        return eventually([&] {
+            std::lock_guard lock(mu_);
+            return subscribed_ >= n;
+        });
+    }
+    std::vector<Received> got() const {
+        std::lock_guard lock(mu_);
+        return got_;
+    }
+    std::vector<Received> on(const std::string& topic) const {
+        std::vector<Received> out;
+        for (const auto& r : got())
+            if (r.topic == topic) out.push_back(r);
+        return out;
+    }
+    int socket() const { return mosquitto_socket(m_); }
+
+  private:
+    mosquitto* m_;
+    mutable std::mutex mu_;
+    std::vector<Received> got_;
+    int connects_ = 0;
+    int subscribed_ = 0;
+};
+
+Event make_event(int n, EventType type = EventType::entered) {
+    Event e;
+    e.id = "gate-" + std::to_string(n);
+    e.source = "gate";
+    e.type = type;
+    e.start_s = n;
+    e.first_frame = 25 * n;
+    e.last_frame = 25 * n;
+    e.bbox = {1, 2, 3, 4};
+    e.track = n;
+    e.score = 0.75;
+    return e;
+}
+
+std::unique_ptr<MqttPublisher> start_publisher(int port, int queue = 1000) {
+    MqttPublisher::Options o;
+    o.settings.host = "127.0.0.1";
+    o.settings.port = port;
+    o.settings.topic_prefix = "vvrtest";
+    o.settings.client_id = "vvr-test-" + std::to_string(::getpid());
+    o.settings.queue = queue;
+    o.reconnect_min_s = 1;
+    o.reconnect_max_s = 1;
+    auto p = MqttPublisher::start(o);
+    EXPECT_TRUE(p.ok()) << (p.ok() ? "" : p.error().message);
+    return p.ok() ? std::move(p).value() : nullptr;
+}
+
+std::string payload_of(const Event& e, EventPhase phase) {
+    json j = pipeline::to_json(e);
+    j["phase"] = pipeline::to_string(phase);
+    return j.dump();
+}
+
+TEST(MqttPublisher, EveryUpdateArrivesOnceOnItsTopics) {
+    Broker broker;
+    ASSERT_TRUE(broker.start());
+    Subscriber sub(broker.port(), "vvr-test-sub", false);
+    ASSERT_TRUE(sub.wait_subscribed());
+    auto pub = start_publisher(broker.port());
+    ASSERT_TRUE(pub);
+    ASSERT_TRUE(eventually([&] { return !sub.on("vvrtest/availability").empty(); }));
+    EXPECT_EQ(sub.on("vvrtest/availability").back().payload, "online");
+
+    Event a = make_event(1);
+    Event b = make_event(2, EventType::stopped);
+    pub->publish({EventPhase::opened, a, cv::Mat()});
+    pub->publish({EventPhase::opened, b, cv::Mat()});
+    a.end_s = 3.0;
+    pub->publish({EventPhase::closed, a, cv::Mat()});
+    pub->set_track_counts("gate", {2, 0});
+    pub->set_track_counts("gate", {2, 0});  // no change: not sent again
+    pub->set_track_counts("gate", {1, 1});
+    ASSERT_TRUE(eventually([&] { return sub.on("vvrtest/gate/state").size() >= 2; }));
+    ASSERT_TRUE(eventually([&] { return sub.on("vvrtest/events").size() >= 3; }));
+    ASSERT_TRUE(eventually([&] { return pub->counters().in_flight == 0; }));
+
+    const auto all = sub.on("vvrtest/events");
+    ASSERT_EQ(all.size(), 3u);
+    EXPECT_EQ(all[0].payload, payload_of(make_event(1), EventPhase::opened));
+    EXPECT_EQ(all[1].payload, payload_of(b, EventPhase::opened));
+    EXPECT_EQ(all[2].payload, payload_of(a, EventPhase::closed));
+    EXPECT_EQ(json::parse(all[2].payload)["phase"], "closed");
+    const auto entered = sub.on("vvrtest/gate/entered");
+    ASSERT_EQ(entered.size(), 2u);
+    EXPECT_EQ(entered[1].payload, all[2].payload);
+    ASSERT_EQ(sub.on("vvrtest/gate/stopped").size(), 1u);
+    const auto state = sub.on("vvrtest/gate/state");
+    ASSERT_EQ(state.size(), 2u);
+    EXPECT_EQ(json::parse(state[0].payload), json({{"moving", 2}, {"stationary", 0}}));
+    EXPECT_EQ(json::parse(state[1].payload), json({{"moving", 1}, {"stationary", 1}}));
+
+    // A newcomer gets the retained state and availability.
+    Subscriber late(broker.port(), "vvr-test-late", false);
+    ASSERT_TRUE(eventually([&] {
+        return !late.on("vvrtest/gate/state").empty() && !late.on("vvrtest/availability").empty();
+    }));
+    EXPECT_TRUE(late.on("vvrtest/gate/state")[0].retain);
+    EXPECT_EQ(json::parse(late.on("vvrtest/gate/state")[0].payload)["stationary"], 1);
+    EXPECT_EQ(late.on("vvrtest/availability")[0].payload, "online");
+    EXPECT_TRUE(late.on("vvrtest/events").empty());  // events are not retained
+
+    // A clean stop says offline.
+    pub.reset();
+    ASSERT_TRUE(eventually([&] {
+        const auto av = sub.on("vvrtest/availability");
+        return !av.empty() && av.back().payload == "offline";
+    }));
+}
+
+TEST(MqttPublisher, WhatWaitedWhileTheBrokerWasAwayArrivesOnceAfterItsReturn) {
+    Broker broker;
+    ASSERT_TRUE(broker.start());
+    auto sub = std::make_unique<Subscriber>(broker.port(), "vvr-test-durable", true);
+    ASSERT_TRUE(sub->wait_subscribed());
+    auto pub = start_publisher(broker.port());
+    ASSERT_TRUE(pub);
+    ASSERT_TRUE(eventually([&] { return pub->counters().connected; }));
+    pub->publish({EventPhase::opened, make_event(1), cv::Mat()});
+    ASSERT_TRUE(eventually([&] {
+        return sub->on("vvrtest/events").size() == 1 && sub->on("vvrtest/gate/entered").size() == 1;
+    }));
+    ASSERT_TRUE(eventually([&] { return pub->counters().in_flight == 0; }));
+
+    broker.stop();
+    ASSERT_TRUE(eventually([&] { return !pub->counters().connected; }));
+    for (int n = 2; n <= 6; ++n) pub->publish({EventPhase::opened, make_event(n), cv::Mat()});
+    EXPECT_EQ(pub->counters().waiting, 10u);
+    ASSERT_TRUE(broker.start());
+
+    ASSERT_TRUE(eventually([&] {
+        return sub->on("vvrtest/events").size() >= 6 && sub->on("vvrtest/gate/entered").size() >= 6;
+    }));
+    ASSERT_TRUE(
+        eventually([&] { return pub->counters().waiting == 0 && pub->counters().in_flight == 0; }));
+    // What was published while the broker was away, once each on each topic, in order. (Event
+    // 1 may come twice: the broker's own redelivery to the subscriber's restored session.)
+    for (const char* topic : {"vvrtest/events", "vvrtest/gate/entered"}) {
+        std::vector<std::string> later;
+        for (const auto& r : sub->on(topic)) {
+            if (r.payload != payload_of(make_event(1), EventPhase::opened))
+                later.push_back(r.payload);
+        }
+        ASSERT_EQ(later.size(), 5u) << topic;
+        for (int n = 2; n <= 6; ++n)
+            EXPECT_EQ(later[n - 2], payload_of(make_event(n), EventPhase::opened)) << topic << n;
+    }
+    const auto c = pub->counters();
+    EXPECT_EQ(c.dropped, 0u);
+    EXPECT_GE(c.connects, 2u);
+}
+
+TEST(MqttPublisher, ABoundedQueueDropsTheOldest) {
+    Broker broker;
+    ASSERT_TRUE(broker.start());
+    auto sub = std::make_unique<Subscriber>(broker.port(), "vvr-test-durable2", true);
+    ASSERT_TRUE(sub->wait_subscribed());
+    auto pub = start_publisher(broker.port(), 4);
+    ASSERT_TRUE(pub);
+    ASSERT_TRUE(eventually([&] { return pub->counters().connected; }));
+    broker.stop();
+    ASSERT_TRUE(eventually([&] { return !pub->counters().connected; }));
+    for (int n = 1; n <= 5; ++n) pub->publish({EventPhase::opened, make_event(n), cv::Mat()});
+    EXPECT_EQ(pub->counters().dropped, 6u);  // 10 messages, 4 kept: events 4 and 5
+    ASSERT_TRUE(broker.start());
+    ASSERT_TRUE(eventually([&] { return sub->on("vvrtest/events").size() >= 2; }));
+    ASSERT_TRUE(
+        eventually([&] { return pub->counters().waiting == 0 && pub->counters().in_flight == 0; }));
+    const auto events = sub->on("vvrtest/events");
+    ASSERT_EQ(events.size(), 2u);
+    EXPECT_EQ(events[0].payload, payload_of(make_event(4), EventPhase::opened));
+    EXPECT_EQ(events[1].payload, payload_of(make_event(5), EventPhase::opened));
+}
+
+// The publisher's socket cut under it (as a network fault would): the broker
+// sends its last will, and the publisher is back online after reconnecting.
+TEST(MqttPublisher, ALostConnectionLeavesItsLastWill) {
+    Broker broker;
+    ASSERT_TRUE(broker.start());
+    Subscriber sub(broker.port(), "vvr-test-will", false);
+    ASSERT_TRUE(sub.wait_subscribed());
+    auto pub = start_publisher(broker.port());
+    ASSERT_TRUE(pub);
+    ASSERT_TRUE(eventually([&] { return !sub.on("vvrtest/availability").empty(); }));
+    // Our process's sockets to the broker: the subscriber's and the publisher's.
+    sockaddr_in mine{};
+    socklen_t n = sizeof mine;
+    ::getsockname(sub.socket(), reinterpret_cast<sockaddr*>(&mine), &n);
+    int cut = -1;
+    for (const auto& entry : fs::directory_iterator("/proc/self/fd")) {
+        const int fd = std::atoi(entry.path().filename().c_str());
+        struct stat st {};
+        if (::fstat(fd, &st) != 0 || !S_ISSOCK(st.st_mode)) continue;
+        sockaddr_in peer{}, local{};
+        socklen_t pn = sizeof peer, ln = sizeof local;
+        if (::getpeername(fd, reinterpret_cast<sockaddr*>(&peer), &pn) != 0 ||
+            ::getsockname(fd, reinterpret_cast<sockaddr*>(&local), &ln) != 0)
+            continue;
+        if (peer.sin_family == AF_INET && ntohs(peer.sin_port) == broker.port() &&
+            local.sin_port != mine.sin_port)
+            cut = fd;
+    }
+    ASSERT_GE(cut, 0);
+    ::shutdown(cut, SHUT_RDWR);
+    ASSERT_TRUE(eventually([&] {
+        const auto av = sub.on("vvrtest/availability");
+        return av.size() >= 2 && av[1].payload == "offline";
+    }));
+    ASSERT_TRUE(eventually([&] {
+        const auto av = sub.on("vvrtest/availability");
+        return av.size() >= 3 && av.back().payload == "online";
+    }));
+    pub->publish({EventPhase::opened, make_event(7), cv::Mat()});
+    ASSERT_TRUE(eventually([&] { return sub.on("vvrtest/events").size() == 1; }));
+}
+
+}  // namespace
+}  // namespace vvr::server
