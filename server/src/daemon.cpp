@@ -122,6 +122,13 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
     }
     std::unique_ptr<Daemon> d(new Daemon(config));
     Daemon* self = d.get();
+    // The event store opens first: a folder it cannot use stops the start.
+    auto password = config::load_mqtt_password(config.events.mqtt);
+    if (!password) return password.error();
+    auto events = EventHub::start(config.events, *password);
+    if (!events) return events.error();
+    d->events_ = std::move(events).value();
+    spdlog::info("events: {}", d->events_->store().path());
     auto render = RenderService::start(d->ids_, config.render, config.stream, egl,
                                        [self](std::size_t source) {
                                            if (HttpServer* h = self->notify_.load())
@@ -136,6 +143,11 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
                                                              config.stream, config.render.bricks,
                                                              *d->render_));
         if (infos[i]) d->runners_.back()->describe(*infos[i]);
+        EventHub* hub = d->events_.get();
+        const std::string id = config.sources[i].id;
+        d->runners_.back()->set_events(
+            config.events.rules, [hub](const pipeline::EventUpdate& u) { hub->publish(u); },
+            [hub, id](const pipeline::TrackCounts& c) { hub->set_track_counts(id, c); });
     }
     auto http = HttpServer::start(config.server, *d);
     if (!http) return http.error();
@@ -164,6 +176,9 @@ void Daemon::stop() {
     t = Clock::now();
     if (http_) http_->stop();
     spdlog::debug("server stopped in {:.0f} ms", ms(t));
+    t = Clock::now();
+    events_.reset();  // writes what is queued, says offline to MQTT
+    spdlog::debug("events stopped in {:.0f} ms", ms(t));
 }
 
 std::string Daemon::url() const {
@@ -291,6 +306,20 @@ std::string Daemon::api_sources() const {
     return out.dump(2) + "\n";
 }
 
-std::string Daemon::metrics() const { return prometheus_text(snapshot()); }
+std::string Daemon::metrics() const {
+    return prometheus_text(snapshot()) + (events_ ? events_->prometheus_text() : std::string());
+}
+
+Result<std::string> Daemon::api_events(const EventQuery& query) const {
+    if (!events_) return runtime_error("no event store");
+    auto page = events_->store().query(query);
+    if (!page) return page.error();
+    return events_json(*page);
+}
+
+std::optional<std::vector<std::uint8_t>> Daemon::event_thumbnail(const std::string& id) const {
+    if (!events_) return std::nullopt;
+    return events_->store().thumbnail(id);
+}
 
 }  // namespace vvr::server

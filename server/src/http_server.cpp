@@ -1,5 +1,7 @@
 #include "vvr/server/http_server.hpp"
 
+#include "vvr/server/event_hub.hpp"
+
 #include <libwebsockets.h>
 
 #include <algorithm>
@@ -278,6 +280,9 @@ struct HttpServer::Impl {
             return respond_text(wsi, s, HTTP_STATUS_OK, backend.metrics(),
                                 "text/plain; version=0.0.4; charset=utf-8");
         }
+        if (path == "/api/events") return respond_events(wsi, s);
+        if (path.starts_with("/api/events/") && path.ends_with("/thumbnail.jpg"))
+            return respond_thumbnail(wsi, s, path);
         if (path == "/api/masks.jpg" || path == "/api/snapshot.jpg" || path == "/stream.mjpg") {
             bool given = false;
             const auto source = source_index(wsi, &given);
@@ -334,6 +339,48 @@ struct HttpServer::Impl {
             wsi, s, HTTP_STATUS_SERVICE_UNAVAILABLE,
             "too many clients (/server/max_clients " + std::to_string(settings.max_clients) + ")\n",
             "text/plain; charset=utf-8", {"retry-after: 5"});
+    }
+
+    // GET /api/events: every parameter checked (400 naming it), an unknown source 404.
+    int respond_events(lws* wsi, HttpSession& s) {
+        auto q = parse_event_query(
+            [&](const char* name) { return url_arg(wsi, (std::string(name) + "=").c_str()); });
+        if (!q) {
+            count([](ServerCounters& c) { ++c.rejected; });
+            return respond_text(wsi, s, HTTP_STATUS_BAD_REQUEST, q.error().message + "\n");
+        }
+        if (q->source) {
+            const auto& ids = backend.source_ids();
+            if (std::find(ids.begin(), ids.end(), *q->source) == ids.end()) {
+                count([](ServerCounters& c) { ++c.rejected; });
+                return respond_text(wsi, s, HTTP_STATUS_NOT_FOUND,
+                                    unknown_source_message(wsi) + "\n");
+            }
+        }
+        auto page = backend.api_events(*q);
+        if (!page) {
+            const bool usage = page.error().kind == ErrorKind::usage;
+            return respond_text(wsi, s,
+                                usage ? HTTP_STATUS_BAD_REQUEST : HTTP_STATUS_INTERNAL_SERVER_ERROR,
+                                page.error().message + "\n");
+        }
+        return respond_text(wsi, s, HTTP_STATUS_OK, std::move(page).value(), "application/json");
+    }
+
+    // GET /api/events/ID/thumbnail.jpg
+    int respond_thumbnail(lws* wsi, HttpSession& s, std::string_view path) {
+        constexpr std::string_view head = "/api/events/";
+        constexpr std::string_view tail = "/thumbnail.jpg";
+        const std::string id(path.substr(head.size(), path.size() - head.size() - tail.size()));
+        std::optional<std::vector<std::uint8_t>> jpeg;
+        if (!id.empty() && id.size() <= 200 && id.find('/') == std::string::npos)
+            jpeg = backend.event_thumbnail(id);
+        if (!jpeg) {
+            return respond_text(wsi, s, HTTP_STATUS_NOT_FOUND,
+                                "no thumbnail for event \"" + id.substr(0, 200) + "\"\n");
+        }
+        return respond_text(wsi, s, HTTP_STATUS_OK, std::string(jpeg->begin(), jpeg->end()),
+                            "image/jpeg");
     }
 
     // The mask tuner's image, made now from the newest frame.

@@ -71,6 +71,14 @@ SourceRunner::SourceRunner(std::size_t index, config::SourceSettings source,
 
 SourceRunner::~SourceRunner() { stop(); }
 
+void SourceRunner::set_events(config::EventRuleSettings rules,
+                              std::function<void(const pipeline::EventUpdate&)> on_event,
+                              std::function<void(const pipeline::TrackCounts&)> on_track_counts) {
+    event_rules_ = std::move(rules);
+    on_event_ = std::move(on_event);
+    on_track_counts_ = std::move(on_track_counts);
+}
+
 void SourceRunner::start() {
     thread_ = std::thread([this] { run(); });
 }
@@ -255,6 +263,14 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
     options.live_edge_hz = stream_.live_edge_hz;
     options.reference = reference_;
     options.log_errors = false;  // set_state() logs them, once per change
+    options.source_id = source_.id;
+    if (on_event_ || on_track_counts_) {
+        options.events = event_rules_;
+        options.on_event = on_event_;
+        options.on_track_counts = on_track_counts_;
+    } else {
+        options.events.enabled = false;
+    }
     auto created = pipeline::Pipeline::create(std::move(source), options);
     if (!created) return created.error();
     pipeline::Pipeline& pipe = **created;

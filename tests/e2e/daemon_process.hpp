@@ -12,6 +12,7 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <optional>
 #include <sstream>
@@ -25,7 +26,12 @@ class DaemonProcess {
   public:
     DaemonProcess(const std::string& exe, const std::vector<std::string>& args,
                   const std::vector<std::string>& env, const std::string& log_path)
-        : log_path_(log_path) {
+        : log_path_(log_path), state_dir_(std::filesystem::absolute(log_path + ".state").string()) {
+        // The daemon's event store (its default folder, $XDG_STATE_HOME/vvr) beside its log,
+        // never in the user's home.
+        std::error_code ec;
+        std::filesystem::remove_all(state_dir_, ec);
+        const std::string state_env = "XDG_STATE_HOME=" + state_dir_;
         int out[2];
         if (::pipe(out) != 0) return;
         pid_ = ::fork();
@@ -35,6 +41,7 @@ class DaemonProcess {
             if (log >= 0) ::dup2(log, STDERR_FILENO);
             ::close(out[0]);
             ::close(out[1]);
+            ::putenv(const_cast<char*>(state_env.c_str()));
             for (const auto& e : env) ::putenv(const_cast<char*>(e.c_str()));
             std::vector<char*> argv;
             argv.push_back(const_cast<char*>(exe.c_str()));
@@ -53,6 +60,8 @@ class DaemonProcess {
             ::waitpid(pid_, nullptr, 0);
         }
         if (stdout_fd_ >= 0) ::close(stdout_fd_);
+        std::error_code ec;
+        std::filesystem::remove_all(state_dir_, ec);
     }
 
     DaemonProcess(const DaemonProcess&) = delete;
@@ -121,6 +130,7 @@ class DaemonProcess {
 
   private:
     std::string log_path_;
+    std::string state_dir_;
     pid_t pid_ = -1;
     int stdout_fd_ = -1;
     bool exited_ = false;

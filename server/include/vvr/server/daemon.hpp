@@ -1,8 +1,8 @@
 #pragma once
 
-// vvrd's parts wired together: a SourceRunner per source, the RenderService
-// and the HttpServer (README "vvrd"). Stop order: sources, renderer, server,
-// so that nothing calls into a part that is gone.
+// vvrd's parts wired together: a SourceRunner per source, the RenderService,
+// the EventHub and the HttpServer (README "vvrd"). Stop order: sources,
+// renderer, server, events, so that nothing calls into a part that is gone.
 
 #include <atomic>
 #include <chrono>
@@ -15,6 +15,7 @@
 #include "vvr/config/result.hpp"
 #include "vvr/pipeline/source/source.hpp"
 #include "vvr/render/gl/egl_context.hpp"
+#include "vvr/server/event_hub.hpp"
 #include "vvr/server/http_server.hpp"
 #include "vvr/server/render_service.hpp"
 #include "vvr/server/source_runner.hpp"
@@ -58,6 +59,11 @@ class Daemon final : public StreamBackend {
     std::string api_sources() const override;
     std::optional<std::vector<std::uint8_t>> mask_view(std::size_t source) const override;
     std::string metrics() const override;
+    Result<std::string> api_events(const EventQuery& query) const override;
+    std::optional<std::vector<std::uint8_t>> event_thumbnail(const std::string& id) const override;
+
+    // The events' store and publisher (any thread).
+    EventHub& events() { return *events_; }
 
   private:
     SourceSnapshot source_snapshot(std::size_t source) const;
@@ -67,6 +73,7 @@ class Daemon final : public StreamBackend {
     std::vector<std::string> ids_;
     std::chrono::steady_clock::time_point started_;
     std::unique_ptr<RenderService> render_;
+    std::unique_ptr<EventHub> events_;  // before the runners, which feed it
     std::vector<std::unique_ptr<SourceRunner>> runners_;
     std::unique_ptr<HttpServer> http_;
     std::atomic<HttpServer*> notify_{nullptr};

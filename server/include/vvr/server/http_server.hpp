@@ -19,6 +19,7 @@
 #include "vvr/config/daemon.hpp"
 #include "vvr/config/result.hpp"
 #include "vvr/server/control.hpp"
+#include "vvr/server/event_store.hpp"
 #include "vvr/server/request_rules.hpp"
 #include "vvr/server/stream_image.hpp"
 
@@ -48,6 +49,15 @@ class StreamBackend {
     // The newest video frame with its object-field masks over it (JPEG), or
     // nothing before the source's first frame.
     virtual std::optional<std::vector<std::uint8_t>> mask_view(std::size_t source) const = 0;
+    // GET /api/events (event_hub.hpp), its parameters validated: the JSON
+    // page, or an error (runtime: 500). Without an event store: none.
+    virtual Result<std::string> api_events(const EventQuery&) const {
+        return runtime_error("no event store");
+    }
+    // An event's thumbnail (JPEG), none when it has none.
+    virtual std::optional<std::vector<std::uint8_t>> event_thumbnail(const std::string&) const {
+        return std::nullopt;
+    }
 };
 
 struct ServerCounters {

@@ -14,6 +14,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -70,6 +71,12 @@ class SourceRunner {
     // opens every input once at start).
     void describe(const pipeline::SourceInfo& info);
 
+    // Where its events go (before start()): each pipeline of the source
+    // detects them by `rules` and calls these on its event thread.
+    void set_events(config::EventRuleSettings rules,
+                    std::function<void(const pipeline::EventUpdate&)> on_event,
+                    std::function<void(const pipeline::TrackCounts&)> on_track_counts);
+
     void start();
     void stop();
 
@@ -98,6 +105,9 @@ class SourceRunner {
     config::StreamSettings stream_;
     int ring_bricks_;  // k: a seek refills k bricks' worth of frames
     RenderService& render_;
+    config::EventRuleSettings event_rules_;
+    std::function<void(const pipeline::EventUpdate&)> on_event_;
+    std::function<void(const pipeline::TrackCounts&)> on_track_counts_;
     std::shared_ptr<pipeline::PlaybackControl> control_;
     pipeline::FramePtr reference_;  // the first frame of the input, for the object field
 
