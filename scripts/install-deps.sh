@@ -28,6 +28,9 @@ packages=(
     glslang-tools
     libturbojpeg0-dev
     libwebsockets-dev
+    libsqlite3-dev
+    libmosquitto-dev
+    mosquitto
     openssl
     chromium
 )
