@@ -244,3 +244,23 @@ TEST(RenderConfig, ArrayAndCrossFieldErrorsNameTheElement) {
 
 }  // namespace
 }  // namespace vvr::config
+
+namespace vvr::config {
+namespace {
+
+TEST(Config, EventRulesAreReadAndBadOnesNamed) {
+    auto ok = parse(R"({"events": {"stopped_after_s": 4.5, "min_area": 80, "enabled": false}})");
+    ASSERT_TRUE(ok.ok()) << ok.error().message;
+    EXPECT_EQ(ok->events.stopped_after_s, 4.5);
+    EXPECT_EQ(ok->events.min_area, 80);
+    EXPECT_FALSE(ok->events.enabled);
+    auto bad = parse(R"({"events": {"stopped_after_s": -1, "store": {}}})");
+    ASSERT_FALSE(bad.ok());
+    EXPECT_NE(bad.error().message.find("/events/stopped_after_s"), std::string::npos)
+        << bad.error().message;
+    // The store is the daemon's: an unknown key for vvr.
+    EXPECT_NE(bad.error().message.find("/events/store"), std::string::npos) << bad.error().message;
+}
+
+}  // namespace
+}  // namespace vvr::config

@@ -1,0 +1,138 @@
+// Event detection (analysis/events.hpp) per frame at 384×288, on fields made
+// once by the default object field: the left-bag scene and real footage
+// (vtest.avi, $VVR_VTEST or Debian's opencv-doc), beside the object field
+// itself on the same frames as the reference (events/object-field-*).
+//
+//   vvr_bench --benchmark_filter=events/
+
+#include <benchmark/benchmark.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "bench_support.hpp"
+#include "vvr/pipeline/analysis/events.hpp"
+#include "vvr/pipeline/analysis/object_field.hpp"
+#include "vvr/pipeline/source/synthetic.hpp"
+
+namespace {
+
+using namespace vvr::pipeline;
+using vvr::bench::take;
+
+const cv::Size kSize(384, 288);
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+struct Footage {
+    std::vector<cv::Mat> colour;
+    std::vector<cv::Mat> grey;  // presmoothed, as the pipeline's
+    std::vector<ObjectMasks> masks;
+};
+
+Footage load(const std::string& which) {
+    Footage out;
+    if (which == "left-bag") {
+        const auto scene = take(parse_synthetic_scene("left-bag"));
+        for (std::int64_t t = 0; t < scene->frame_count(); ++t) {
+            cv::Mat f;
+            scene->render(t, f);
+            out.colour.push_back(f);
+        }
+    } else {
+        const char* env = std::getenv("VVR_VTEST");
+        cv::VideoCapture capture(env ? env : "/usr/share/doc/opencv-doc/examples/data/vtest.avi");
+        cv::Mat f;
+        while (capture.isOpened() && capture.read(f)) {
+            cv::Mat scaled;
+            cv::resize(f, scaled, kSize, 0, 0, cv::INTER_AREA);
+            out.colour.push_back(scaled);
+        }
+    }
+    auto field = take(ObjectField::create({}, 1.0f, kSize, 25.0));
+    for (const cv::Mat& c : out.colour) {
+        cv::Mat g;
+        cv::cvtColor(c, g, cv::COLOR_BGR2GRAY);
+        cv::GaussianBlur(g, g, {0, 0}, 1.0, 0, cv::BORDER_REPLICATE);
+        out.grey.push_back(g);
+        out.masks.push_back(field.update(g, c));
+    }
+    return out;
+}
+
+const Footage& footage(const std::string& which) {
+    static const Footage bag = load("left-bag");
+    static const Footage vtest = load("vtest");
+    return which == "left-bag" ? bag : vtest;
+}
+
+void run_detector(benchmark::State& state, const std::string& which) {
+    const Footage& f = footage(which);
+    if (f.colour.empty()) {
+        state.SkipWithError("vtest.avi not found (set VVR_VTEST or install opencv-doc)");
+        return;
+    }
+    std::int64_t frames = 0;
+    std::size_t events = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (auto _ : state) {
+        EventDetector detector({}, 5.0, kSize, kSize, 25.0, which);
+        for (std::size_t i = 0; i < f.colour.size(); ++i) {
+            EventFrame e;
+            e.index = static_cast<std::int64_t>(i);
+            e.t = static_cast<double>(i) / 25.0;
+            e.colour = f.colour[i];
+            e.grey = f.grey[i];
+            e.moving = f.masks[i].moving;
+            e.stationary = f.masks[i].stationary;
+            events += detector.update(e).size();
+        }
+        frames += static_cast<std::int64_t>(f.colour.size());
+    }
+    state.counters["ms_per_frame"] = ms_since(t0) / static_cast<double>(frames);
+    state.counters["updates"] =
+        static_cast<double>(events) / static_cast<double>(state.iterations());
+}
+
+void run_field(benchmark::State& state, const std::string& which) {
+    const Footage& f = footage(which);
+    if (f.colour.empty()) {
+        state.SkipWithError("vtest.avi not found (set VVR_VTEST or install opencv-doc)");
+        return;
+    }
+    std::int64_t frames = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (auto _ : state) {
+        auto field = take(ObjectField::create({}, 1.0f, kSize, 25.0));
+        for (std::size_t i = 0; i < f.colour.size(); ++i) {
+            benchmark::DoNotOptimize(field.update(f.grey[i], f.colour[i]).moving.data);
+        }
+        frames += static_cast<std::int64_t>(f.colour.size());
+    }
+    state.counters["ms_per_frame"] = ms_since(t0) / static_cast<double>(frames);
+}
+
+const bool registered = [] {
+    for (const std::string which : {"left-bag", "vtest"}) {
+        benchmark::RegisterBenchmark(("events/detector-" + which + "/384x288").c_str(),
+                                     [which](benchmark::State& s) { run_detector(s, which); })
+            ->Unit(benchmark::kMillisecond)
+            ->UseRealTime()
+            ->Iterations(2);
+        benchmark::RegisterBenchmark(("events/object-field-" + which + "/384x288").c_str(),
+                                     [which](benchmark::State& s) { run_field(s, which); })
+            ->Unit(benchmark::kMillisecond)
+            ->UseRealTime()
+            ->Iterations(2);
+    }
+    return true;
+}();
+
+}  // namespace
