@@ -3,8 +3,8 @@
 // synthetic scene written losslessly, and real footage (vtest.avi from
 // OpenCV's samples, scaled to 384×288 and written as 25 fps MJPEG, as a
 // camera's recording would be). Reports frames/s and the multiple of real
-// time. The real-footage pair compares the default background model with the
-// first-frame reference on the same file; run it with
+// time. The real-footage runs compare the default background model, with and
+// without event detection, with the first-frame reference on the same file; run it with
 // --benchmark_repetitions=N --benchmark_enable_random_interleaving=true so
 // both see the same machine.
 
@@ -70,7 +70,7 @@ const std::string& vtest_384_file() {
 }
 
 void run_pipeline(benchmark::State& state, const std::string& input,
-                  const config::PipelineSettings& settings) {
+                  const config::PipelineSettings& settings, bool events = false) {
     std::int64_t frames = 0;
     double fps = 0.0;
     for (auto _ : state) {
@@ -81,6 +81,8 @@ void run_pipeline(benchmark::State& state, const std::string& input,
         }
         pipeline::PipelineOptions options;
         options.pipeline = settings;
+        std::size_t updates = 0;
+        if (events) options.on_event = [&updates](const pipeline::EventUpdate&) { ++updates; };
         auto pipe = pipeline::Pipeline::create(std::move(source).value(), options);
         if (!pipe.ok()) {
             state.SkipWithError(pipe.error().message.c_str());
@@ -111,7 +113,7 @@ void BM_PipelineSynthetic(benchmark::State& state) {
     run_pipeline(state, "synthetic:left-box?seconds=20", with_flow(config::FlowMethod::hs_pyramid));
 }
 
-void BM_PipelineRealFootage(benchmark::State& state, config::ReferenceMode reference) {
+void BM_PipelineRealFootage(benchmark::State& state, config::ReferenceMode reference, bool events) {
     const std::string& file = vtest_384_file();
     if (file.empty()) {
         state.SkipWithError("vtest.avi not found (set VVR_VTEST or install opencv-doc)");
@@ -119,7 +121,7 @@ void BM_PipelineRealFootage(benchmark::State& state, config::ReferenceMode refer
     }
     config::PipelineSettings settings;
     settings.object_field.reference = reference;
-    run_pipeline(state, file, settings);
+    run_pipeline(state, file, settings, events);
 }
 
 BENCHMARK_CAPTURE(BM_PipelineFile, hs_pyramid, config::FlowMethod::hs_pyramid)
@@ -137,12 +139,18 @@ BENCHMARK(BM_PipelineSynthetic)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(2);
-BENCHMARK_CAPTURE(BM_PipelineRealFootage, background, config::ReferenceMode::background)
+BENCHMARK_CAPTURE(BM_PipelineRealFootage, background_events, config::ReferenceMode::background,
+                  true)
+    ->Name("pipeline/vtest-mjpeg-background-events/384x288")
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->Iterations(1);
+BENCHMARK_CAPTURE(BM_PipelineRealFootage, background, config::ReferenceMode::background, false)
     ->Name("pipeline/vtest-mjpeg-background/384x288")
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->Iterations(1);
-BENCHMARK_CAPTURE(BM_PipelineRealFootage, first_frame, config::ReferenceMode::first_frame)
+BENCHMARK_CAPTURE(BM_PipelineRealFootage, first_frame, config::ReferenceMode::first_frame, false)
     ->Name("pipeline/vtest-mjpeg-first-frame/384x288")
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
