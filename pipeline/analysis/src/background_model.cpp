@@ -70,7 +70,8 @@ LightingFit refit(const std::vector<float>& bs, const std::vector<float>& is, do
     return fit;
 }
 
-// Mean gradient magnitude of a grey image over a mask.
+}  // namespace
+
 double edge_energy(const cv::Mat& grey, const cv::Mat& mask) {
     cv::Mat gx;
     cv::Mat gy;
@@ -81,7 +82,13 @@ double edge_energy(const cv::Mat& grey, const cv::Mat& mask) {
     return cv::mean(magnitude, mask)[0];
 }
 
-}  // namespace
+cv::Mat outline_band(const cv::Mat& blob, int px) {
+    cv::Mat band;
+    cv::Mat inner;
+    cv::dilate(blob, band, cv::Mat(), {-1, -1}, px);
+    cv::erode(blob, inner, cv::Mat(), {-1, -1}, px);
+    return band & ~inner;
+}
 
 LightingFit fit_lighting(const cv::Mat& grey, const cv::Mat& background, const cv::Mat& exclude,
                          int step) {
@@ -259,11 +266,7 @@ void BackgroundModel::judge_start_changes(const cv::Mat& early, const cv::Mat& g
         const cv::Mat blob = labels(roi) == i;
         // The outline's band, 2 px either side: the image that has the thing
         // in it has its edges there (Connell et al.'s test for removed objects).
-        cv::Mat band;
-        cv::Mat inner;
-        cv::dilate(blob, band, cv::Mat(), {-1, -1}, 2);
-        cv::erode(blob, inner, cv::Mat(), {-1, -1}, 2);
-        band &= ~inner;
+        const cv::Mat band = outline_band(blob, 2);
         // Beside something that moves (a walker's own still middle, a person
         // stepping off their start place) there is nothing to judge yet.
         cv::Mat moving_near = long_fg(roi) & band & (unchanged_(roi) < kStillFrames);

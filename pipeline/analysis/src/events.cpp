@@ -6,7 +6,9 @@
 #include <tuple>
 
 #include <spdlog/spdlog.h>
+
 #include <opencv2/imgproc.hpp>
+#include "vvr/pipeline/analysis/background_model.hpp"
 
 namespace vvr::pipeline {
 namespace {
@@ -35,17 +37,6 @@ cv::Rect shifted(const cv::Rect& r, cv::Point2d by) {
 }
 
 double aspect(const cv::Rect& r) { return r.width > 0 ? double(r.height) / r.width : 0.0; }
-
-// Mean gradient magnitude of `grey` over `band`.
-double edge_energy(const cv::Mat& grey, const cv::Mat& band) {
-    cv::Mat gx;
-    cv::Mat gy;
-    cv::Sobel(grey, gx, CV_32F, 1, 0);
-    cv::Sobel(grey, gy, CV_32F, 0, 1);
-    cv::Mat magnitude;
-    cv::magnitude(gx, gy, magnitude);
-    return cv::mean(magnitude, band)[0];
-}
 
 }  // namespace
 
@@ -508,11 +499,7 @@ void EventDetector::judge_thing(const EventFrame& f, Thing& thing) {
     const cv::Rect roi = cv::Rect(half.x - 4, half.y - 4, half.width + 8, half.height + 8) &
                          cv::Rect({}, shape.size());
     cv::Mat blob = shape(roi) > 0;
-    cv::Mat band;
-    cv::Mat inner;
-    cv::dilate(blob, band, cv::Mat(), {-1, -1}, 2);
-    cv::erode(blob, inner, cv::Mat(), {-1, -1}, 2);
-    band &= ~inner;
+    const cv::Mat band = outline_band(blob, 2);
     if (cv::countNonZero(band) == 0) return;
     const double now = edge_energy(now_grey(roi), band);
     const double before = edge_energy(view->grey(roi), band);

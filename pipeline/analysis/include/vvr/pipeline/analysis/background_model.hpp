@@ -70,6 +70,12 @@ LightingFit fit_lighting(const cv::Mat& grey, const cv::Mat& background, const c
 // frame's size; the masks are scaled to it.
 cv::Mat overlay_masks(const cv::Mat& bgr, const cv::Mat& moving, const cv::Mat& stationary);
 
+// Mean gradient magnitude (Sobel) of a grey image over a mask: how much edge
+// there is along an outline (a thing's edges tell it is there).
+double edge_energy(const cv::Mat& grey, const cv::Mat& mask);
+// The band `px` pixels either side of a 0/255 blob's outline.
+cv::Mat outline_band(const cv::Mat& blob, int px);
+
 // Cleans a 0/255 mask in place: opening, closing, then blobs under min_area
 // (8-connected) removed.
 void clean_mask(cv::Mat& mask, int min_area);
