@@ -322,4 +322,11 @@ std::optional<std::vector<std::uint8_t>> Daemon::event_thumbnail(const std::stri
     return events_->store().thumbnail(id);
 }
 
+std::uint64_t Daemon::event_seq() const { return events_ ? events_->event_seq() : 0; }
+
+std::vector<std::string> Daemon::event_messages(std::size_t source, std::uint64_t& after) const {
+    if (!events_) return {};
+    return events_->event_messages(runners_.at(source)->id(), after);
+}
+
 }  // namespace vvr::server

@@ -120,9 +120,18 @@ Result<std::unique_ptr<EventHub>> EventHub::start(const config::EventSettings& s
 }
 
 void EventHub::publish(const pipeline::EventUpdate& update) {
-    if (update.phase == pipeline::EventPhase::opened) {
+    std::string message = nlohmann::json{{"type", "event"},
+                                         {"phase", pipeline::to_string(update.phase)},
+                                         {"event", pipeline::to_json(update.event)}}
+                              .dump();
+    {
         std::lock_guard lock(mu_);
-        ++opened_[{update.event.source, pipeline::to_string(update.event.type)}];
+        if (update.phase == pipeline::EventPhase::opened) {
+            ++opened_[{update.event.source, pipeline::to_string(update.event.type)}];
+        }
+        auto& recent = recent_[update.event.source];
+        recent.emplace_back(++seq_, std::move(message));
+        while (recent.size() > kRecent) recent.pop_front();
     }
     store_->put(update);
     if (mqtt_) mqtt_->publish(update);
@@ -130,6 +139,24 @@ void EventHub::publish(const pipeline::EventUpdate& update) {
 
 void EventHub::set_track_counts(const std::string& source, const pipeline::TrackCounts& counts) {
     if (mqtt_) mqtt_->set_track_counts(source, counts);
+}
+
+std::uint64_t EventHub::event_seq() const {
+    std::lock_guard lock(mu_);
+    return seq_;
+}
+
+std::vector<std::string> EventHub::event_messages(const std::string& source,
+                                                  std::uint64_t& after) const {
+    std::vector<std::string> out;
+    std::lock_guard lock(mu_);
+    if (auto it = recent_.find(source); it != recent_.end()) {
+        for (const auto& [seq, text] : it->second) {
+            if (seq > after) out.push_back(text);
+        }
+    }
+    after = seq_;
+    return out;
 }
 
 std::map<std::pair<std::string, std::string>, std::uint64_t> EventHub::opened() const {

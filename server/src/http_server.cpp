@@ -61,6 +61,7 @@ struct WsSession {
     std::size_t source = 0;
     bool valid_source = true;
     std::uint64_t sent_seq = 0;
+    std::uint64_t event_seq = 0;               // the newest event message sent or skipped
     std::shared_ptr<FramedImage> binary_next;  // metadata sent, image not yet
     std::deque<std::string> outbox;
     std::string rx;
@@ -777,6 +778,7 @@ int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std
             ws->source = *source;
             impl->backend.watch(ws->source, +1);
             impl->queue_text(*ws, impl->backend.hello(ws->source));
+            ws->event_seq = impl->backend.event_seq();  // history is GET /api/events
             lws_set_timer_usecs(wsi, kStatusPeriod);
             return 0;
         }
@@ -788,7 +790,11 @@ int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std
             return 0;
         case LWS_CALLBACK_TIMER:
             if (*slot && (*slot)->valid_source) {
-                impl->queue_text(**slot, impl->backend.source_status((*slot)->source));
+                WsSession& ws = **slot;
+                for (std::string& m : impl->backend.event_messages(ws.source, ws.event_seq)) {
+                    impl->queue_text(ws, std::move(m));
+                }
+                impl->queue_text(ws, impl->backend.source_status(ws.source));
                 lws_set_timer_usecs(wsi, kStatusPeriod);
             }
             return 0;

@@ -358,6 +358,44 @@ TEST_F(Vvrd, TheMaskViewShowsTheNewestFramesMasks) {
     EXPECT_EQ(http_get(port, "/api/masks.jpg?source=nope").status, 404);
 }
 
+// A source's events reach its WebSocket clients as they open and close, and
+// the same events are in the store behind /api/events, with thumbnails.
+TEST_F(Vvrd, EventsReachTheWebSocketAndTheStore) {
+    const int port = start({"--source", "fall=synthetic:fall"});
+    auto ws = WsClient::connect(port, "/ws?source=fall");
+    ASSERT_TRUE(ws);
+    // The figure comes in from the left after 2.1 s and is tracked 0.6 s later.
+    std::optional<json> entered;
+    const auto deadline = vvr::test::Clock::now() + scaled(30s);
+    while (!entered && vvr::test::Clock::now() < deadline) {
+        auto m = next_of_type(*ws, "event", scaled(30s));
+        ASSERT_TRUE(m) << "no event message";
+        EXPECT_TRUE((*m)["phase"] == "opened" || (*m)["phase"] == "closed") << m->dump();
+        if ((*m)["event"]["type"] == "entered") entered = m;
+    }
+    ASSERT_TRUE(entered);
+    const json& e = (*entered)["event"];
+    EXPECT_EQ(e["source"], "fall");
+    EXPECT_NEAR(e["start_s"].get<double>(), 2.12, 1.0);
+    EXPECT_EQ(e["bbox"].size(), 4u);
+
+    const std::string id = e["id"].get<std::string>();
+    std::optional<json> stored;
+    for (const auto until = vvr::test::Clock::now() + scaled(10s);
+         !stored && vvr::test::Clock::now() < until; std::this_thread::sleep_for(100ms)) {
+        const auto page = http_get(port, "/api/events?source=fall&type=entered");
+        ASSERT_EQ(page.status, 200) << page.body;
+        const json got = json::parse(page.body);
+        for (const auto& s : got["events"]) {
+            if (s["id"] == id) stored = s;
+        }
+    }
+    ASSERT_TRUE(stored) << "event " << id << " not in the store";
+    const auto thumbnail = http_get(port, "/api/events/" + id + "/thumbnail.jpg");
+    ASSERT_EQ(thumbnail.status, 200);
+    EXPECT_FALSE(decode(thumbnail.body).empty());
+}
+
 TEST_F(Vvrd, MjpegStreamDeliversJpegParts) {
     const int port = start();
     auto s = vvr::test::Socket::connect(port);

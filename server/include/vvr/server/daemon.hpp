@@ -61,6 +61,9 @@ class Daemon final : public StreamBackend {
     std::string metrics() const override;
     Result<std::string> api_events(const EventQuery& query) const override;
     std::optional<std::vector<std::uint8_t>> event_thumbnail(const std::string& id) const override;
+    std::uint64_t event_seq() const override;
+    std::vector<std::string> event_messages(std::size_t source,
+                                            std::uint64_t& after) const override;
 
     // The events' store and publisher (any thread).
     EventHub& events() { return *events_; }

@@ -9,6 +9,7 @@
 // (the store and the publisher queue); the queries from the HTTP thread.
 
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <map>
 #include <memory>
@@ -50,6 +51,12 @@ class EventHub {
     const EventStore& store() const { return *store_; }
     const MqttPublisher* mqtt() const { return mqtt_.get(); }
 
+    // The WebSocket's event messages ({"type": "event", "phase", "event"}) of
+    // the newest updates of each source, numbered across sources from 1:
+    // those of `source` after `after`, which moves on to the newest number.
+    std::uint64_t event_seq() const;
+    std::vector<std::string> event_messages(const std::string& source, std::uint64_t& after) const;
+
     // Opened events per (source, type).
     std::map<std::pair<std::string, std::string>, std::uint64_t> opened() const;
     // The hub's part of /metrics (Prometheus text).
@@ -62,6 +69,10 @@ class EventHub {
     std::unique_ptr<MqttPublisher> mqtt_;
     mutable std::mutex mu_;
     std::map<std::pair<std::string, std::string>, std::uint64_t> opened_;  // guarded by mu_
+    static constexpr std::size_t kRecent = 256;  // messages kept per source for the WebSockets
+    std::uint64_t seq_ = 0;                      // guarded by mu_
+    std::map<std::string, std::deque<std::pair<std::uint64_t, std::string>>>
+        recent_;  // guarded by mu_
 };
 
 }  // namespace vvr::server

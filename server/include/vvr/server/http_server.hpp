@@ -58,6 +58,12 @@ class StreamBackend {
     virtual std::optional<std::vector<std::uint8_t>> event_thumbnail(const std::string&) const {
         return std::nullopt;
     }
+    // The WebSocket's event messages (event_hub.hpp): the newest number, and
+    // those of a source after `after` (which moves on to the newest).
+    virtual std::uint64_t event_seq() const { return 0; }
+    virtual std::vector<std::string> event_messages(std::size_t, std::uint64_t&) const {
+        return {};
+    }
 };
 
 struct ServerCounters {
