@@ -318,11 +318,118 @@
             case 'ack':
                 if (msg.of === 'playback' && msg.status) onStatus(msg.status, true);
                 break;
+            case 'event':
+                onEvent(msg);
+                break;
             case 'error':
                 onError(msg);
                 break;
             default:
                 break;
+        }
+    }
+
+    // Events of the source shown: its history from /api/events, then each
+    // change as the WebSocket tells it, the newest listed, markers on the strip
+    // for those in the window shown; a click seeks a replay to just after one.
+    const EVENT_TYPES = ['entered', 'left_scene', 'stopped', 'left_behind', 'abandoned', 'removed',
+        'fell', 'scene_empty'];
+    const eventsById = new Map();
+    let eventsSource = '';
+
+    function validEvent(e) {
+        return e && typeof e.id === 'string' && EVENT_TYPES.includes(e.type) &&
+            Number.isFinite(e.start_s) && Number.isFinite(e.first_frame);
+    }
+
+    function onEvent(msg) {
+        if (!validEvent(msg.event) || msg.event.source !== state.source) return;
+        eventsById.set(msg.event.id, msg.event);
+        renderEvents();
+    }
+
+    function loadEvents(id) {
+        eventsById.clear();
+        eventsSource = id;
+        renderEvents();
+        fetch(withToken('/api/events?limit=50&source=' + encodeURIComponent(id)))
+            .then((r) => (r.ok ? r.json() : null))
+            .then((page) => {
+                if (!page || !Array.isArray(page.events) || eventsSource !== id) return;
+                for (const e of page.events) {
+                    if (validEvent(e) && !eventsById.has(e.id)) eventsById.set(e.id, e);
+                }
+                renderEvents();
+            })
+            .catch(() => {});
+    }
+
+    function eventTime(e) {
+        if (typeof e.wall_start === 'string') {
+            const d = new Date(e.wall_start);
+            if (!Number.isNaN(d.getTime())) return d.toLocaleTimeString();
+        }
+        return mmss(e.start_s);
+    }
+
+    function renderEvents() {
+        const section = document.getElementById('events');
+        const list = document.getElementById('event-list');
+        const shown = [...eventsById.values()].sort((a, b) => b.start_s - a.start_s).slice(0, 20);
+        section.hidden = shown.length === 0;
+        list.replaceChildren(...shown.map((e) => {
+            const li = document.createElement('li');
+            li.dataset.type = e.type;
+            li.dataset.id = e.id;
+            li.title = `${e.type} at ${eventTime(e)}` + (e.end_s === null ? ' (open)' : '');
+            if (e.type !== 'scene_empty') {
+                const img = document.createElement('img');
+                img.alt = '';
+                img.loading = 'lazy';
+                img.src = withToken('/api/events/' + encodeURIComponent(e.id) + '/thumbnail.jpg');
+                li.append(img);
+            }
+            const kind = document.createElement('span');
+            kind.className = 'kind';
+            kind.textContent = e.type.replace('_', ' ');
+            const time = document.createElement('time');
+            time.textContent = eventTime(e);
+            li.append(kind, time);
+            li.addEventListener('click', () => chooseEvent(e, li));
+            return li;
+        }));
+        drawTimeline();
+    }
+
+    function drawTimeline() {
+        const strip = document.getElementById('timeline');
+        const frames = hooks.lastImage && hooks.lastImage.frames;
+        if (!Array.isArray(frames) || frames.length !== 2 || !(frames[1] > frames[0])) {
+            strip.replaceChildren();
+            return;
+        }
+        const [from, to] = frames;
+        strip.replaceChildren(...[...eventsById.values()]
+            .filter((e) => e.first_frame >= from && e.first_frame < to)
+            .map((e) => {
+                const m = document.createElement('span');
+                m.className = 'marker';
+                m.dataset.type = e.type;
+                m.style.left = `${(100 * (e.first_frame - from)) / (to - from)}%`;
+                m.title = `${e.type} at ${eventTime(e)}`;
+                return m;
+            }));
+    }
+
+    function chooseEvent(e, li) {
+        for (const other of document.querySelectorAll('#event-list li.highlight')) {
+            other.classList.remove('highlight');
+        }
+        li.classList.add('highlight');
+        const status = hooks.lastStatus;
+        if (status && status.playback && status.playback.seekable) {
+            // The window then ends just after the event.
+            send({ type: 'playback', action: 'seek', position_s: round(e.start_s + 1, 2) });
         }
     }
 
@@ -336,6 +443,7 @@
         }
         if (msg.source) state.source = msg.source;
         showSource();
+        if (state.source && state.source !== eventsSource) loadEvents(state.source);
         if (msg.view) {
             state.pendingRender.clear();
             adoptView(msg.view, true);
@@ -443,6 +551,7 @@
         state.haveImage = true;
         el.body.dataset.images = String(state.images);
         hooks.lastImage = meta;
+        drawTimeline();
         state.latencyMs = typeof meta.capture_ms === 'number' ? now - meta.capture_ms : null;
         state.drawTimes.push(now);
         while (state.drawTimes.length > 0 && now - state.drawTimes[0] > 3000) state.drawTimes.shift();

@@ -15,8 +15,9 @@
 
 import { spawn } from 'node:child_process';
 import http from 'node:http';
-import { mkdirSync } from 'node:fs';
+import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
 import { createRequire } from 'node:module';
+import os from 'node:os';
 import path from 'node:path';
 import readline from 'node:readline';
 
@@ -76,6 +77,7 @@ function check(condition, message) {
 const TOKEN = 'browser-test-token-0123456789';
 
 let vvrd = null;
+let stateDir = null;  // the daemon's event store, removed at the end
 const vvrdLog = [];
 let vvrdExit = null;  // resolves to {code, signal}
 
@@ -85,8 +87,11 @@ function startVvrd() {
     const args = ['--port', '0', '--source', 'synthetic:left-box', '--source', 'cam=v4l2:/dev/video-fake0'];
     if (process.env.VVR_WEB_DIR) args.push('--web-dir', path.resolve(process.env.VVR_WEB_DIR));
     const asan = process.env.ASAN_OPTIONS;
+    // The daemon's event store in a folder of this run's own.
+    stateDir = mkdtempSync(path.join(os.tmpdir(), 'vvr-viewer-state-'));
     const env = {
         ...process.env,
+        XDG_STATE_HOME: stateDir,
         VVR_TOKEN: TOKEN,
         LD_PRELOAD: fakeCameraLib,
         VVR_V4L2FAKE: 'width=320;height=240;fps=25;stall_after=10',
@@ -391,6 +396,32 @@ async function main() {
                 `moved ${moved.toFixed(0)} px`;
         });
 
+        await step('the events panel lists the left-box figure\'s entry with its thumbnail and marks it on the strip', async () => {
+            // The figure comes in at 4.2 s of the scene and is tracked 0.6 s later.
+            await page.waitForFunction(() => document.querySelector('#event-list li[data-type="entered"]'),
+                null, { timeout: 30000 * TIME_SCALE });
+            const panel = await page.$eval('#events', (section) => ({
+                hidden: section.hidden,
+                items: [...section.querySelectorAll('#event-list li')].map((li) => ({
+                    type: li.dataset.type,
+                    time: li.querySelector('time').textContent,
+                    thumbnail: li.querySelector('img') ? li.querySelector('img').src : null,
+                })),
+            }));
+            check(!panel.hidden, 'the events panel is hidden although it lists events');
+            const entered = panel.items.find((i) => i.type === 'entered');
+            check(entered.thumbnail && entered.thumbnail.includes('/api/events/'),
+                `the entered event has no thumbnail: ${JSON.stringify(entered)}`);
+            await page.waitForFunction(() => {
+                const img = document.querySelector('#event-list li[data-type="entered"] img');
+                return img && img.complete && img.naturalWidth > 0;
+            }, null, { timeout: 15000 * TIME_SCALE });
+            // An entry shows on the strip while it is in the window (the scene loops every 40 s).
+            await page.waitForFunction(() => document.querySelector('#timeline .marker[data-type="entered"]'),
+                null, { timeout: 45000 * TIME_SCALE });
+            return panel.items.map((i) => `${i.type} ${i.time}`).join(', ');
+        });
+
         await step('the legend names the object field\'s colours and Masks shows the mask tuner', async () => {
             await waitForImage(page, 0, {}, 'full quality');
             const legend = await page.$eval('#legend', (l) => ({
@@ -513,6 +544,7 @@ async function main() {
             vvrd.kill('SIGKILL');
             await within(vvrdExit, EXIT_MS);
         }
+        if (stateDir) rmSync(stateDir, { recursive: true, force: true });
     }
 }
 

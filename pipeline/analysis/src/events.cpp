@@ -145,7 +145,8 @@ bool EventDetector::near_border(cv::Rect b) const {
 std::size_t EventDetector::open_event(EventType type, const EventFrame& f, std::int64_t first_frame,
                                       double start_t, std::optional<double> wall,
                                       cv::Rect working_box, std::int64_t track, double score,
-                                      const cv::Mat& colour) {
+                                      const cv::Mat& colour,
+                                      std::optional<cv::Rect> thumbnail_box) {
     Event e;
     e.source = source_;
     e.type = type;
@@ -164,11 +165,11 @@ std::size_t EventDetector::open_event(EventType type, const EventFrame& f, std::
     EventUpdate u;
     u.phase = EventPhase::opened;
     u.event = e;
-    if (!colour.empty() && working_box.area() > 0) {
+    const cv::Rect shown = thumbnail_box.value_or(working_box);
+    if (!colour.empty() && shown.area() > 0) {
         // The box with half its size around it.
-        const cv::Rect around(working_box.x - working_box.width / 2,
-                              working_box.y - working_box.height / 2, working_box.width * 2,
-                              working_box.height * 2);
+        const cv::Rect around(shown.x - shown.width / 2, shown.y - shown.height / 2,
+                              shown.width * 2, shown.height * 2);
         u.thumbnail = colour(around & cv::Rect({}, colour.size())).clone();
     }
     events_.push_back(e);
@@ -571,8 +572,9 @@ void EventDetector::apply_rules(const EventFrame& f) {
             if (!t.split && !t.at_start && inward) {
                 const double score = std::min(1.0, double(t.box.area()) / (4.0 * rules_.min_area));
                 // A moment, not a state: closed as it opens.
+                // The thumbnail shows it as it is now, in view.
                 close_event(open_event(EventType::entered, f, t.first_frame, t.first_t,
-                                       t.first_wall, t.first_box, t.id, score, f.colour),
+                                       t.first_wall, t.first_box, t.id, score, f.colour, t.box),
                             f);
             }
         }

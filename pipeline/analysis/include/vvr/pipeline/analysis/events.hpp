@@ -141,7 +141,8 @@ class EventDetector {
     void judge_thing(const EventFrame& f, Thing& thing);
     std::size_t open_event(EventType type, const EventFrame& f, std::int64_t first_frame,
                            double start_t, std::optional<double> wall, cv::Rect working_box,
-                           std::int64_t track, double score, const cv::Mat& colour);
+                           std::int64_t track, double score, const cv::Mat& colour,
+                           std::optional<cv::Rect> thumbnail_box = std::nullopt);
     void close_event(std::size_t index, const EventFrame& f);
     cv::Rect to_input(cv::Rect working_box) const;
     bool near_border(cv::Rect box) const;
