@@ -57,8 +57,7 @@ const std::vector<cv::Mat>& frames(Footage footage, cv::Size size) {
         for (std::int64_t t = 0; t < 100; ++t)
             scene->render(100 + t, out[static_cast<std::size_t>(t)]);
     } else {
-        const char* env = std::getenv("VVR_VTEST");
-        cv::VideoCapture capture(env ? env : "/usr/share/doc/opencv-doc/examples/data/vtest.avi");
+        cv::VideoCapture capture(vvr::bench::vtest_path());
         cv::Mat frame;
         for (int t = 0; capture.isOpened() && t < 300 && capture.read(frame); ++t) {
             if (t < 100) continue;
@@ -75,7 +74,7 @@ const std::vector<cv::Mat>* frames_or_skip(benchmark::State& state, Footage foot
                                            cv::Size size) {
     const auto& f = frames(footage, size);
     if (f.empty()) {
-        state.SkipWithError("vtest.avi not found (set VVR_VTEST or install opencv-doc)");
+        state.SkipWithError(vvr::bench::kNoVtest);
         return nullptr;
     }
     return &f;
@@ -189,8 +188,10 @@ const bool registered = [] {
                 add("background/" + std::string(name) + from + wh,
                     [=](benchmark::State& s) { run_subtractor(s, footage, size, kind); });
             }
-            for (const auto& [name, kind] : {std::pair{"object-field-mog2", BackgroundKind::mog2},
-                                             std::pair{"object-field-knn", BackgroundKind::knn}}) {
+            for (const auto& [name, kind] :
+                 {std::pair{"object-field-mog2", BackgroundKind::mog2},
+                  std::pair{"object-field-opencv-mog2", BackgroundKind::opencv_mog2},
+                  std::pair{"object-field-knn", BackgroundKind::knn}}) {
                 add("background/" + std::string(name) + from + wh,
                     [=](benchmark::State& s) { run_model(s, footage, size, kind); });
             }

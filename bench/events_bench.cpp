@@ -47,8 +47,7 @@ Footage load(const std::string& which) {
             out.colour.push_back(f);
         }
     } else {
-        const char* env = std::getenv("VVR_VTEST");
-        cv::VideoCapture capture(env ? env : "/usr/share/doc/opencv-doc/examples/data/vtest.avi");
+        cv::VideoCapture capture(vvr::bench::vtest_path());
         cv::Mat f;
         while (capture.isOpened() && capture.read(f)) {
             cv::Mat scaled;
@@ -76,7 +75,7 @@ const Footage& footage(const std::string& which) {
 void run_detector(benchmark::State& state, const std::string& which) {
     const Footage& f = footage(which);
     if (f.colour.empty()) {
-        state.SkipWithError("vtest.avi not found (set VVR_VTEST or install opencv-doc)");
+        state.SkipWithError(vvr::bench::kNoVtest);
         return;
     }
     std::int64_t frames = 0;
@@ -104,7 +103,7 @@ void run_detector(benchmark::State& state, const std::string& which) {
 void run_field(benchmark::State& state, const std::string& which) {
     const Footage& f = footage(which);
     if (f.colour.empty()) {
-        state.SkipWithError("vtest.avi not found (set VVR_VTEST or install opencv-doc)");
+        state.SkipWithError(vvr::bench::kNoVtest);
         return;
     }
     std::int64_t frames = 0;

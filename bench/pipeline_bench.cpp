@@ -46,13 +46,11 @@ const std::string& left_box_file(int seconds) {
     return path;
 }
 
-// vtest.avi (768×576, 10 fps; $VVR_VTEST or Debian's opencv-doc) at half size
+// vtest.avi (bench_support.hpp's vtest_path) at half size
 // as 25 fps MJPEG, written once per process; empty when the clip is missing.
 const std::string& vtest_384_file() {
     static const std::string path = []() -> std::string {
-        const char* env = std::getenv("VVR_VTEST");
-        const std::string in = env ? env : "/usr/share/doc/opencv-doc/examples/data/vtest.avi";
-        cv::VideoCapture capture(in);
+        cv::VideoCapture capture(vvr::bench::vtest_path());
         if (!capture.isOpened()) return {};
         const fs::path p = fs::temp_directory_path() / "vvr_bench_vtest_384.avi";
         cv::VideoWriter writer(p.string(), cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 25.0,
@@ -116,7 +114,7 @@ void BM_PipelineSynthetic(benchmark::State& state) {
 void BM_PipelineRealFootage(benchmark::State& state, config::ReferenceMode reference, bool events) {
     const std::string& file = vtest_384_file();
     if (file.empty()) {
-        state.SkipWithError("vtest.avi not found (set VVR_VTEST or install opencv-doc)");
+        state.SkipWithError(vvr::bench::kNoVtest);
         return;
     }
     config::PipelineSettings settings;

@@ -24,7 +24,10 @@ void read_object_field(ObjectReader r, ObjectFieldSettings& out) {
     r.string("reference_image", out.reference_image);
     r.number("adapt_rate", out.adapt_rate, {0.0, 1.0, true, false});
     r.string("ignore_mask", out.ignore_mask);
-    r.choice("model", out.model, {{"mog2", BackgroundKind::mog2}, {"knn", BackgroundKind::knn}});
+    r.choice("model", out.model,
+             {{"mog2", BackgroundKind::mog2},
+              {"opencv-mog2", BackgroundKind::opencv_mog2},
+              {"knn", BackgroundKind::knn}});
     r.number("short_history_s", out.short_history_s, {0.0, 3600.0, true, false});
     r.number("long_history_s", out.long_history_s, {0.0, 86400.0, true, false});
     r.number("stationary_after_s", out.stationary_after_s, {0.0, 3600.0, true, false});

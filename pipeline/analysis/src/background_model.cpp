@@ -17,7 +17,7 @@ namespace {
 // its short-term samples every ln 0.7 / ln(1 − α) frames and needs two of
 // them to agree: n ≈ −2 ln 0.7 / α. Both give α for an absorption in `frames`.
 double alpha_for(config::BackgroundKind kind, double frames) {
-    const double k = kind == config::BackgroundKind::mog2 ? -std::log(0.9) : -2.0 * std::log(0.7);
+    const double k = kind == config::BackgroundKind::knn ? -2.0 * std::log(0.7) : -std::log(0.9);
     return std::min(1.0, k / std::max(1.0, frames));
 }
 
@@ -28,7 +28,7 @@ cv::Ptr<cv::BackgroundSubtractor> make_subtractor(const config::ObjectFieldSetti
     }
     // MOG2's model with three modes (enough for flicker and sway): ours eight
     // pixels at a time where the CPU has the vectors, OpenCV's otherwise.
-    if (!GaussianMixture::vectorised()) {
+    if (s.model == config::BackgroundKind::opencv_mog2 || !GaussianMixture::vectorised()) {
         auto mog2 = cv::createBackgroundSubtractorMOG2(500, 16.0, shadows);
         mog2->setNMixtures(GaussianMixture::kModes);
         return mog2;

@@ -148,6 +148,38 @@ TEST(GaussianMixture, AgreesWithOpenCvsMog2) {
     }
 }
 
+// The object field with our mixture and with OpenCV's MOG2 (model
+// "opencv-mog2", the reference) gives the same masks.
+TEST(GaussianMixture, TheObjectFieldIsTheSameWithOpenCvsMog2) {
+    auto scene = parse_synthetic_scene("left-bag?width=160&height=120");
+    ASSERT_TRUE(scene.ok()) << scene.error().message;
+    const cv::Size size(160, 120);
+    config::ObjectFieldSettings ours;
+    config::ObjectFieldSettings theirs;
+    theirs.model = config::BackgroundKind::opencv_mog2;
+    auto a = BackgroundModel::create(ours, size, 25.0);
+    auto b = BackgroundModel::create(theirs, size, 25.0);
+    ASSERT_TRUE(a.ok() && b.ok());
+    cv::Mat frame;
+    cv::Mat grey;
+    double differ = 0.0;
+    double pixels = 0.0;
+    double stationary = 0.0;
+    for (std::int64_t t = 0; t < (*scene)->frame_count(); ++t) {
+        (*scene)->render(t, frame);
+        cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
+        const ObjectMasks ma = a->update(frame, grey, {});
+        const ObjectMasks mb = b->update(frame, grey, {});
+        differ += cv::countNonZero(ma.moving != mb.moving) +
+                  cv::countNonZero(ma.stationary != mb.stationary);
+        stationary += cv::countNonZero(mb.stationary);
+        pixels += 2.0 * static_cast<double>(size.area());
+    }
+    std::printf("masks differ on %.5f of pixels\n", differ / pixels);
+    EXPECT_GT(stationary, 0.0) << "the scene's bag is stationary in both";
+    EXPECT_LT(differ / pixels, 0.001);
+}
+
 TEST(UpscaleMask, IsBilinearAndAThresholdAtHalf) {
     cv::RNG rng(4);
     for (const cv::Size small : {cv::Size(37, 23), cv::Size(40, 30)}) {

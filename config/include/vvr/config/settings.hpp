@@ -83,7 +83,9 @@ enum class ReferenceMode {
     running_average,  // R adapts slowly: R += rate·(I − R)
 };
 
-enum class BackgroundKind { mog2, knn };  // OpenCV's background subtractors
+// The per-pixel models: MOG2's Gaussian mixture (ours, vectorised), the same
+// with OpenCV's implementation (the reference, same masks), OpenCV's KNN.
+enum class BackgroundKind { mog2, opencv_mog2, knn };
 
 enum class ShadowMode {
     ignore,      // detected shadows are background
