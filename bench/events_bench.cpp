@@ -1,13 +1,17 @@
 // Event detection (analysis/events.hpp) per frame at 384×288, on fields made
 // once by the default object field: the left-bag scene and real footage
 // (vtest.avi, $VVR_VTEST or Debian's opencv-doc), beside the object field
-// itself on the same frames as the reference (events/object-field-*).
+// itself on the same frames as the reference (events/object-field-*); and
+// how well it finds the synthetic scenes' true events (events/scores:
+// recall and precision per type over all scenes, event_score.hpp's matching,
+// printed as a table and as counters).
 //
 //   vvr_bench --benchmark_filter=events/
 
 #include <benchmark/benchmark.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -16,6 +20,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "bench_support.hpp"
+#include "vvr/pipeline/analysis/event_score.hpp"
 #include "vvr/pipeline/analysis/events.hpp"
 #include "vvr/pipeline/analysis/object_field.hpp"
 #include "vvr/pipeline/source/synthetic.hpp"
@@ -39,8 +44,8 @@ struct Footage {
 
 Footage load(const std::string& which) {
     Footage out;
-    if (which == "left-bag") {
-        const auto scene = take(parse_synthetic_scene("left-bag"));
+    if (which != "vtest") {
+        const auto scene = take(parse_synthetic_scene(which));
         for (std::int64_t t = 0; t < scene->frame_count(); ++t) {
             cv::Mat f;
             scene->render(t, f);
@@ -118,7 +123,58 @@ void run_field(benchmark::State& state, const std::string& which) {
     state.counters["ms_per_frame"] = ms_since(t0) / static_cast<double>(frames);
 }
 
+// Every scene's events against its story, summed by type.
+void run_scores(benchmark::State& state) {
+    const char* scenes[] = {"left-box", "fall",      "crowd-start", "lights",
+                            "left-bag", "translate", "rotate"};
+    std::vector<Footage> all;
+    for (const char* scene : scenes) all.push_back(load(scene));
+    EventScores scores;
+    for (auto _ : state) {
+        scores = {};
+        for (std::size_t k = 0; k < all.size(); ++k) {
+            const Footage& f = all[k];
+            const auto scene = take(parse_synthetic_scene(scenes[k]));
+            EventDetector detector({}, 5.0, kSize, kSize, scene->params().fps, scenes[k]);
+            std::vector<Event> found;
+            for (std::size_t i = 0; i < f.colour.size(); ++i) {
+                EventFrame e;
+                e.index = static_cast<std::int64_t>(i);
+                e.t = static_cast<double>(i) / scene->params().fps;
+                e.colour = f.colour[i];
+                e.grey = f.grey[i];
+                e.moving = f.masks[i].moving;
+                e.stationary = f.masks[i].stationary;
+                for (const EventUpdate& u : detector.update(e)) {
+                    if (u.phase == EventPhase::opened) found.push_back(u.event);
+                }
+            }
+            std::vector<ExpectedEvent> truth;
+            for (const TrueEvent& t : scene->true_events()) {
+                truth.push_back({*parse_event_type(t.type), t.t, t.box});
+            }
+            scores += score_events(truth, found);
+        }
+    }
+    std::printf("%-12s %6s %9s %5s %6s %5s\n", "type", "recall", "precision", "found", "missed",
+                "extra");
+    for (const auto& [type, c] : scores.by_type) {
+        std::printf("%-12s %6.2f %9.2f %5d %6d %5d\n", to_string(type), c.recall(), c.precision(),
+                    c.found, c.missed, c.extra);
+        state.counters[std::string("recall_") + to_string(type)] = c.recall();
+        state.counters[std::string("precision_") + to_string(type)] = c.precision();
+    }
+    std::printf("%-12s %6.2f %9.2f %5d %6d %5d\n", "all", scores.all.recall(),
+                scores.all.precision(), scores.all.found, scores.all.missed, scores.all.extra);
+    state.counters["recall"] = scores.all.recall();
+    state.counters["precision"] = scores.all.precision();
+}
+
 const bool registered = [] {
+    benchmark::RegisterBenchmark("events/scores/all-scenes", run_scores)
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime()
+        ->Iterations(1);
     for (const std::string which : {"left-bag", "vtest"}) {
         benchmark::RegisterBenchmark(("events/detector-" + which + "/384x288").c_str(),
                                      [which](benchmark::State& s) { run_detector(s, which); })

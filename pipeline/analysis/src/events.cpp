@@ -9,6 +9,7 @@
 
 #include <opencv2/imgproc.hpp>
 #include "vvr/pipeline/analysis/background_model.hpp"
+#include "vvr/pipeline/analysis/event_score.hpp"
 
 namespace vvr::pipeline {
 namespace {
@@ -22,6 +23,7 @@ constexpr double kThingSettleS = 0.3;     // a stationary component judged after
 constexpr double kHistoryS = 20.0;        // box history kept per track
 constexpr double kBeforeS = 60.0;         // the views from before, one a second
 constexpr double kMaxBlobFraction = 0.5;  // larger: the camera moved, no object
+constexpr double kUpdateIou = 0.5;        // an open event's box moved: told as an update
 
 double overlap(const cv::Rect& a, const cv::Rect& b) {
     const double inter = (a & b).area();
@@ -172,18 +174,34 @@ std::size_t EventDetector::open_event(EventType type, const EventFrame& f, std::
                               shown.width * 2, shown.height * 2);
         u.thumbnail = colour(around & cv::Rect({}, colour.size())).clone();
     }
-    events_.push_back(e);
+    const std::size_t index = next_event_++;
+    open_.emplace(index, std::move(e));
     out_.push_back(std::move(u));
-    return events_.size() - 1;
+    return index;
+}
+
+void EventDetector::refresh_event(std::size_t index, const EventFrame& f, cv::Rect working_box) {
+    const auto it = open_.find(index);
+    if (it == open_.end()) return;
+    Event& e = it->second;
+    e.last_frame = f.index;
+    const cv::Rect now = to_input(working_box);
+    // Told again only when its place has changed (not every frame it lasts).
+    if (now.area() > 0 && iou(now, e.bbox) < kUpdateIou) {
+        e.bbox = now;
+        out_.push_back({EventPhase::updated, e, {}});
+    }
 }
 
 void EventDetector::close_event(std::size_t index, const EventFrame& f) {
-    Event& e = events_.at(index);
-    if (!e.open()) return;
+    const auto it = open_.find(index);
+    if (it == open_.end()) return;
+    Event& e = it->second;
     e.end_s = f.t;
     e.last_frame = f.index;
     e.wall_end = f.wall;
-    out_.push_back({EventPhase::closed, e, {}});
+    out_.push_back({EventPhase::closed, std::move(e), {}});
+    open_.erase(it);
 }
 
 std::vector<EventUpdate> EventDetector::update(const EventFrame& f) {
@@ -435,8 +453,10 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
             EventFrame at_end = f;
             at_end.index = t.last_seen;
             at_end.t = t.last_t;
+            // Its box of the last second: the whole of it on its way out, not the
+            // sliver that was last seen.
             const std::size_t e = open_event(EventType::left_scene, at_end, t.last_seen, t.last_t,
-                                             f.wall, t.box, t.id, score, t.last_colour);
+                                             f.wall, t.body, t.id, score, t.last_colour);
             close_event(e, at_end);
         }
         spdlog::trace("{}: frame {}: track {} ended at {},{} {}x{} (last seen {}{})", source_,
@@ -451,7 +471,7 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
 void EventDetector::judge_thing(const EventFrame& f, Thing& thing) {
     thing.judged = true;
     for (const auto& [id, other] : things_) {
-        if (other.id != thing.id && other.event && events_[*other.event].open() &&
+        if (other.id != thing.id && other.event && open_.count(*other.event) &&
             overlap(other.box, thing.box) > 0.5) {
             return;  // the same thing, already told
         }
@@ -573,8 +593,9 @@ void EventDetector::apply_rules(const EventFrame& f) {
                 const double score = std::min(1.0, double(t.box.area()) / (4.0 * rules_.min_area));
                 // A moment, not a state: closed as it opens.
                 // The thumbnail shows it as it is now, in view.
+                // Its box as it is now, in view (the first one is a sliver at the border).
                 close_event(open_event(EventType::entered, f, t.first_frame, t.first_t,
-                                       t.first_wall, t.first_box, t.id, score, f.colour, t.box),
+                                       t.first_wall, t.box, t.id, score, f.colour),
                             f);
             }
         }
@@ -608,6 +629,8 @@ void EventDetector::apply_rules(const EventFrame& f) {
             t.stopped_event =
                 open_event(EventType::stopped, f, std::max<std::int64_t>(0, t.still_since),
                            std::max(0.0, t.still_since_t), f.wall, t.box, t.id, 1.0, f.colour);
+        } else if (t.stopped_event && !t.hidden) {
+            refresh_event(*t.stopped_event, f, t.box);
         }
 
         // Fell: upright within fell_within_s, now low, and low for a second.
@@ -633,7 +656,6 @@ void EventDetector::apply_rules(const EventFrame& f) {
                 t.low_since = f.index;
                 t.fall_start = upright_at;
                 t.fall_start_t = f.t - (f.index - upright_at) / fps_;
-                t.fall_box = upright_box;
             }
             if (!low && aspect(t.box) >= 1.0) {
                 t.low_since = -1;
@@ -646,8 +668,11 @@ void EventDetector::apply_rules(const EventFrame& f) {
                 close_event(*t.stopped_event, f);
                 t.stopped_event.reset();
             }
+            // Its box lying, where it is now.
             t.fell_event = open_event(EventType::fell, f, t.fall_start, t.fall_start_t, f.wall,
-                                      t.fall_box, t.id, 1.0, f.colour);
+                                      t.box, t.id, 1.0, f.colour);
+        } else if (t.fell_event && !t.hidden && t.low_since >= 0) {  // lying, not getting up
+            refresh_event(*t.fell_event, f, t.box);
         }
     }
 
@@ -672,7 +697,17 @@ void EventDetector::apply_rules(const EventFrame& f) {
         }
         if (!thing.judged && f.index - thing.first_frame >= settle) judge_thing(f, thing);
         if (!thing.person && thing.judged) ++things;
-        if (!thing.event || events_[*thing.event].type != EventType::left_behind) continue;
+        if (!thing.event) continue;
+        const auto told = open_.find(*thing.event);
+        if (told == open_.end() || told->second.type != EventType::left_behind) continue;
+        // Its box moves only in a clear view (one passing in front changes its component).
+        const bool in_front = std::any_of(tracks_.begin(), tracks_.end(), [&](const auto& kv) {
+            return (kv.second.box & thing.box).area() > 0;
+        });
+        if (!in_front) {
+            refresh_event(*thing.event, f, thing.box);
+            if (thing.abandoned) refresh_event(*thing.abandoned, f, thing.box);
+        }
         // Attended: someone standing still near it (not passers-by, not itself).
         const bool attended = std::any_of(tracks_.begin(), tracks_.end(), [&](const auto& kv) {
             const Track& t = kv.second;

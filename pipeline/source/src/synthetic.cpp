@@ -178,6 +178,8 @@ bool SyntheticScene::truth_masks(std::int64_t, cv::Mat&, cv::Mat&) const { retur
 
 std::vector<std::pair<std::string, double>> SyntheticScene::milestones() const { return {}; }
 
+std::vector<TrueEvent> SyntheticScene::true_events(const TrueEventRules&) const { return {}; }
+
 Result<std::unique_ptr<SyntheticScene>> make_synthetic_scene(std::string_view name,
                                                              const SceneParams& params) {
     const std::string prefix = "synthetic:" + std::string(name) + ": ";

@@ -916,6 +916,112 @@ class StoryScene final : public SyntheticScene {
 
     std::vector<std::pair<std::string, double>> milestones() const override { return milestones_; }
 
+    std::vector<TrueEvent> true_events(const TrueEventRules& rules) const override {
+        const double fps = params_.fps;
+        const auto frames = [fps](double s) { return std::llround(s * fps); };
+        const auto at = [&](std::int64_t t) {
+            return std::clamp<std::int64_t>(t, 0, frame_count_ - 1);
+        };
+        const cv::Rect frame_rect(0, 0, params_.width, params_.height);
+        const auto clipped = [&](const std::array<double, 4>& w) {
+            const cv::Point tl(static_cast<int>(std::floor(w[0] + 0.5)),
+                               static_cast<int>(std::floor(w[1] + 0.5)));
+            const cv::Point br(static_cast<int>(std::ceil(w[2] + 0.5)),
+                               static_cast<int>(std::ceil(w[3] + 0.5)));
+            return cv::Rect(tl, br) & frame_rect;
+        };
+        const auto figure_box = [&](const Actor& a, std::int64_t t) {
+            return clipped(a.figure.world_bounds(figure_pose(a, state_at(a, at(t)))));
+        };
+        const auto box_box = [&](const Actor& a, const State& s) {
+            return clipped(a.box->world_bounds(box_pose(s)));
+        };
+        const auto seen = [&](const Actor& a, std::int64_t t) {
+            return a.figure.visible(figure_pose(a, state_at(a, t)), frame_rect.size());
+        };
+        std::vector<TrueEvent> out;
+        const auto add = [&](const char* type, std::int64_t frame, cv::Rect box) {
+            if (frame < frame_count_) out.push_back({type, static_cast<double>(frame) / fps, box});
+        };
+        // Frames with some figure in view, as [from, to) runs per figure.
+        std::vector<std::pair<std::int64_t, std::int64_t>> in_view;
+        for (const Actor& a : actors_) {
+            const bool from_start = seen(a, 0);
+            if (!from_start && a.in != kNever) {
+                add("entered", a.in, figure_box(a, a.in + frames(rules.min_track_s)));
+            }
+            if (a.gone != kNever) add("left_scene", a.gone, figure_box(a, a.gone - frames(0.5)));
+            if (from_start || a.in != kNever) in_view.emplace_back(from_start ? 0 : a.in, a.gone);
+
+            // Still spells: runs of keys with one state (figure and what it carries).
+            bool walked = false;
+            for (std::size_t i = 0; i + 1 < a.keys.size(); ++i) {
+                const Key& k = a.keys[i];
+                if (k.state != a.keys[i + 1].state) {
+                    walked = walked || k.state.pivot != a.keys[i + 1].state.pivot;
+                    if (k.ease == Ease::fall) {
+                        add("fell", k.frame, figure_box(a, a.keys[i + 1].frame));
+                    }
+                    continue;
+                }
+                std::size_t j = i + 1;
+                while (j + 1 < a.keys.size() && a.keys[j + 1].state == k.state) ++j;
+                const std::int64_t end = j + 1 < a.keys.size() ? a.keys[j].frame : frame_count_;
+                if (walked && k.state.theta == 0.0 && seen(a, k.frame) &&
+                    end - k.frame >= frames(rules.stopped_after_s)) {
+                    add("stopped", k.frame, figure_box(a, k.frame));
+                }
+                i = j - 1;
+            }
+
+            if (!a.box) continue;
+            if (a.prop == Prop::resident) {
+                if (a.box_leaves != kNever) {
+                    add("removed", a.box_leaves, box_box(a, a.keys.front().state));
+                }
+                continue;
+            }
+            if (a.box_rests == kNever) continue;
+            const cv::Rect place = box_box(a, a.keys.back().state);
+            if (place.empty()) continue;
+            // The figure clears the place when it covers none of its pixels.
+            cv::Mat cover(frame_rect.size(), CV_8UC1);
+            const auto covers = [&](std::int64_t t) {
+                cover.setTo(0);
+                a.figure.fill(figure_pose(a, state_at(a, t)), 255, cover);
+                return cv::countNonZero(cover(place)) > 0;
+            };
+            std::int64_t t = a.box_rests;
+            while (t < frame_count_ && seen(a, t) && covers(t)) ++t;
+            if (t >= frame_count_) continue;
+            add("left_behind", t, place);
+            const double radius = rules.attended_radius * params_.width;
+            const cv::Point2d centre = (place.tl() + place.br()) * 0.5;
+            while (t < frame_count_ && seen(a, t)) {
+                const cv::Rect f = figure_box(a, t);
+                if (cv::norm((cv::Point2d(f.tl()) + cv::Point2d(f.br())) * 0.5 - centre) > radius)
+                    break;
+                ++t;
+            }
+            add("abandoned", t + frames(rules.abandoned_after_s), place);
+        }
+        // scene_empty: the first frame of each run of no figure in view that
+        // follows one with some and lasts empty_after_s.
+        std::sort(in_view.begin(), in_view.end());
+        std::int64_t covered = -1;  // in view up to here
+        for (std::size_t i = 0; i <= in_view.size(); ++i) {
+            const std::int64_t next = i < in_view.size() ? in_view[i].first : kNever;
+            if (covered >= 0 && covered != kNever && next > covered &&
+                std::min(next, frame_count_) - covered >= frames(rules.empty_after_s)) {
+                add("scene_empty", covered, frame_rect);
+            }
+            if (i < in_view.size()) covered = std::max(covered, in_view[i].second);
+        }
+        std::stable_sort(out.begin(), out.end(),
+                         [](const TrueEvent& x, const TrueEvent& y) { return x.t < y.t; });
+        return out;
+    }
+
     Stage stage(std::int64_t t) const override {
         check_frame(t, frame_count_);
         const auto it = std::upper_bound(runs_.begin(), runs_.end(), t,

@@ -12,6 +12,7 @@
 #include <spdlog/spdlog.h>
 #include <opencv2/imgproc.hpp>
 
+#include "vvr/pipeline/analysis/event_score.hpp"
 #include "vvr/pipeline/analysis/events.hpp"
 #include "vvr/pipeline/analysis/object_field.hpp"
 #include "vvr/pipeline/source/synthetic.hpp"
@@ -48,8 +49,11 @@ std::vector<Event> detect(const std::string& spec) {
             if (u.phase == EventPhase::opened) {
                 events.push_back(u.event);
             } else {
+                // Scored by its box as it was told first, with its end.
                 for (Event& e : events) {
-                    if (e.id == u.event.id) e = u.event;
+                    if (e.id != u.event.id) continue;
+                    e.end_s = u.event.end_s;
+                    e.last_frame = u.event.last_frame;
                 }
             }
         }
@@ -57,101 +61,47 @@ std::vector<Event> detect(const std::string& spec) {
     return events;
 }
 
-struct Truth {
-    EventType type;
-    double t;
-};
-
-// The scenes' stories (synthetic.hpp) at the default rules: stopped_after_s 3,
-// empty_after_s 5, abandoned_after_s 30 (the left-bag carrier is 0.15 of the
-// width away 1.3 s after the bag is down); a thing is left behind when its
-// owner walks off (left-box 14.40, left-bag 8.56).
-std::vector<Truth> truth(const std::string& scene) {
-    using T = EventType;
-    if (scene == "left-box") {
-        return {{T::entered, 4.24},      {T::stopped, 7.16},     {T::stopped, 11.28},
-                {T::left_behind, 14.40}, {T::left_scene, 18.88}, {T::scene_empty, 18.88}};
+// The scene's story (SyntheticScene::true_events) at the default rules.
+std::vector<ExpectedEvent> truth(const std::string& spec) {
+    auto scene = parse_synthetic_scene(spec);
+    EXPECT_TRUE(scene.ok());
+    std::vector<ExpectedEvent> out;
+    for (const TrueEvent& e : (*scene)->true_events()) {
+        const auto type = parse_event_type(e.type);
+        EXPECT_TRUE(type.has_value()) << e.type;
+        if (type) out.push_back({*type, e.t, e.box});
     }
-    if (scene == "fall") {
-        return {
-            {T::entered, 2.12}, {T::fell, 5.92}, {T::left_scene, 23.72}, {T::scene_empty, 23.72}};
-    }
-    if (scene == "crowd-start") {
-        return {{T::left_scene, 2.08}, {T::left_scene, 4.48}, {T::left_scene, 6.60},
-                {T::left_scene, 7.12}, {T::entered, 11.04},   {T::left_scene, 18.20}};
-    }
-    if (scene == "lights") {
-        return {{T::entered, 0.56},    {T::entered, 7.04},     {T::entered, 14.04},
-                {T::left_scene, 7.72}, {T::left_scene, 14.20}, {T::left_scene, 21.20}};
-    }
-    if (scene == "left-bag") {
-        return {{T::entered, 1.04},     {T::entered, 3.76},     {T::entered, 14.04},
-                {T::entered, 20.56},    {T::entered, 30.04},    {T::left_scene, 8.20},
-                {T::left_scene, 13.48}, {T::left_scene, 21.20}, {T::left_scene, 29.80},
-                {T::left_scene, 37.20}, {T::left_behind, 8.56}, {T::removed, 23.88},
-                {T::abandoned, 39.34},  {T::scene_empty, 37.20}};
-    }
-    return {};  // translate, rotate: nothing happens to an operator
+    return out;
 }
 
-struct Score {
-    int found = 0;
-    int missed = 0;
-    int extra = 0;
-};
-
-// Each true event matched to one detected event of its type within ±1 s.
-Score score(const std::string& scene, const std::vector<Event>& events) {
-    Score s;
-    std::vector<bool> used(events.size(), false);
-    for (const Truth& t : truth(scene)) {
-        bool hit = false;
-        for (std::size_t i = 0; i < events.size() && !hit; ++i) {
-            if (!used[i] && events[i].type == t.type && std::abs(events[i].start_s - t.t) <= 1.0) {
-                used[i] = hit = true;
-            }
-        }
-        if (hit) {
-            ++s.found;
-        } else {
-            ++s.missed;
-            std::printf("  missed %s at %.2f\n", to_string(t.type), t.t);
-        }
-    }
-    for (std::size_t i = 0; i < events.size(); ++i) {
-        if (used[i]) continue;
-        ++s.extra;
-        std::printf("  extra  %s at %.2f (track %lld)\n", to_string(events[i].type),
-                    events[i].start_s, static_cast<long long>(events[i].track));
-    }
-    return s;
-}
-
-// Every scene scored: fall, crowd-start and left-bag in full, and all of them
-// above the floor measured when detection came in (recall 0.86, precision
-// 0.91 over all scenes; left-box misses its second stop and tells the box
-// twice, lights follows one walker through a crossing at the border as the
-// other, translate makes a track of texture): a change that loses events fails here.
+// Every scene scored (event_score.hpp: type, ±1 s, box IoU ≥ 0.3): fall,
+// crowd-start and left-bag in full, and all of them above the floor measured
+// (recall 0.86, precision 0.91 over all scenes when detection came in;
+// left-box misses its second stop and tells the box twice, lights follows one
+// walker through a crossing at the border as the other, translate makes a
+// track of texture): a change that loses events fails here.
 TEST(EventScenes, TrueEventsAreFoundOnEveryScene) {
-    Score all;
+    EventScores all;
     for (const std::string scene :
          {"left-box", "fall", "crowd-start", "lights", "left-bag", "translate", "rotate"}) {
-        const Score s = score(scene, detect(scene));
-        std::printf("%s: %d of %zu true events found, %d extra\n", scene.c_str(), s.found,
-                    truth(scene).size(), s.extra);
+        const auto expected = truth(scene);
+        const EventScores s = score_events(expected, detect(scene));
+        std::printf("%s: %d of %zu true events found, %d extra\n", scene.c_str(), s.all.found,
+                    expected.size(), s.all.extra);
+        for (const std::string& note : s.notes) std::printf("  %s\n", note.c_str());
         if (scene == "fall" || scene == "crowd-start" || scene == "left-bag") {
-            EXPECT_EQ(s.missed, 0) << scene;
-            EXPECT_EQ(s.extra, 0) << scene;
+            EXPECT_EQ(s.all.missed, 0) << scene;
+            EXPECT_EQ(s.all.extra, 0) << scene;
         }
-        all.found += s.found;
-        all.missed += s.missed;
-        all.extra += s.extra;
+        all += s;
     }
-    const double recall = double(all.found) / (all.found + all.missed);
-    const double precision = double(all.found) / std::max(1, all.found + all.extra);
-    std::printf("all scenes: recall %.2f, precision %.2f\n", recall, precision);
-    EXPECT_GE(recall, 0.85);
-    EXPECT_GE(precision, 0.9);
+    for (const auto& [type, c] : all.by_type) {
+        std::printf("%-12s recall %.2f precision %.2f (%d found, %d missed, %d extra)\n",
+                    to_string(type), c.recall(), c.precision(), c.found, c.missed, c.extra);
+    }
+    std::printf("all scenes: recall %.2f, precision %.2f\n", all.all.recall(), all.all.precision());
+    EXPECT_GE(all.all.recall(), 0.85);
+    EXPECT_GE(all.all.precision(), 0.9);
 }
 
 }  // namespace

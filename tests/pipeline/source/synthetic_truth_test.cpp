@@ -1,5 +1,6 @@
 // Ground truth for background subtraction (SyntheticScene::truth_masks,
-// milestones) and the scenes made for it: crowd-start, lights, left-bag.
+// milestones, true_events) and the scenes made for it: crowd-start, lights,
+// left-bag.
 
 #include <gtest/gtest.h>
 
@@ -468,6 +469,98 @@ TEST(SyntheticTruthTest, ParseErrorsNameTheKey) {
     // A longer duration stretches the end.
     EXPECT_EQ(scene("left-bag?seconds=60")->frame_count(), 1500);
     EXPECT_EQ(at(*scene("left-bag?seconds=60"), "bag_down"), at(*scene("left-bag"), "bag_down"));
+}
+
+// The stories' events at the default rules, as told from the scenes'
+// descriptions (synthetic.hpp): each figure in and out of view, its stops of
+// 3 s or more after walking, the fall, the boxes left and taken.
+TEST(SyntheticTruthTest, TrueEventsTellTheStories) {
+    using Told = std::vector<std::pair<std::string, double>>;
+    const std::vector<std::pair<std::string, Told>> stories = {
+        {"left-box",
+         {{"entered", 4.24},
+          {"stopped", 7.16},
+          {"stopped", 11.28},
+          {"left_behind", 15.00},
+          {"left_scene", 18.88},
+          {"scene_empty", 18.88}}},
+        {"fall",
+         {{"entered", 2.12}, {"fell", 5.92}, {"left_scene", 23.72}, {"scene_empty", 23.72}}},
+        {"crowd-start",
+         {{"left_scene", 2.08},
+          {"left_scene", 4.48},
+          {"left_scene", 6.60},
+          {"left_scene", 7.12},
+          {"entered", 11.04},
+          {"left_scene", 18.20}}},
+        {"lights",
+         {{"entered", 0.56},
+          {"entered", 7.04},
+          {"left_scene", 7.72},
+          {"entered", 14.04},
+          {"left_scene", 14.20},
+          {"left_scene", 21.20}}},
+        {"left-bag",
+         {{"entered", 1.04},
+          {"entered", 3.76},
+          {"left_scene", 8.20},
+          {"left_behind", 9.12},
+          {"left_scene", 13.48},
+          {"entered", 14.04},
+          {"entered", 20.56},
+          {"left_scene", 21.20},
+          {"removed", 23.88},
+          {"left_scene", 29.80},
+          {"entered", 30.04},
+          {"left_scene", 37.20},
+          {"scene_empty", 37.20},
+          {"abandoned", 39.16}}},
+        {"translate", {}},
+        {"rotate", {}},
+    };
+    for (const auto& [name, told] : stories) {
+        SCOPED_TRACE(name);
+        const auto s = scene(name);
+        const auto events = s->true_events();
+        std::vector<std::pair<std::string, double>> got;
+        for (const TrueEvent& e : events) got.emplace_back(e.type, std::round(e.t * 100.0) / 100.0);
+        Told sorted = told;
+        std::stable_sort(sorted.begin(), sorted.end(),
+                         [](const auto& a, const auto& b) { return a.second < b.second; });
+        std::stable_sort(got.begin(), got.end(),
+                         [](const auto& a, const auto& b) { return a.second < b.second; });
+        EXPECT_EQ(got, sorted);
+        const cv::Rect frame_rect(0, 0, s->params().width, s->params().height);
+        for (const TrueEvent& e : events) {
+            SCOPED_TRACE(e.type + " at " + std::to_string(e.t));
+            EXPECT_GT(e.box.area(), 0);
+            EXPECT_EQ(e.box & frame_rect, e.box);
+            if (e.type == "scene_empty") {
+                EXPECT_EQ(e.box, frame_rect);
+                continue;
+            }
+            // The box is of what the event is about: mostly covered by it
+            // (the figure moving, the box stationary) at the event's time.
+            const bool place =
+                e.type == "left_behind" || e.type == "abandoned" || e.type == "removed";
+            const std::int64_t t = std::min<std::int64_t>(
+                s->frame_count() - 1,
+                std::llround(e.t * s->params().fps) + (e.type == "entered" ? 15 : 0) +
+                    (e.type == "fell" ? 25 : 0) - (e.type == "left_scene" ? 13 : 0));
+            // A removed box's place shows once the taker has walked off with it.
+            const Truth m = truth(*s, e.type == "removed" ? t + 100 : t);
+            const cv::Mat mask = place ? m.stationary : m.moving;
+            EXPECT_GT(count(mask(e.box)), e.box.area() / 3);
+        }
+    }
+    // The rules' times move the events they time.
+    const auto s = scene("left-box");
+    TrueEventRules patient;
+    patient.stopped_after_s = 3.5;
+    const auto events = s->true_events(patient);
+    EXPECT_EQ(std::count_if(events.begin(), events.end(),
+                            [](const TrueEvent& e) { return e.type == "stopped"; }),
+              0);
 }
 
 }  // namespace

@@ -34,7 +34,10 @@
 //                (its owner gone) for abandoned_after_s; passers-by do not attend it;
 //   scene_empty  no track for empty_after_s after there were some.
 // Events close when their condition ends (the track moves again, the thing is
-// taken, someone enters).
+// taken, someone enters). An open stopped, fell, left_behind or abandoned
+// event is updated when its box has moved (IoU under 0.5 with the box last
+// told: a stopped person shifting, the fallen one's box once lying); entered
+// and left_scene are moments, opened and closed at once.
 //
 // Inputs: per frame in order, the fields at the working size, the frame
 // (for thumbnails and the view from before). Outputs: event updates, the
@@ -110,7 +113,6 @@ class EventDetector {
         std::int64_t low_since = -1;
         std::int64_t fall_start = -1;
         double fall_start_t = 0.0;
-        cv::Rect fall_box;
     };
     struct Thing {  // a stationary component
         std::int64_t id = 0;
@@ -143,6 +145,8 @@ class EventDetector {
                            double start_t, std::optional<double> wall, cv::Rect working_box,
                            std::int64_t track, double score, const cv::Mat& colour,
                            std::optional<cv::Rect> thumbnail_box = std::nullopt);
+    // An open event's last frame moves on; its box, when it has moved, is told as an update.
+    void refresh_event(std::size_t index, const EventFrame& f, cv::Rect working_box);
     void close_event(std::size_t index, const EventFrame& f);
     cv::Rect to_input(cv::Rect working_box) const;
     bool near_border(cv::Rect box) const;
@@ -157,7 +161,8 @@ class EventDetector {
     std::int64_t next_thing_ = 1;
     std::map<std::int64_t, Track> tracks_;
     std::map<std::int64_t, Thing> things_;
-    std::vector<Event> events_;  // every event so far, by index
+    std::map<std::size_t, Event> open_;  // the open events, by number
+    std::size_t next_event_ = 0;
     std::vector<EventUpdate> out_;
     std::deque<Before> before_;  // one view a second, the last minute
     cv::Mat stationary_since_;   // CV_32SC1: first frame of each pixel's stationary run, or -1

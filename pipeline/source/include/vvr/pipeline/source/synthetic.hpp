@@ -155,6 +155,27 @@ struct SceneParams {
     std::map<std::string, double> extra;
 };
 
+// An event of a scene's story as an operator would tell it (README "Events"):
+// its type (the names of analysis/event.hpp: "entered", "left_scene", "stopped",
+// "fell", "left_behind", "abandoned", "removed", "scene_empty"), when it starts
+// (a frame's time, frame / fps) and the box of who or what it is about in frame
+// pixels, clipped to the frame (scene_empty: the whole frame).
+struct TrueEvent {
+    std::string type;
+    double t = 0.0;
+    cv::Rect box;
+};
+
+// The rules' times (config /events, at their defaults here) that decide when a
+// story's moments are events.
+struct TrueEventRules {
+    double min_track_s = 0.6;
+    double stopped_after_s = 3.0;
+    double abandoned_after_s = 30.0;
+    double attended_radius = 0.15;  // fraction of the width
+    double empty_after_s = 5.0;
+};
+
 class SyntheticScene {
   public:
     virtual ~SyntheticScene() = default;
@@ -209,6 +230,18 @@ class SyntheticScene {
     // tests, in time order; each is the time of a frame, frame / fps. Empty for translate
     // and rotate.
     virtual std::vector<std::pair<std::string, double>> milestones() const;
+    // The story's events in time order (translate, rotate: none). A figure
+    // entered when it comes into view (not one in view from frame 0; its box
+    // min_track_s later), left_scene when it is out of view (its box half a
+    // second before); stopped when it and what it carries hold still for
+    // stopped_after_s after it walked (not lying); fell where it starts to fall
+    // (its box lying); a box it brought is left_behind when its figure first
+    // clears the box's place after setting it down, abandoned abandoned_after_s
+    // after the figure is farther than attended_radius from it; a box at its
+    // place from frame 0 is removed when it leaves that place (the box of the
+    // place); scene_empty when no figure has been in view for empty_after_s
+    // (the time the last one went).
+    virtual std::vector<TrueEvent> true_events(const TrueEventRules& rules = {}) const;
 
   protected:
     SceneParams params_;
