@@ -395,37 +395,70 @@
             const time = document.createElement('time');
             time.textContent = eventTime(e);
             li.append(kind, time);
-            li.addEventListener('click', () => chooseEvent(e, li));
+            li.addEventListener('click', () => chooseEvent(e));
             return li;
         }));
         drawTimeline();
     }
 
-    function drawTimeline() {
-        const strip = document.getElementById('timeline');
-        const frames = hooks.lastImage && hooks.lastImage.frames;
-        if (!Array.isArray(frames) || frames.length !== 2 || !(frames[1] > frames[0])) {
-            strip.replaceChildren();
-            return;
-        }
-        const [from, to] = frames;
-        strip.replaceChildren(...[...eventsById.values()]
-            .filter((e) => e.first_frame >= from && e.first_frame < to)
-            .map((e) => {
-                const m = document.createElement('span');
-                m.className = 'marker';
-                m.dataset.type = e.type;
-                m.style.left = `${(100 * (e.first_frame - from)) / (to - from)}%`;
-                m.title = `${e.type} at ${eventTime(e)}`;
-                return m;
-            }));
+    function stripMarker(e, fraction) {
+        const m = document.createElement('span');
+        m.className = 'marker';
+        m.dataset.type = e.type;
+        m.dataset.id = e.id;
+        m.style.left = `${(100 * Math.min(1, Math.max(0, fraction))).toFixed(2)}%`;
+        m.title = `${e.type.replace('_', ' ')} at ${eventTime(e)}`;
+        m.addEventListener('click', () => chooseEvent(e));
+        return m;
     }
 
-    function chooseEvent(e, li) {
-        for (const other of document.querySelectorAll('#event-list li.highlight')) {
+    // Two strips: the window shown (by frame), and for a file its whole
+    // duration (by time) with the window shown as a band.
+    function drawTimeline() {
+        const strip = document.getElementById('timeline');
+        const whole = document.getElementById('timeline-all');
+        const meta = hooks.lastImage;
+        const frames = meta && meta.frames;
+        const events = [...eventsById.values()];
+        const haveWindow = Array.isArray(frames) && frames.length === 2 && frames[1] > frames[0];
+        if (haveWindow) {
+            const [from, to] = frames;
+            strip.replaceChildren(...events
+                .filter((e) => e.first_frame >= from && e.first_frame < to)
+                .map((e) => stripMarker(e, (e.first_frame - from) / (to - from))));
+        } else {
+            strip.replaceChildren();
+        }
+        const status = hooks.lastStatus;
+        const duration = status && status.playback && status.playback.seekable &&
+            status.playback.duration_s;
+        if (!(typeof duration === 'number' && duration > 0)) {
+            whole.hidden = true;
+            whole.replaceChildren();
+            return;
+        }
+        whole.hidden = false;
+        const nodes = events.map((e) => stripMarker(e, e.start_s / duration));
+        if (haveWindow && Number.isFinite(meta.media_time_s) && status.fps > 0) {
+            // The window ends at the newest frame's time and spans its frames.
+            const end = meta.media_time_s;
+            const start = Math.max(0, end - (frames[1] - frames[0]) / status.fps);
+            const band = document.createElement('span');
+            band.className = 'window';
+            band.style.left = `${(100 * Math.min(1, start / duration)).toFixed(2)}%`;
+            band.style.width = `${(100 * Math.max(0, Math.min(1, end / duration) - Math.min(1, start / duration))).toFixed(2)}%`;
+            nodes.unshift(band);
+        }
+        whole.replaceChildren(...nodes);
+    }
+
+    function chooseEvent(e) {
+        for (const other of document.querySelectorAll('#event-list li.highlight, .event-marker.highlight')) {
             other.classList.remove('highlight');
         }
-        li.classList.add('highlight');
+        for (const node of document.querySelectorAll('#event-list li, .event-marker')) {
+            if (node.dataset.id === e.id) node.classList.add('highlight');
+        }
         const status = hooks.lastStatus;
         if (status && status.playback && status.playback.seekable) {
             // The window then ends just after the event.
@@ -511,6 +544,28 @@
             node.append(text);
             return node;
         });
+        // Event markers: each event's place in the volume (its box's centre at
+        // its start frame), a ring in its type's colour with its icon.
+        const markers = Array.isArray(meta.markers) ? meta.markers : [];
+        for (const m of markers) {
+            if (!m || typeof m.id !== 'string' || !EVENT_TYPES.includes(m.type) ||
+                !Number.isFinite(m.x) || !Number.isFinite(m.y)) continue;
+            const node = document.createElement('button');
+            node.type = 'button';
+            node.className = 'event-marker';
+            node.dataset.type = m.type;
+            node.dataset.id = m.id;
+            node.style.left = `${(left + m.x * scale).toFixed(1)}px`;
+            node.style.top = `${(top + m.y * scale).toFixed(1)}px`;
+            const e = eventsById.get(m.id);
+            node.title = e ? `${e.type.replace('_', ' ')} at ${eventTime(e)}` : m.type.replace('_', ' ');
+            node.setAttribute('aria-label', node.title);
+            node.addEventListener('click', () => {
+                const known = eventsById.get(m.id);
+                if (known) chooseEvent(known);
+            });
+            nodes.push(node);
+        }
         el.labels.replaceChildren(...nodes);
     }
     new ResizeObserver(() => {

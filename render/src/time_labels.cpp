@@ -124,16 +124,42 @@ bool labels_on_top(const VolumeGeometry& g, const Camera& camera) {
     return camera.eye.y >= 0.5f * g.y_s;
 }
 
+std::optional<cv::Point2f> project_to_image(const Camera& camera, const glm::vec3& p,
+                                            cv::Size image) {
+    const glm::vec4 clip = camera.projection * camera.view * glm::vec4(p, 1.0f);
+    if (clip.w <= 1e-6f) return std::nullopt;  // behind the eye
+    return cv::Point2f((clip.x / clip.w * 0.5f + 0.5f) * static_cast<float>(image.width),
+                       (0.5f - clip.y / clip.w * 0.5f) * static_cast<float>(image.height));
+}
+
+std::vector<EventMarker> place_markers(std::vector<EventMarker> markers, const FrameWindow& window,
+                                       const VolumeGeometry& g, const Camera& camera,
+                                       cv::Size image) {
+    std::vector<EventMarker> out;
+    for (EventMarker& m : markers) {
+        if (m.frame < window.first || m.frame >= window.end) continue;
+        const glm::vec3 c(std::clamp(m.centre.x, 0.0f, 1.0f),
+                          1.0f - std::clamp(m.centre.y, 0.0f, 1.0f),
+                          frame_t(window, static_cast<double>(m.frame)));
+        const auto at = project_to_image(camera, c_to_p(g, c), image);
+        if (!at || !(at->x >= 0.0f && at->y >= 0.0f && at->x < static_cast<float>(image.width) &&
+                     at->y < static_cast<float>(image.height))) {
+            continue;
+        }
+        m.x = at->x;
+        m.y = at->y;
+        out.push_back(std::move(m));
+    }
+    return out;
+}
+
 std::vector<TimeLabel> place_labels(std::vector<TimeLabel> labels, const FrameWindow& window,
                                     const VolumeGeometry& g, const Camera& camera, cv::Size image,
                                     const LabelLayout& layout) {
-    const glm::mat4 view_proj = camera.projection * camera.view;
     const auto project = [&](const glm::vec3& p, cv::Point2f& px) {
-        const glm::vec4 clip = view_proj * glm::vec4(p, 1.0f);
-        if (clip.w <= 1e-6f) return false;  // behind the eye
-        px = {(clip.x / clip.w * 0.5f + 0.5f) * static_cast<float>(image.width),
-              (0.5f - clip.y / clip.w * 0.5f) * static_cast<float>(image.height)};
-        return true;
+        const auto at = project_to_image(camera, p, image);
+        if (at) px = *at;
+        return at.has_value();
     };
     const bool top = labels_on_top(g, camera);
     std::vector<TimeLabel> out;

@@ -1,8 +1,10 @@
 #include "vvr/server/render_service.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <future>
+#include <map>
 #include <optional>
 
 #include <spdlog/spdlog.h>
@@ -109,6 +111,8 @@ struct RenderService::Slot {
     bool rendered_preview = false;
     RenderStats stats;
     RateMeter images;
+    // The source's newest events by id, for the markers on its images.
+    std::map<std::string, render::EventMarker> markers;
 
     bool refine_due(Clock::time_point now) const {
         return rendered_preview && !interactive_recent(now);
@@ -188,6 +192,29 @@ void RenderService::stop() {
     }
     wake_.notify_all();
     if (thread_.joinable()) thread_.join();
+}
+
+void RenderService::note_event(std::size_t source, const pipeline::Event& event,
+                               cv::Size input_size) {
+    if (event.type == pipeline::EventType::scene_empty || input_size.area() <= 0) return;
+    render::EventMarker m;
+    m.id = event.id;
+    m.type = pipeline::to_string(event.type);
+    m.frame = event.first_frame;
+    m.centre = {(static_cast<float>(event.bbox.x) + 0.5f * static_cast<float>(event.bbox.width)) /
+                    static_cast<float>(input_size.width),
+                (static_cast<float>(event.bbox.y) + 0.5f * static_cast<float>(event.bbox.height)) /
+                    static_cast<float>(input_size.height)};
+    std::lock_guard lock(mu_);
+    auto& markers = slots_.at(source)->markers;
+    markers[m.id] = std::move(m);
+    // Bounded: the oldest by frame go first.
+    while (markers.size() > kMaxMarkers) {
+        const auto oldest = std::min_element(
+            markers.begin(), markers.end(),
+            [](const auto& a, const auto& b) { return a.second.frame < b.second.frame; });
+        markers.erase(oldest);
+    }
 }
 
 void RenderService::begin_stream(std::size_t source, const StreamShape& shape) {
@@ -529,6 +556,20 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                                        {"dropped", j.dropped},
                                        {"view", view_json(j.view)}};
                 meta["labels"] = std::move(labels_json);
+                std::vector<render::EventMarker> markers;
+                for (const auto& [id, m] : slot.markers) markers.push_back(m);
+                std::sort(markers.begin(), markers.end(),
+                          [](const auto& a, const auto& b) { return a.frame < b.frame; });
+                nlohmann::json markers_json = nlohmann::json::array();
+                for (const render::EventMarker& m : render::place_markers(
+                         std::move(markers), shown, renderer->geometry(), cam, image->size())) {
+                    markers_json.push_back({{"id", m.id},
+                                            {"type", m.type},
+                                            {"frame", m.frame},
+                                            {"x", m.x},
+                                            {"y", m.y}});
+                }
+                meta["markers"] = std::move(markers_json);
                 meta["label_px"] = render::LabelLayout::for_image(image->size()).font_px;
                 out->metadata = meta.dump();
                 if (slot.render_failure.failing()) {

@@ -266,7 +266,12 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
     options.source_id = source_.id;
     if (on_event_ || on_track_counts_) {
         options.events = event_rules_;
-        options.on_event = on_event_;
+        // Each change goes on (the daemon's hub) and marks the source's images.
+        const cv::Size input(info.width, info.height);
+        options.on_event = [this, input](const pipeline::EventUpdate& u) {
+            if (on_event_) on_event_(u);
+            render_.note_event(index_, u.event, input);
+        };
         options.on_track_counts = on_track_counts_;
     } else {
         options.events.enabled = false;

@@ -396,7 +396,7 @@ async function main() {
                 `moved ${moved.toFixed(0)} px`;
         });
 
-        await step('the events panel lists the left-box figure\'s entry with its thumbnail and marks it on the strip', async () => {
+        await step('the events panel lists the left-box figure\'s entry with its thumbnail and marks it on the strips and the horseshoe', async () => {
             // The figure comes in at 4.2 s of the scene and is tracked 0.6 s later.
             await page.waitForFunction(() => document.querySelector('#event-list li[data-type="entered"]'),
                 null, { timeout: 30000 * TIME_SCALE });
@@ -416,10 +416,38 @@ async function main() {
                 const img = document.querySelector('#event-list li[data-type="entered"] img');
                 return img && img.complete && img.naturalWidth > 0;
             }, null, { timeout: 15000 * TIME_SCALE });
-            // An entry shows on the strip while it is in the window (the scene loops every 40 s).
-            await page.waitForFunction(() => document.querySelector('#timeline .marker[data-type="entered"]'),
+            // An entry shows on the strip while it is in the window (the scene loops every 40 s),
+            // and on the horseshoe at its place: over the image, where the daemon projected it.
+            await page.waitForFunction(() => document.querySelector('#timeline .marker[data-type="entered"]') &&
+                document.querySelector('.event-marker[data-type="entered"]'),
                 null, { timeout: 45000 * TIME_SCALE });
-            return panel.items.map((i) => `${i.type} ${i.time}`).join(', ');
+            const marker = await page.evaluate(() => {
+                const m = document.querySelector('.event-marker[data-type="entered"]');
+                const box = m.getBoundingClientRect();
+                const view = document.getElementById('view').getBoundingClientRect();
+                return {
+                    id: m.dataset.id, title: m.title,
+                    x: box.x + box.width / 2, y: box.y + box.height / 2, view: { x: view.x, y: view.y, w: view.width, h: view.height },
+                    icon: getComputedStyle(m, '::after').content,
+                };
+            });
+            check(marker.x >= marker.view.x && marker.x <= marker.view.x + marker.view.w &&
+                marker.y >= marker.view.y && marker.y <= marker.view.y + marker.view.h,
+                `the entered marker is off the image: ${JSON.stringify(marker)}`);
+            check(marker.title.startsWith('entered'), `the marker is titled "${marker.title}"`);
+            check(marker.icon && marker.icon !== 'none', `the marker has no icon (${marker.icon})`);
+            // The scene is a file to the viewer: the strip over its whole duration marks it too,
+            // with the window shown as a band.
+            await page.waitForFunction(() => {
+                const all = document.getElementById('timeline-all');
+                return !all.hidden && all.querySelector('.marker[data-type="entered"]') && all.querySelector('.window');
+            }, null, { timeout: 15000 * TIME_SCALE });
+            // A click on the marker highlights the event in the list.
+            await page.click(`.event-marker[data-id="${marker.id}"]`);
+            const highlighted = await page.$eval('#event-list', (list) =>
+                [...list.querySelectorAll('li.highlight')].map((li) => li.dataset.id));
+            check(highlighted.includes(marker.id), `a click on the marker highlights ${JSON.stringify(highlighted)}`);
+            return panel.items.map((i) => `${i.type} ${i.time}`).join(', ') + `; marker ${marker.icon}`;
         });
 
         await step('the legend names the object field\'s colours and Masks shows the mask tuner', async () => {

@@ -360,7 +360,7 @@ TEST_F(Vvrd, TheMaskViewShowsTheNewestFramesMasks) {
 
 // A source's events reach its WebSocket clients as they open and close, and
 // the same events are in the store behind /api/events, with thumbnails.
-TEST_F(Vvrd, EventsReachTheWebSocketAndTheStore) {
+TEST_F(Vvrd, EventsReachTheWebSocketTheStoreAndTheHorseshoe) {
     const int port = start({"--source", "fall=synthetic:fall"});
     auto ws = WsClient::connect(port, "/ws?source=fall");
     ASSERT_TRUE(ws);
@@ -370,7 +370,9 @@ TEST_F(Vvrd, EventsReachTheWebSocketAndTheStore) {
     while (!entered && vvr::test::Clock::now() < deadline) {
         auto m = next_of_type(*ws, "event", scaled(30s));
         ASSERT_TRUE(m) << "no event message";
-        EXPECT_TRUE((*m)["phase"] == "opened" || (*m)["phase"] == "closed") << m->dump();
+        EXPECT_TRUE((*m)["phase"] == "opened" || (*m)["phase"] == "updated" ||
+                    (*m)["phase"] == "closed")
+            << m->dump();
         if ((*m)["event"]["type"] == "entered") entered = m;
     }
     ASSERT_TRUE(entered);
@@ -394,6 +396,29 @@ TEST_F(Vvrd, EventsReachTheWebSocketAndTheStore) {
     const auto thumbnail = http_get(port, "/api/events/" + id + "/thumbnail.jpg");
     ASSERT_EQ(thumbnail.status, 200);
     EXPECT_FALSE(decode(thumbnail.body).empty());
+
+    // Its marker on the horseshoe: in the images' metadata while its frame is shown.
+    std::optional<json> marker;
+    for (const auto until = vvr::test::Clock::now() + scaled(20s);
+         !marker && vvr::test::Clock::now() < until;) {
+        auto image = next_of_type(*ws, "image", scaled(20s));
+        ASSERT_TRUE(image) << "no image message";
+        ASSERT_TRUE((*image)["markers"].is_array()) << image->dump();
+        for (const auto& m : (*image)["markers"]) {
+            if (m["id"] != id) continue;
+            marker = m;
+            const auto frames = (*image)["frames"];
+            EXPECT_GE(m["frame"].get<std::int64_t>(), frames[0].get<std::int64_t>());
+            EXPECT_LT(m["frame"].get<std::int64_t>(), frames[1].get<std::int64_t>());
+            EXPECT_GE(m["x"].get<double>(), 0.0);
+            EXPECT_LT(m["x"].get<double>(), (*image)["width"].get<double>());
+            EXPECT_GE(m["y"].get<double>(), 0.0);
+            EXPECT_LT(m["y"].get<double>(), (*image)["height"].get<double>());
+        }
+    }
+    ASSERT_TRUE(marker) << "no image marked " << id;
+    EXPECT_EQ((*marker)["type"], "entered");
+    EXPECT_EQ((*marker)["frame"], e["first_frame"]);
 }
 
 TEST_F(Vvrd, MjpegStreamDeliversJpegParts) {

@@ -1,7 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <ctime>
+#include <map>
+#include <string>
 
 #include "vvr/render/time_labels.hpp"
 
@@ -167,6 +170,54 @@ TEST_F(PlaceLabelsTest, HiddenAndOffScreenAnchorsAreLeftOut) {
         EXPECT_LT(l.y, 600.0f);
     }
     EXPECT_LT(place(window, {99, 75, 50, 25, 0}).size(), 5u);
+}
+
+// An event's marker is its box's centre at its start frame, in the volume:
+// C-space (u, 1 - v, t_C of the frame) projected as the labels are. On the
+// newest frame the picture reads as in the video (right is right, up is up);
+// frames outside the window are left out.
+TEST_F(PlaceLabelsTest, AnEventMarkerIsItsBoxCentreAtItsFrameInsideTheVolume) {
+    const FrameWindow window{25, 400};
+    const auto marker = [](std::string id, std::int64_t frame, float u, float v) {
+        EventMarker m;
+        m.id = std::move(id);
+        m.type = "entered";
+        m.frame = frame;
+        m.centre = {u, v};
+        return m;
+    };
+    const auto placed =
+        place_markers({marker("left", 399, 0.1f, 0.5f), marker("right", 399, 0.9f, 0.5f),
+                       marker("up", 399, 0.5f, 0.2f), marker("down", 399, 0.5f, 0.8f),
+                       marker("old", 24, 0.5f, 0.5f), marker("future", 400, 0.5f, 0.5f),
+                       marker("middle", 212, 0.5f, 0.5f), marker("corner", 300, 1.0f, 0.0f)},
+                      window, geometry_, camera_, {800, 600});
+    std::map<std::string, cv::Point2f> at;
+    for (const EventMarker& m : placed) at[m.id] = {m.x, m.y};
+    EXPECT_EQ(at.count("old"), 0u);
+    EXPECT_EQ(at.count("future"), 0u);
+    ASSERT_EQ(at.size(), 6u);
+    EXPECT_GT(at["right"].x, at["left"].x + 20.0f);
+    EXPECT_LT(at["up"].y, at["down"].y - 20.0f);
+    // Order kept; each where its C-space point projects.
+    EXPECT_EQ(placed.front().id, "left");
+    const glm::vec3 mid = c_to_p(geometry_, {0.5f, 0.5f, frame_t(window, 212.0)});
+    const auto expected = project_to_image(camera_, mid, {800, 600});
+    ASSERT_TRUE(expected.has_value());
+    EXPECT_NEAR(at["middle"].x, expected->x, 1e-3f);
+    EXPECT_NEAR(at["middle"].y, expected->y, 1e-3f);
+    // The top right corner of a frame is where its time label hangs from above.
+    settings_.camera.elevation_deg = 30.0f;
+    camera_ = orbit_camera(settings_.camera, geometry_, 800.0f / 600.0f);
+    const auto corner =
+        place_markers({marker("corner", 300, 1.0f, 0.0f)}, window, geometry_, camera_, {800, 600});
+    const auto labels = place(window, {399, 300});
+    const auto label = std::find_if(labels.begin(), labels.end(),
+                                    [](const TimeLabel& l) { return l.frame == 300; });
+    ASSERT_EQ(corner.size(), 1u);
+    ASSERT_NE(label, labels.end());
+    EXPECT_NEAR(corner.front().x, label->x, 1e-3f);
+    EXPECT_NEAR(corner.front().y, label->y, 1e-3f);
 }
 
 }  // namespace

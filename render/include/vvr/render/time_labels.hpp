@@ -1,7 +1,7 @@
 #pragma once
 
-// Time labels beside the horseshoe: the time of each brick boundary in the
-// window and of the newest frame, anchored on the volume's outer edge at the
+// Time labels beside the horseshoe (and event markers on it, at the end): the time of each brick
+// boundary in the window and of the newest frame, anchored on the volume's outer edge at the
 // frame's slice, in output-image pixels: the top outer edge (C-space
 // (1, 1, t_C)) when the eye is above the volume's middle, else the bottom one
 // (1, 0, t_C). (Seen from the default view, in front of the open end and
@@ -25,6 +25,7 @@
 // Thread: any (no GL); time_labels() reads the renderer's last camera.
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -88,6 +89,29 @@ bool labels_on_top(const VolumeGeometry& geometry, const Camera& camera);
 std::vector<TimeLabel> place_labels(std::vector<TimeLabel> labels, const FrameWindow& window,
                                     const VolumeGeometry& geometry, const Camera& camera,
                                     cv::Size image, const LabelLayout& layout);
+
+// A point of P-space in output-image pixels (top row 0), or none behind the eye.
+std::optional<cv::Point2f> project_to_image(const Camera& camera, const glm::vec3& p,
+                                            cv::Size image);
+
+// An event's marker on the volume: the centre of its box at its start frame
+// (C-space (centre.x, 1 − centre.y, t_C of the frame)), drawn by whoever shows
+// the image. Not a visibility test: the place is inside the volume, seen
+// through it.
+struct EventMarker {
+    std::string id;
+    std::string type;
+    std::int64_t frame = 0;
+    cv::Point2f centre;  // in the frame, as fractions of its width and height
+    float x = 0.0f;      // output-image pixels, set by place_markers
+    float y = 0.0f;
+};
+
+// The markers whose frame is in `window` and whose place projects into the
+// image, with their pixels; the order kept.
+std::vector<EventMarker> place_markers(std::vector<EventMarker> markers, const FrameWindow& window,
+                                       const VolumeGeometry& geometry, const Camera& camera,
+                                       cv::Size image);
 
 // The labels of the renderer's last image (of `ring`, at `image` pixels):
 // label_frames() with their times from the resident frames, placed.

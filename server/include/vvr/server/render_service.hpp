@@ -28,6 +28,7 @@
 
 #include "vvr/config/daemon.hpp"
 #include "vvr/config/result.hpp"
+#include "vvr/pipeline/analysis/event.hpp"
 #include "vvr/pipeline/volume/brick.hpp"
 #include "vvr/render/gl/egl_context.hpp"
 #include "vvr/server/control.hpp"
@@ -91,6 +92,11 @@ class RenderService {
     std::size_t source_count() const { return slots_.size(); }
 
     // From a source's thread.
+    // A change of one of the source's events (bbox in `input_size` pixels):
+    // its marker on the images, at its box's centre at its start frame, while
+    // that frame is in the window shown (the newest kMaxMarkers events kept).
+    void note_event(std::size_t source, const pipeline::Event& event, cv::Size input_size);
+    static constexpr std::size_t kMaxMarkers = 128;
     void begin_stream(std::size_t source, const StreamShape& shape);
     void submit(std::size_t source, std::uint64_t epoch, pipeline::BrickPtr brick,
                 std::uint64_t dropped_frames);
