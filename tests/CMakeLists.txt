@@ -5,6 +5,8 @@ include(GoogleTest)
 function(vvr_add_test name label)
     add_executable(${name} ${ARGN})
     target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main vvr_warnings ${VVR_TEST_LIBS})
+    # Helpers more than one folder's tests use (tests/common).
+    target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/common)
     target_compile_definitions(${name} PRIVATE
         VVR_BINARY_DIR="${CMAKE_BINARY_DIR}"
         VVR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -20,3 +20,6 @@ vvrd_test(e2e_vvrd_access vvrd_access_test.cpp)
 vvrd_test(e2e_vvrd_faults vvrd_faults_test.cpp)
 # Several sources in one daemon, each rendered as if alone.
 vvrd_test(e2e_vvrd_sources vvrd_sources_test.cpp)
+# Events over MQTT to a real broker on loopback (tests/common/mqtt_broker.hpp).
+vvrd_test(e2e_vvrd_mqtt vvrd_mqtt_test.cpp)
+target_link_libraries(e2e_vvrd_mqtt PRIVATE PkgConfig::MOSQUITTO)
