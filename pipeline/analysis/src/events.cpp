@@ -144,6 +144,11 @@ bool EventDetector::near_border(cv::Rect b) const {
            b.y + b.height >= working_.height - m;
 }
 
+cv::Rect EventDetector::standing_box(const Track& t) {
+    if (t.hidden) return t.body;
+    return t.still_since >= 0 ? t.box | t.still_box : t.box;
+}
+
 std::size_t EventDetector::open_event(EventType type, const EventFrame& f, std::int64_t first_frame,
                                       double start_t, std::optional<double> wall,
                                       cv::Rect working_box, std::int64_t track, double score,
@@ -479,7 +484,7 @@ void EventDetector::judge_thing(const EventFrame& f, Thing& thing) {
     // A person who stood still long enough to turn stationary is no thing.
     for (const auto& [id, t] : tracks_) {
         if (!t.split && (t.hidden || t.still_since >= 0) &&
-            overlap(t.hidden ? t.body : t.box, thing.box) > 0.5) {
+            overlap(standing_box(t), thing.box) > 0.5) {
             thing.person = true;
             return;
         }
@@ -611,13 +616,19 @@ void EventDetector::apply_rules(const EventFrame& f) {
                                      [&](const auto& h) { return h.first >= f.index - window; });
             if (f.index - then >= window && past != t.history.end()) {
                 const double tol = std::max(3.0, t.box.height / 10.0);
-                still = cv::norm(centre_of(past->second) - centre_of(t.box)) < tol;
+                // Or shrunk in place: what is left of a body turning stationary.
+                const int m = static_cast<int>(tol);
+                const cv::Rect& was = past->second;
+                const cv::Rect around(was.x - m, was.y - m, was.width + 2 * m, was.height + 2 * m);
+                still = cv::norm(centre_of(was) - centre_of(t.box)) < tol ||
+                        (t.box.area() < was.area() && (t.box & around) == t.box);
             }
             (void)box;
         }
         if (still && t.still_since < 0) {
             // Still for the window, give or take: half of it back.
             t.still_since = f.index - window / 2;
+            t.still_box = t.box;
             t.still_since_t = f.t - double(window / 2) / fps_;
         } else if (!still && t.still_since >= 0) {
             t.still_since = -1;
@@ -629,7 +640,8 @@ void EventDetector::apply_rules(const EventFrame& f) {
             t.stopped_event =
                 open_event(EventType::stopped, f, std::max<std::int64_t>(0, t.still_since),
                            std::max(0.0, t.still_since_t), f.wall, t.box, t.id, 1.0, f.colour);
-        } else if (t.stopped_event && !t.hidden) {
+        } else if (t.stopped_event && !t.hidden && 2 * t.box.area() >= t.still_box.area()) {
+            // (Not what is left of a body turning stationary.)
             refresh_event(*t.stopped_event, f, t.box);
         }
 
@@ -686,7 +698,7 @@ void EventDetector::apply_rules(const EventFrame& f) {
             const bool covered = std::any_of(tracks_.begin(), tracks_.end(), [&](const auto& kv) {
                 const Track& t = kv.second;
                 return !t.split && (t.hidden || t.still_since >= 0) &&
-                       overlap(t.hidden ? t.body : t.box, thing.box) > 0.3;
+                       overlap(standing_box(t), thing.box) > 0.3;
             });
             thing.person_gone = covered ? 0 : thing.person_gone + 1;
             if (thing.person_gone > 5 * settle) {

@@ -953,11 +953,13 @@ class StoryScene final : public SyntheticScene {
             if (a.gone != kNever) add("left_scene", a.gone, figure_box(a, a.gone - frames(0.5)));
             if (from_start || a.in != kNever) in_view.emplace_back(from_start ? 0 : a.in, a.gone);
 
-            // Still spells: runs of keys with one state (figure and what it carries).
+            // Still spells: runs of keys with one pose of the figure (setting
+            // down what it carries is no step).
+            const auto pose = [](const State& x) { return std::pair(x.theta, x.pivot); };
             bool walked = false;
             for (std::size_t i = 0; i + 1 < a.keys.size(); ++i) {
                 const Key& k = a.keys[i];
-                if (k.state != a.keys[i + 1].state) {
+                if (pose(k.state) != pose(a.keys[i + 1].state)) {
                     walked = walked || k.state.pivot != a.keys[i + 1].state.pivot;
                     if (k.ease == Ease::fall) {
                         add("fell", k.frame, figure_box(a, a.keys[i + 1].frame));
@@ -965,7 +967,7 @@ class StoryScene final : public SyntheticScene {
                     continue;
                 }
                 std::size_t j = i + 1;
-                while (j + 1 < a.keys.size() && a.keys[j + 1].state == k.state) ++j;
+                while (j + 1 < a.keys.size() && pose(a.keys[j + 1].state) == pose(k.state)) ++j;
                 const std::int64_t end = j + 1 < a.keys.size() ? a.keys[j].frame : frame_count_;
                 if (walked && k.state.theta == 0.0 && seen(a, k.frame) &&
                     end - k.frame >= frames(rules.stopped_after_s)) {

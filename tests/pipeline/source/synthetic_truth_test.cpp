@@ -473,14 +473,14 @@ TEST(SyntheticTruthTest, ParseErrorsNameTheKey) {
 
 // The stories' events at the default rules, as told from the scenes'
 // descriptions (synthetic.hpp): each figure in and out of view, its stops of
-// 3 s or more after walking, the fall, the boxes left and taken.
+// 3 s or more after walking (left-box's figure stands 7 s, setting the box
+// down meanwhile), the fall, the boxes left and taken.
 TEST(SyntheticTruthTest, TrueEventsTellTheStories) {
     using Told = std::vector<std::pair<std::string, double>>;
     const std::vector<std::pair<std::string, Told>> stories = {
         {"left-box",
          {{"entered", 4.24},
           {"stopped", 7.16},
-          {"stopped", 11.28},
           {"left_behind", 15.00},
           {"left_scene", 18.88},
           {"scene_empty", 18.88}}},
@@ -556,7 +556,7 @@ TEST(SyntheticTruthTest, TrueEventsTellTheStories) {
     // The rules' times move the events they time.
     const auto s = scene("left-box");
     TrueEventRules patient;
-    patient.stopped_after_s = 3.5;
+    patient.stopped_after_s = 7.5;  // the figure stands 7.1 s
     const auto events = s->true_events(patient);
     EXPECT_EQ(std::count_if(events.begin(), events.end(),
                             [](const TrueEvent& e) { return e.type == "stopped"; }),

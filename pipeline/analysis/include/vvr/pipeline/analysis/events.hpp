@@ -106,6 +106,7 @@ class EventDetector {
         bool moved = false;   // has gone half its height from where it was born
         bool hidden = false;  // under a stationary component or another track
         std::int64_t still_since = -1;
+        cv::Rect still_box;  // its box when it came to a stop
         double still_since_t = 0.0;
         std::deque<std::pair<std::int64_t, cv::Rect>> history;  // boxes, newest last
         std::optional<std::size_t> stopped_event;
@@ -141,6 +142,8 @@ class EventDetector {
                       const std::vector<Blob>& moving);
     void apply_rules(const EventFrame& f);
     void judge_thing(const EventFrame& f, Thing& thing);
+    // Where a track that stands (or is hidden) is: with what of it has turned stationary.
+    static cv::Rect standing_box(const Track& t);
     std::size_t open_event(EventType type, const EventFrame& f, std::int64_t first_frame,
                            double start_t, std::optional<double> wall, cv::Rect working_box,
                            std::int64_t track, double score, const cv::Mat& colour,

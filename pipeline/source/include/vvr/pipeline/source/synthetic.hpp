@@ -233,8 +233,8 @@ class SyntheticScene {
     // The story's events in time order (translate, rotate: none). A figure
     // entered when it comes into view (not one in view from frame 0; its box
     // min_track_s later), left_scene when it is out of view (its box half a
-    // second before); stopped when it and what it carries hold still for
-    // stopped_after_s after it walked (not lying); fell where it starts to fall
+    // second before); stopped when it holds still for stopped_after_s after it
+    // walked (not lying; setting a box down is holding still); fell where it starts to fall
     // (its box lying); a box it brought is left_behind when its figure first
     // clears the box's place after setting it down, abandoned abandoned_after_s
     // after the figure is farther than attended_radius from it; a box at its
