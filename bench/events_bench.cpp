@@ -4,15 +4,27 @@
 // itself on the same frames as the reference (events/object-field-*); and
 // how well it finds the synthetic scenes' true events (events/scores:
 // recall and precision per type over all scenes, event_score.hpp's matching,
-// printed as a table and as counters).
+// printed as a table and as counters); and on real labelled falls
+// (events/real-falls: GMDCSA24 clips and their CSVs in $VVR_FALL_CLIPS, each
+// clip through the pipeline as `vvr events` runs it, `fell` scored against the
+// labelled onset within ±1 s, the clips of daily activity for false falls,
+// and every other event counted: one person in view from the first frame
+// enters and leaves nothing).
 //
 //   vvr_bench --benchmark_filter=events/
+//   VVR_FALL_CLIPS=DIR vvr_bench --benchmark_filter=events/real-falls
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <regex>
 #include <string>
 #include <vector>
 
@@ -24,6 +36,7 @@
 #include "vvr/pipeline/analysis/events.hpp"
 #include "vvr/pipeline/analysis/object_field.hpp"
 #include "vvr/pipeline/source/synthetic.hpp"
+#include "vvr/pipeline/volume/pipeline.hpp"
 
 namespace {
 
@@ -170,7 +183,99 @@ void run_scores(benchmark::State& state) {
     state.counters["precision"] = scores.all.precision();
 }
 
+// A clip's labelled fall onset from its subject's CSV ("S1_Fall_13.mp4" -> the
+// row "13.mp4" of S1_Fall.csv, "Falling (BW)[0.4 to 4]" -> 0.4); none for ADL
+// clips or a clip without a row.
+std::optional<double> fall_onset(const std::filesystem::path& clip) {
+    static const std::regex name(R"((S\d+)_(Fall|ADL)_(\d+)\.mp4)");
+    std::smatch m;
+    const std::string file = clip.filename().string();
+    if (!std::regex_match(file, m, name) || m[2] != "Fall") return std::nullopt;
+    std::ifstream csv(clip.parent_path() / (m[1].str() + "_Fall.csv"));
+    static const std::regex falling(R"(Falling[^\[]*\[\s*([0-9.]+)\s*to)");
+    for (std::string line; std::getline(csv, line);) {
+        const std::string row = line.substr(0, line.find(','));
+        if (row != m[3].str() + ".mp4" && row != "0" + m[3].str() + ".mp4") continue;
+        std::smatch f;
+        if (std::regex_search(line, f, falling)) return std::stod(f[1]);
+    }
+    return std::nullopt;
+}
+
+std::vector<Event> pipeline_events(const std::string& input) {
+    auto source = take(open_source(input, {}));
+    PipelineOptions options;
+    std::vector<Event> events;
+    options.on_event = [&events](const EventUpdate& u) {
+        if (u.phase == EventPhase::opened) events.push_back(u.event);
+    };
+    auto pipe = take(Pipeline::create(std::move(source), options));
+    pipe->start();
+    while (pipe->next_brick()) {
+    }
+    pipe->stop();
+    return events;
+}
+
+void run_real_falls(benchmark::State& state) {
+    const char* dir = std::getenv("VVR_FALL_CLIPS");
+    if (!dir || !std::filesystem::is_directory(dir)) {
+        state.SkipWithError("set VVR_FALL_CLIPS to a folder of GMDCSA24 clips with their CSVs");
+        return;
+    }
+    std::vector<std::filesystem::path> clips;
+    for (const auto& e : std::filesystem::directory_iterator(dir)) {
+        if (e.path().extension() == ".mp4") clips.push_back(e.path());
+    }
+    std::sort(clips.begin(), clips.end());
+    EventCount falls;
+    int others = 0;
+    for (auto _ : state) {
+        falls = {};
+        others = 0;
+        std::printf("%-16s %6s  %-22s %s\n", "clip", "onset", "fell at", "other events");
+        for (const auto& clip : clips) {
+            const std::vector<Event> events = pipeline_events(clip.string());
+            std::vector<Event> fell;
+            std::map<std::string, int> rest;
+            for (const Event& e : events) {
+                if (e.type == EventType::fell) {
+                    fell.push_back(e);
+                } else {
+                    ++rest[to_string(e.type)];
+                    ++others;
+                }
+            }
+            std::vector<ExpectedEvent> truth;
+            const auto onset = fall_onset(clip);
+            if (onset) truth.push_back({EventType::fell, *onset, {}});
+            falls += score_events(truth, fell, {1.0, 0.0}).all;
+            std::string at;
+            for (const Event& e : fell)
+                at += (at.empty() ? "" : ", ") + std::to_string(e.start_s).substr(0, 5);
+            std::string counts;
+            for (const auto& [type, n] : rest) counts += type + " " + std::to_string(n) + "  ";
+            std::printf("%-16s %6s  %-22s %s\n", clip.filename().string().c_str(),
+                        onset ? std::to_string(*onset).substr(0, 4).c_str() : "-",
+                        at.empty() ? "-" : at.c_str(), counts.c_str());
+        }
+    }
+    std::printf(
+        "fell: recall %.2f precision %.2f (%d found, %d missed, %d false); %d other events "
+        "in %zu clips\n",
+        falls.recall(), falls.precision(), falls.found, falls.missed, falls.extra, others,
+        clips.size());
+    state.counters["fell_recall"] = falls.recall();
+    state.counters["fell_precision"] = falls.precision();
+    state.counters["other_events_per_clip"] =
+        clips.empty() ? 0.0 : static_cast<double>(others) / static_cast<double>(clips.size());
+}
+
 const bool registered = [] {
+    benchmark::RegisterBenchmark("events/real-falls", run_real_falls)
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime()
+        ->Iterations(1);
     benchmark::RegisterBenchmark("events/scores/all-scenes", run_scores)
         ->Unit(benchmark::kMillisecond)
         ->UseRealTime()
