@@ -14,16 +14,25 @@
 namespace vvr::pipeline {
 namespace {
 
-constexpr double kEndAfterS = 0.5;        // a track unseen this long has ended
-constexpr double kOccludedS = 5.0;        // ... or this long while another covers it
-constexpr double kStartSpan = 2.0;        // ... as are those away from the border this early
-constexpr double kStillWindowS = 1.0;     // stillness: where the centre was this long ago
-constexpr double kLowForS = 1.0;          // fell: low this long
-constexpr double kThingSettleS = 0.3;     // a stationary component judged after this long
-constexpr double kHistoryS = 20.0;        // box history kept per track
-constexpr double kBeforeS = 60.0;         // the views from before, one a second
-constexpr double kMaxBlobFraction = 0.5;  // larger: the camera moved, no object
-constexpr double kUpdateIou = 0.5;        // an open event's box moved: told as an update
+constexpr double kEndAfterS = 0.5;         // a track unseen this long has ended
+constexpr double kOccludedS = 5.0;         // ... or this long while another covers it
+constexpr double kStartSpan = 2.0;         // ... as are those away from the border this early
+constexpr double kStillWindowS = 1.0;      // stillness: where the centre was this long ago
+constexpr double kLowForS = 1.0;           // fell: low this long
+constexpr double kThingSettleS = 0.3;      // a stationary component judged after this long
+constexpr double kHistoryS = 20.0;         // box history kept per track
+constexpr double kBeforeS = 60.0;          // the views from before, one a second
+constexpr double kMaxBlobFraction = 0.5;   // larger: the camera moved, no object
+constexpr std::size_t kClutterBlobs = 12;  // more at once: the camera moved
+constexpr double kClutterS = 2.0;          // ... and for this long after
+constexpr double kUpdateIou = 0.5;
+constexpr double kSwapSpanS =
+    1.0;  // one leaves as another comes: the inner edge's turn within this
+constexpr double kSwapTurnS = 0.2;     // ... at least this long ago
+constexpr double kSwapJitterPx = 2.0;  // ... steadily: steps back no larger than this
+constexpr double kSwapSteady = 0.9;    // ... in this share of the frames
+constexpr double kSwapMinPx = 8.0;  // ... by at least this much each way (or a quarter of its size)
+                                    // // an open event's box moved: told as an update
 
 double overlap(const cv::Rect& a, const cv::Rect& b) {
     const double inter = (a & b).area();
@@ -226,6 +235,14 @@ std::vector<EventUpdate> EventDetector::update(const EventFrame& f) {
         }
     }
     const std::vector<Blob> moving = blobs(f.moving, f.flow);
+    // The camera moved (texture moving everywhere, or most of the view
+    // changed): what is tracked for a while after is no one either, as the
+    // background learns the new view.
+    if (moving.size() > kClutterBlobs ||
+        (!f.moving.empty() &&
+         cv::countNonZero(f.moving) > kMaxBlobFraction * 0.6 * f.moving.total())) {
+        clutter_until_ = f.index + std::llround(kClutterS * fps_);
+    }
     const std::vector<Blob> still = blobs(f.stationary, {});
     track_things(f, still, moving);
     track_moving(f, moving, still);
@@ -290,6 +307,142 @@ void EventDetector::track_things(const EventFrame& f, const std::vector<Blob>& f
     }
 }
 
+// One walks out as another walks in at the same place on the border: their
+// components merge, and the track of the one leaving would go on as the one
+// coming. The edge of its box away from the border tells: it moves out (the
+// one leaving) and turns back in (the one coming). Then the one leaving has
+// left where the edge turned, and the one coming is a new track from there.
+void EventDetector::swap_at_border(const EventFrame& f,
+                                   const std::map<std::int64_t, std::size_t>& matched) {
+    const auto span = std::llround(kSwapSpanS * fps_);
+    const auto settle = std::llround(kSwapTurnS * fps_);
+    const int m = std::max(1, static_cast<int>(std::lround(rules_.border * working_.width)));
+    // A box's edge away from the border it touches, as a position that grows
+    // outwards, with the border's position alike; none away from the borders.
+    struct Edge {
+        double at;
+        double border;
+        int side;
+    };
+    const auto inner_edge = [&](const cv::Rect& b) -> std::optional<Edge> {
+        if (b.x + b.width >= working_.width - m)
+            return Edge{double(b.x), double(working_.width), 0};
+        if (b.x <= m) return Edge{-double(b.x + b.width), 0.0, 1};
+        if (b.y + b.height >= working_.height - m) {
+            return Edge{double(b.y), double(working_.height), 2};
+        }
+        if (b.y <= m) return Edge{-double(b.y + b.height), 0.0, 3};
+        return std::nullopt;
+    };
+    struct Swap {
+        std::int64_t id;
+        std::int64_t came;  // when the one coming came in
+        double came_t;
+    };
+    std::vector<Swap> swaps;
+    for (const auto& [id, i] : matched) {
+        (void)i;
+        Track& t = tracks_.at(id);
+        if (!t.confirmed || t.split || t.clutter || t.history.size() < 2) continue;
+        const auto now = inner_edge(t.box);
+        if (!now) continue;
+        // The outermost edge of the last span on this border, and its frame.
+        double peak = now->at;
+        std::int64_t peak_at = f.index;
+        std::optional<double> start;
+        int size = 0;
+        for (const auto& [index, box] : t.history) {
+            const auto e = inner_edge(box);
+            if (f.index - index > span || !e || e->side != now->side) continue;
+            if (!start) start = e->at;
+            if (e->at > peak) peak = e->at, peak_at = index;
+            size = std::max(size, std::min(box.width, box.height));
+        }
+        const double d = std::max(kSwapMinPx, 0.25 * size);
+        if (!start || f.index - peak_at < settle || peak - *start < d || peak - now->at < d) {
+            continue;
+        }
+        // Steady both ways, as people walk (not a mask's edge jittering): each
+        // step out before the turn and in after it, but for a pixel or two.
+        int steps = 0;
+        int steady = 0;
+        std::optional<double> last;
+        for (const auto& [index, box] : t.history) {
+            const auto e = inner_edge(box);
+            if (f.index - index > span || !e || e->side != now->side) continue;
+            if (last) {
+                ++steps;
+                const double step = index <= peak_at ? e->at - *last : *last - e->at;
+                if (step >= -kSwapJitterPx) ++steady;
+            }
+            last = e->at;
+        }
+        if (steps == 0 || steady < kSwapSteady * steps) continue;
+        // The one coming came in from the border at its edge's speed since the
+        // turn: it has been on its way a few frames (an edge that turns at the
+        // border itself is a mask's, not someone's).
+        const double speed = (peak - now->at) / static_cast<double>(f.index - peak_at);
+        const std::int64_t came = std::max<std::int64_t>(
+            peak_at - span, peak_at - std::llround((now->border - peak) / speed));
+        if (peak_at - came < 2) continue;
+        // And the one leaving walked there: tracked a span before the turn,
+        // its centre gone out by as much.
+        if (peak_at - t.first_frame < span) continue;
+        const auto centre_out = [&](const cv::Rect& b) {
+            const cv::Point2d c = centre_of(b);
+            return now->side == 0 ? c.x : now->side == 1 ? -c.x : now->side == 2 ? c.y : -c.y;
+        };
+        std::optional<double> centre_then;
+        double centre_at_turn = 0.0;
+        for (const auto& [index, box] : t.history) {
+            if (index < peak_at - span) continue;
+            if (!centre_then) centre_then = centre_out(box);
+            if (index <= peak_at) centre_at_turn = centre_out(box);
+        }
+        if (!centre_then || centre_at_turn - *centre_then < d) continue;
+        // The one leaving left at the turn, seen as its largest box of the span before.
+        const double peak_t = f.t - static_cast<double>(f.index - peak_at) / fps_;
+        cv::Rect leaving;
+        for (const auto& [index, box] : t.history) {
+            if (index <= peak_at && peak_at - index <= span && box.area() > leaving.area()) {
+                leaving = box;
+            }
+        }
+        EventFrame at_turn = f;
+        at_turn.index = peak_at;
+        at_turn.t = peak_t;
+        const double score = std::min(1.0, (peak_t - t.first_t) / 2.0);
+        close_event(open_event(EventType::left_scene, at_turn, peak_at, peak_t, f.wall, leaving,
+                               t.id, score, t.last_colour),
+                    at_turn);
+        if (t.stopped_event) close_event(*t.stopped_event, f);
+        if (t.fell_event) close_event(*t.fell_event, f);
+        spdlog::trace("{}: frame {}: track {} left at frame {} as another came in at {}", source_,
+                      f.index, t.id, peak_at, came);
+        swaps.push_back({id, came, f.t - static_cast<double>(f.index - came) / fps_});
+    }
+    for (const Swap& sw : swaps) {
+        // The one coming: a track of its own from when it came in.
+        const Track old = tracks_.at(sw.id);
+        tracks_.erase(sw.id);
+        Track n;
+        n.id = next_track_++;
+        n.first_frame = sw.came;
+        n.first_t = sw.came_t;
+        n.first_wall = f.wall;
+        n.first_box = n.box = n.body = old.box;
+        n.centre = old.centre;
+        n.velocity = old.velocity;
+        n.last_seen = f.index;
+        n.last_t = f.t;
+        n.last_colour = old.last_colour;
+        n.history.emplace_back(f.index, old.box);
+        n.came_in = true;
+        spdlog::trace("{}: frame {}: track {} comes in for {}", source_, f.index, n.id, sw.id);
+        tracks_.emplace(n.id, std::move(n));
+    }
+}
+
 void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& found,
                                  const std::vector<Blob>& still_things) {
     // Candidate pairs: a track's box moved on by its velocity against each component.
@@ -314,7 +467,7 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
     const auto history = std::llround(kHistoryS * fps_);
     // Many components at once: texture moving everywhere (the camera moved),
     // no objects; what is tracked then is no one.
-    const bool clutter = found.size() > 12;
+    const bool clutter = found.size() > kClutterBlobs || f.index < clutter_until_;
     for (const auto& [id, i] : matched) {
         Track& t = tracks_.at(id);
         const Blob& b = found[i];
@@ -383,6 +536,8 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
                       t.at_start ? " (at start)" : "");
         tracks_.emplace(t.id, std::move(t));
     }
+
+    swap_at_border(f, matched);
 
     // A part that walks off person-sized is the person: when it split off a
     // track hidden under a stationary component (the rest of the body had
@@ -592,7 +747,7 @@ void EventDetector::apply_rules(const EventFrame& f) {
             // Born at the border, it entered if it came inward (not someone
             // found again on their way out).
             const cv::Point2d mid(working_.width / 2.0, working_.height / 2.0);
-            const bool inward = !near_border(t.first_box) ||
+            const bool inward = t.came_in || !near_border(t.first_box) ||
                                 cv::norm(t.centre - mid) < cv::norm(centre_of(t.first_box) - mid);
             if (!t.split && !t.at_start && inward) {
                 const double score = std::min(1.0, double(t.box.area()) / (4.0 * rules_.min_area));

@@ -74,12 +74,10 @@ std::vector<ExpectedEvent> truth(const std::string& spec) {
     return out;
 }
 
-// Every scene scored (event_score.hpp: type, ±1 s, box IoU ≥ 0.3): fall,
-// crowd-start and left-bag in full, and all of them above the floor measured
-// (recall 0.86, precision 0.91 over all scenes when detection came in;
-// left-box misses its second stop and tells the box twice, lights follows one
-// walker through a crossing at the border as the other, translate makes a
-// track of texture): a change that loses events fails here.
+// Every scene scored (event_score.hpp: type, ±1 s, box IoU ≥ 0.3): every
+// true event found and nothing else, on all seven scenes (lights: walkers
+// that cross at the border; translate: the camera moving; left-box: a figure
+// standing 7 s while it sets a box down).
 TEST(EventScenes, TrueEventsAreFoundOnEveryScene) {
     EventScores all;
     for (const std::string scene :
@@ -89,10 +87,8 @@ TEST(EventScenes, TrueEventsAreFoundOnEveryScene) {
         std::printf("%s: %d of %zu true events found, %d extra\n", scene.c_str(), s.all.found,
                     expected.size(), s.all.extra);
         for (const std::string& note : s.notes) std::printf("  %s\n", note.c_str());
-        if (scene == "fall" || scene == "crowd-start" || scene == "left-bag") {
-            EXPECT_EQ(s.all.missed, 0) << scene;
-            EXPECT_EQ(s.all.extra, 0) << scene;
-        }
+        EXPECT_EQ(s.all.missed, 0) << scene;
+        EXPECT_EQ(s.all.extra, 0) << scene;
         all += s;
     }
     for (const auto& [type, c] : all.by_type) {
@@ -100,8 +96,8 @@ TEST(EventScenes, TrueEventsAreFoundOnEveryScene) {
                     to_string(type), c.recall(), c.precision(), c.found, c.missed, c.extra);
     }
     std::printf("all scenes: recall %.2f, precision %.2f\n", all.all.recall(), all.all.precision());
-    EXPECT_GE(all.all.recall(), 0.85);
-    EXPECT_GE(all.all.precision(), 0.9);
+    EXPECT_EQ(all.all.recall(), 1.0);
+    EXPECT_EQ(all.all.precision(), 1.0);
 }
 
 }  // namespace

@@ -102,6 +102,7 @@ class EventDetector {
         std::int64_t parent = -1;  // the track it split off
         bool clutter = false;      // seen among texture moving everywhere: no one
         bool at_start = false;     // in view from the stream's start
+        bool came_in = false;      // came in at the border as another left there
         bool confirmed = false;
         bool moved = false;   // has gone half its height from where it was born
         bool hidden = false;  // under a stationary component or another track
@@ -138,6 +139,7 @@ class EventDetector {
     std::vector<Blob> blobs(const cv::Mat& mask, const cv::Mat& flow) const;
     void track_moving(const EventFrame& f, const std::vector<Blob>& found,
                       const std::vector<Blob>& still_things);
+    void swap_at_border(const EventFrame& f, const std::map<std::int64_t, std::size_t>& matched);
     void track_things(const EventFrame& f, const std::vector<Blob>& found,
                       const std::vector<Blob>& moving);
     void apply_rules(const EventFrame& f);
@@ -170,6 +172,7 @@ class EventDetector {
     std::deque<Before> before_;  // one view a second, the last minute
     cv::Mat stationary_since_;   // CV_32SC1: first frame of each pixel's stationary run, or -1
     std::int64_t frames_ = 0;
+    std::int64_t clutter_until_ = -1;  // the camera moved: tracks born before this are no one
     bool had_tracks_ = false;
     std::int64_t empty_since_ = -1;
     double empty_since_t_ = 0.0;
