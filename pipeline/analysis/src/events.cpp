@@ -153,6 +153,23 @@ bool EventDetector::near_border(cv::Rect b) const {
            b.y + b.height >= working_.height - m;
 }
 
+EventDetector::Track EventDetector::new_track(const EventFrame& f, cv::Rect box, cv::Point2d centre,
+                                              cv::Point2d velocity, const cv::Mat& colour) {
+    Track t;
+    t.id = next_track_++;
+    t.first_frame = f.index;
+    t.first_t = f.t;
+    t.first_wall = f.wall;
+    t.first_box = t.box = t.body = box;
+    t.centre = centre;
+    t.velocity = velocity;
+    t.last_seen = f.index;
+    t.last_t = f.t;
+    t.last_colour = colour;
+    t.history.emplace_back(f.index, box);
+    return t;
+}
+
 cv::Rect EventDetector::standing_box(const Track& t) {
     if (t.hidden) return t.body;
     return t.still_since >= 0 ? t.box | t.still_box : t.box;
@@ -425,18 +442,9 @@ void EventDetector::swap_at_border(const EventFrame& f,
         // The one coming: a track of its own from when it came in.
         const Track old = tracks_.at(sw.id);
         tracks_.erase(sw.id);
-        Track n;
-        n.id = next_track_++;
+        Track n = new_track(f, old.box, old.centre, old.velocity, old.last_colour);
         n.first_frame = sw.came;
         n.first_t = sw.came_t;
-        n.first_wall = f.wall;
-        n.first_box = n.box = n.body = old.box;
-        n.centre = old.centre;
-        n.velocity = old.velocity;
-        n.last_seen = f.index;
-        n.last_t = f.t;
-        n.last_colour = old.last_colour;
-        n.history.emplace_back(f.index, old.box);
         n.came_in = true;
         spdlog::trace("{}: frame {}: track {} comes in for {}", source_, f.index, n.id, sw.id);
         tracks_.emplace(n.id, std::move(n));
@@ -494,18 +502,7 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
     for (std::size_t i = 0; i < found.size(); ++i) {
         if (taken[i]) continue;
         const Blob& b = found[i];
-        Track t;
-        t.id = next_track_++;
-        t.first_frame = f.index;
-        t.first_t = f.t;
-        t.first_wall = f.wall;
-        t.first_box = t.box = t.body = b.box;
-        t.centre = b.centre;
-        t.velocity = b.flow;
-        t.last_seen = f.index;
-        t.last_t = f.t;
-        t.last_colour = f.colour;
-        t.history.emplace_back(f.index, b.box);
+        Track t = new_track(f, b.box, b.centre, b.flow, f.colour);
         // Split off a track this frame matched: its box grown by a quarter touches it.
         t.split = t.clutter = clutter;
         // At the border a new component is someone coming or going, never a part of another.

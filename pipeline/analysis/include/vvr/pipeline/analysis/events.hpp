@@ -144,6 +144,9 @@ class EventDetector {
                       const std::vector<Blob>& moving);
     void apply_rules(const EventFrame& f);
     void judge_thing(const EventFrame& f, Thing& thing);
+    // A track seen first in frame f at `box`.
+    Track new_track(const EventFrame& f, cv::Rect box, cv::Point2d centre, cv::Point2d velocity,
+                    const cv::Mat& colour);
     // Where a track that stands (or is hidden) is: with what of it has turned stationary.
     static cv::Rect standing_box(const Track& t);
     std::size_t open_event(EventType type, const EventFrame& f, std::int64_t first_frame,
