@@ -7,7 +7,8 @@
 // printed as a table and as counters); and on real labelled falls
 // (events/real-falls: GMDCSA24 clips and their CSVs in $VVR_FALL_CLIPS, each
 // clip through the pipeline as `vvr events` runs it, `fell` scored against the
-// labelled onset within ±1 s, the clips of daily activity for false falls,
+// labelled onset (from 1 s before it to 2 s after: the fall is told once the
+// person is down), the clips of daily activity for false falls,
 // and every other event counted: one person in view from the first frame
 // enters and leaves nothing).
 //
@@ -248,8 +249,10 @@ void run_real_falls(benchmark::State& state) {
             }
             std::vector<ExpectedEvent> truth;
             const auto onset = fall_onset(clip);
-            if (onset) truth.push_back({EventType::fell, *onset, {}});
-            falls += score_events(truth, fell, {1.0, 0.0}).all;
+            // A fall is told once the person is down and stays low: from 1 s
+            // before the labelled onset (losing balance) to 2 s after it.
+            if (onset) truth.push_back({EventType::fell, *onset + 0.5, {}});
+            falls += score_events(truth, fell, {1.5, 0.0}).all;
             std::string at;
             for (const Event& e : fell)
                 at += (at.empty() ? "" : ", ") + std::to_string(e.start_s).substr(0, 5);

@@ -12,6 +12,8 @@
 namespace vvr::pipeline {
 namespace {
 
+constexpr double kContrastSigma = 3.0;  // boundary_contrast's local means, px
+
 // MOG2 takes a new value into its background once the old mode's weight
 // (1 − α)^n falls below backgroundRatio (0.9): n ≈ −ln 0.9 / α. KNN updates
 // its short-term samples every ln 0.7 / ln(1 − α) frames and needs two of
@@ -80,6 +82,27 @@ double edge_energy(const cv::Mat& grey, const cv::Mat& mask) {
     cv::Mat magnitude;
     cv::magnitude(gx, gy, magnitude);
     return cv::mean(magnitude, mask)[0];
+}
+
+double boundary_contrast(const cv::Mat& grey, const cv::Mat& blob, const cv::Mat& band) {
+    cv::Mat inside;
+    blob.convertTo(inside, CV_32F, 1.0 / 255.0);
+    const cv::Mat outside = 1.0f - inside;
+    cv::Mat image;
+    grey.convertTo(image, CV_32F);
+    // Each side's local mean (normalised convolution): across the outline of
+    // a thing the two sides differ; across a place that looks like its
+    // surroundings (texture on both sides) they do not.
+    const auto local_mean = [&](const cv::Mat& weight) {
+        cv::Mat num;
+        cv::Mat den;
+        cv::GaussianBlur(image.mul(weight), num, {0, 0}, kContrastSigma);
+        cv::GaussianBlur(weight, den, {0, 0}, kContrastSigma);
+        return cv::Mat(num / cv::max(den, 1e-3f));
+    };
+    cv::Mat diff;
+    cv::absdiff(local_mean(inside), local_mean(outside), diff);
+    return cv::mean(diff, band)[0];
 }
 
 cv::Mat outline_band(const cv::Mat& blob, int px) {
@@ -271,8 +294,8 @@ void BackgroundModel::judge_start_changes(const cv::Mat& early, const cv::Mat& g
         // stepping off their start place) there is nothing to judge yet.
         cv::Mat moving_near = long_fg(roi) & band & (unchanged_(roi) < kStillFrames);
         if (cv::countNonZero(moving_near) * 5 > cv::countNonZero(band)) continue;
-        const double now = edge_energy(grey(roi), band);
-        const double before = edge_energy(background_grey(roi), band);
+        const double now = boundary_contrast(grey(roi), blob, band);
+        const double before = boundary_contrast(background_grey(roi), blob, band);
         // The long model's view has the edges: something that was there from
         // the start has gone — a ghost of the start, not a removed object.
         const cv::Mat whole = labels(roi) == i;

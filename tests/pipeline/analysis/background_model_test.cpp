@@ -245,5 +245,34 @@ TEST(BackgroundModel, SettingsOutOfOrderAreAnError) {
     EXPECT_NE(model.error().message.find("/pipeline/object_field"), std::string::npos);
 }
 
+// Where someone stood on a spotted floor, the floor there looks like the floor
+// around it: its outline has texture on both sides (as many edges as a thing
+// has) but no contrast across it. A person lying there differs from it.
+TEST(BoundaryContrast, TellsAThingFromMoreOfItsTexturedSurroundings) {
+    cv::Mat floor(120, 160, CV_8UC1);
+    std::mt19937 rng(7);
+    std::uniform_int_distribution<int> spot(0, 3);
+    floor.setTo(200);
+    for (int y = 2; y < floor.rows; y += 6) {
+        for (int x = 2 + spot(rng); x < floor.cols; x += 6) {
+            cv::circle(floor, {x, y}, 2, cv::Scalar(60), cv::FILLED);
+        }
+    }
+    cv::Mat blob = cv::Mat::zeros(floor.size(), CV_8UC1);
+    cv::rectangle(blob, cv::Rect(50, 40, 60, 30), cv::Scalar(255), cv::FILLED);
+    const cv::Mat band = outline_band(blob, 2);
+    cv::Mat person = floor.clone();
+    person.setTo(90, blob);  // dark clothes lying on the floor
+    const double place = boundary_contrast(floor, blob, band);
+    const double thing = boundary_contrast(person, blob, band);
+    EXPECT_GT(thing, 2.0 * place) << "floor " << place << ", person " << thing;
+    // The edges alone do not tell them apart: the floor has as many.
+    EXPECT_GT(edge_energy(floor, band), 0.5 * edge_energy(person, band));
+    // Either way round: the thing on the outside of its surroundings too.
+    cv::Mat around = person.clone();
+    around.setTo(200, ~blob);
+    EXPECT_GT(boundary_contrast(around, blob, band), 2.0 * place);
+}
+
 }  // namespace
 }  // namespace vvr::pipeline

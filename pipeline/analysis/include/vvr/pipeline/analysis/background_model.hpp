@@ -21,12 +21,13 @@
 // What is in view from the first frame is the scene: there is no other
 // evidence. A place that changes within 2 · stationary_after_s of the start
 // and turns still (the frame stops changing there, or the short model takes
-// it in) is judged: if the long model's view of it has the edges along its
-// outline that the frame lacks, what was there from the start has gone (a
-// person who stood there when the stream began), and it is a ghost —
-// background until the long model learns the place. A thing put down shows
-// its edges in the frame and stays stationary; a thing taken away later than
-// that is a removed object, stationary.
+// it in) is judged: if the long model's view of it differs more across its
+// outline than the frame does (boundary_contrast), what was there from the
+// start has gone (a person who stood there when the stream began), and it is
+// a ghost — background until the long model learns the place. A thing put
+// down (or someone lying on a textured floor) differs from its surroundings
+// in the frame and stays; a thing taken away later than that is a removed
+// object, stationary.
 //
 // Both fields are cleaned: a morphological opening and closing, blobs under
 // min_blob_area removed, the ignore mask cleared.
@@ -73,6 +74,12 @@ cv::Mat overlay_masks(const cv::Mat& bgr, const cv::Mat& moving, const cv::Mat& 
 // Mean gradient magnitude (Sobel) of a grey image over a mask: how much edge
 // there is along an outline (a thing's edges tell it is there).
 double edge_energy(const cv::Mat& grey, const cv::Mat& mask);
+// How much a grey image's two sides of a 0/255 blob's outline differ, over
+// the band: the mean of |local mean inside − local mean outside| (each side
+// averaged on its own, σ = 3 px). A thing differs from its surroundings; a
+// place that only shows more of the surroundings (a textured floor where
+// someone stood) does not, however much texture it has.
+double boundary_contrast(const cv::Mat& grey, const cv::Mat& blob, const cv::Mat& band);
 // The band `px` pixels either side of a 0/255 blob's outline.
 cv::Mat outline_band(const cv::Mat& blob, int px);
 
