@@ -812,10 +812,12 @@ void EventDetector::apply_rules(const EventFrame& f) {
                     upright_at = index;
                 }
             }
-            // Low and wide: lying, not a body whose upper part turned stationary.
+            // Low and wide: lying, not a body whose upper part turned stationary
+            // (nor a fragment of one: lying, a body spans half its height or more).
             const bool low = upright >= 1.2 && aspect(t.box) <= rules_.fell_ratio * upright &&
                              t.box.height <= 0.75 * upright_box.height &&
-                             t.box.width >= 1.5 * upright_box.width;
+                             t.box.width >= 1.5 * upright_box.width &&
+                             t.box.width >= 0.5 * upright_box.height;
             if (low && t.low_since < 0) {
                 t.low_since = f.index;
                 t.fall_start = upright_at;
