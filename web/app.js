@@ -412,24 +412,28 @@
         return m;
     }
 
-    // Two strips: the window shown (by frame), and for a file its whole
-    // duration (by time) with the window shown as a band.
+    // Two strips: the window shown, and for a file its whole duration with the
+    // window shown as a band; both by media time (a stream started by a seek
+    // numbers its frames afresh, its times go on).
     function drawTimeline() {
         const strip = document.getElementById('timeline');
         const whole = document.getElementById('timeline-all');
         const meta = hooks.lastImage;
+        const status = hooks.lastStatus;
         const frames = meta && meta.frames;
         const events = [...eventsById.values()];
-        const haveWindow = Array.isArray(frames) && frames.length === 2 && frames[1] > frames[0];
-        if (haveWindow) {
-            const [from, to] = frames;
+        const haveWindow = Array.isArray(frames) && frames.length === 2 && frames[1] > frames[0] &&
+            Number.isFinite(meta.media_time_s) && status && status.fps > 0;
+        // The window ends at its newest frame's time and spans its frames.
+        const end = haveWindow ? meta.media_time_s + 1 / status.fps : 0;
+        const start = haveWindow ? Math.max(0, end - (frames[1] - frames[0]) / status.fps) : 0;
+        if (haveWindow && end > start) {
             strip.replaceChildren(...events
-                .filter((e) => e.first_frame >= from && e.first_frame < to)
-                .map((e) => stripMarker(e, (e.first_frame - from) / (to - from))));
+                .filter((e) => e.start_s >= start && e.start_s < end)
+                .map((e) => stripMarker(e, (e.start_s - start) / (end - start))));
         } else {
             strip.replaceChildren();
         }
-        const status = hooks.lastStatus;
         const duration = status && status.playback && status.playback.seekable &&
             status.playback.duration_s;
         if (!(typeof duration === 'number' && duration > 0)) {
@@ -439,10 +443,7 @@
         }
         whole.hidden = false;
         const nodes = events.map((e) => stripMarker(e, e.start_s / duration));
-        if (haveWindow && Number.isFinite(meta.media_time_s) && status.fps > 0) {
-            // The window ends at the newest frame's time and spans its frames.
-            const end = meta.media_time_s;
-            const start = Math.max(0, end - (frames[1] - frames[0]) / status.fps);
+        if (haveWindow) {
             const band = document.createElement('span');
             band.className = 'window';
             band.style.left = `${(100 * Math.min(1, start / duration)).toFixed(2)}%`;

@@ -221,6 +221,7 @@ void RenderService::begin_stream(std::size_t source, const StreamShape& shape) {
     std::lock_guard lock(mu_);
     Slot& s = *slots_.at(source);
     s.shape = shape;
+    s.markers.clear();  // a new stream numbers its frames afresh
     s.epoch = shape.epoch;
     s.pending.clear();
     wake_.notify_all();

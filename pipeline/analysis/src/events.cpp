@@ -190,9 +190,11 @@ std::size_t EventDetector::open_event(EventType type, const EventFrame& f, std::
     e.bbox = to_input(working_box);
     e.track = track;
     e.score = std::clamp(score, 0.0, 1.0);
-    // Deterministic for files (a replay gives the same ids); wall time for live sources.
-    const std::string when =
-        wall ? std::to_string(std::llround(*wall * 1000.0)) : std::to_string(first_frame);
+    // Deterministic for files (a replay gives the same ids): the frame of its
+    // media time, which a replay from a seek keeps (the stream's own frame
+    // numbers start again there); wall time for live sources.
+    const std::string when = wall ? std::to_string(std::llround(*wall * 1000.0))
+                                  : std::to_string(std::llround(start_t * fps_));
     e.id =
         source_ + "-" + to_string(type) + "-" + when + "-" + std::to_string(track < 0 ? 0 : track);
     EventUpdate u;
