@@ -69,7 +69,8 @@ struct RenderArgs {
     std::optional<float> min_flow;
     std::optional<std::string> flow;
     std::string egl = "auto";
-    bool no_labels = false;  // no time labels in the image
+    bool no_labels = false;   // no time labels in the image
+    bool no_markers = false;  // no event markers (nor the event detection) in the image
 };
 int run_render(const RenderArgs& args);
 

@@ -152,6 +152,8 @@ int main(int argc, char** argv) {
         ->check(CLI::IsMember({"hs", "hs-pyramid", "dis", "farneback"}));
     render_cmd->add_flag("--no-labels", render.no_labels,
                          "No time labels (brick boundaries and the newest frame) in the image");
+    render_cmd->add_flag("--no-markers", render.no_markers,
+                         "No event markers (each event's place at its start) in the image");
     render_cmd->add_option("--egl", render.egl, "EGL platform")
         ->check(CLI::IsMember({"auto", "device", "surfaceless"}))
         ->capture_default_str();

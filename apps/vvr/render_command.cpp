@@ -4,6 +4,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <mutex>
+#include <string>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 #include <opencv2/imgproc.hpp>
@@ -44,6 +48,40 @@ void draw_labels(cv::Mat& bgr, const std::vector<render::TimeLabel>& labels,
         cv::circle(bgr, at, 1 + thickness / 2, ink, cv::FILLED, cv::LINE_AA);
         cv::putText(bgr, l.text, origin, kFont, scale, outline, thickness + 2, cv::LINE_AA);
         cv::putText(bgr, l.text, origin, kFont, scale, ink, thickness, cv::LINE_AA);
+    }
+}
+
+// An event type's colour, as the viewer's (BGR).
+cv::Scalar event_colour(const std::string& type) {
+    if (type == "entered") return {80, 175, 76};
+    if (type == "left_scene") return {158, 158, 158};
+    if (type == "stopped") return {0, 179, 255};
+    if (type == "left_behind") return {255, 140, 59};
+    if (type == "abandoned") return {59, 59, 255};
+    if (type == "removed") return {255, 107, 179};
+    if (type == "fell") return {0, 109, 255};
+    return {139, 125, 96};
+}
+
+// Draws the event markers as the viewer does: a ring in the type's colour
+// at the event's place, its type beside it.
+void draw_markers(cv::Mat& bgr, const std::vector<render::EventMarker>& markers,
+                  const render::LabelLayout& layout) {
+    constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
+    int baseline = 0;
+    const double scale =
+        0.8 * layout.font_px / cv::getTextSize("0", kFont, 1.0, 1, &baseline).height;
+    const int r = std::max(5, static_cast<int>(std::lround(0.6 * layout.font_px)));
+    for (const render::EventMarker& m : markers) {
+        const cv::Point at(static_cast<int>(std::lround(m.x)), static_cast<int>(std::lround(m.y)));
+        const cv::Scalar colour = event_colour(m.type);
+        cv::circle(bgr, at, r + 1, {0, 0, 0}, 3, cv::LINE_AA);
+        cv::circle(bgr, at, r, colour, 2, cv::LINE_AA);
+        std::string text = m.type;
+        std::replace(text.begin(), text.end(), '_', ' ');
+        const cv::Point origin(at.x + r + 3, at.y + r / 2);
+        cv::putText(bgr, text, origin, kFont, scale, {0, 0, 0}, 3, cv::LINE_AA);
+        cv::putText(bgr, text, origin, kFont, scale, colour, 1, cv::LINE_AA);
     }
 }
 
@@ -142,6 +180,15 @@ int run_render(const RenderArgs& args) {
     options.compute_flow =
         rs.field == config::RenderField::flow || render::FlowGeometryParams::from(rs).any();
     if (args.to) options.max_frames = *args.to;
+    // The events of the frames shown are marked on the volume (as the viewer does).
+    std::mutex events_mu;
+    std::map<std::string, pipeline::Event> events;  // by id, as each is now; guarded by events_mu
+    options.events = config->events;
+    if (args.no_markers) options.events.enabled = false;
+    options.on_event = [&](const pipeline::EventUpdate& u) {
+        std::lock_guard lock(events_mu);
+        events[u.event.id] = u.event;
+    };
     auto created = open_pipeline(args.input, config->input, options);
     if (!created) {
         spdlog::error("{}", created.error().message);
@@ -230,6 +277,30 @@ int run_render(const RenderArgs& args) {
         draw_labels(*image, labels, render::LabelLayout::for_image(size));
         labelled = labels.size();
     }
+    std::size_t marked = 0;
+    if (!args.no_markers) {
+        const pipeline::SourceInfo info = pipe.source_info();
+        std::vector<render::EventMarker> markers;
+        {
+            std::lock_guard lock(events_mu);  // the pipeline has stopped; for the record
+            for (const auto& [id, e] : events) {
+                if (e.type == pipeline::EventType::scene_empty || info.width <= 0) continue;
+                render::EventMarker marker;
+                marker.id = id;
+                marker.type = pipeline::to_string(e.type);
+                marker.frame = e.first_frame;
+                marker.centre = {
+                    (e.bbox.x + 0.5f * e.bbox.width) / static_cast<float>(info.width),
+                    (e.bbox.y + 0.5f * e.bbox.height) / static_cast<float>(info.height)};
+                markers.push_back(std::move(marker));
+            }
+        }
+        const auto placed =
+            render::place_markers(std::move(markers), renderer->window(), renderer->geometry(),
+                                  renderer->camera(), image->size());
+        draw_markers(*image, placed, render::LabelLayout::for_image(image->size()));
+        marked = placed.size();
+    }
     // Like `process --out`, the folder is made if it is not there.
     if (const auto dir = std::filesystem::path(args.out).parent_path(); !dir.empty()) {
         std::error_code ec;
@@ -241,10 +312,10 @@ int run_render(const RenderArgs& args) {
     }
     if (int rc = write_image(args.out, *image); rc != 0) return rc;
     const auto& stats = renderer->last();
-    spdlog::info("{}: frames [{}, {}) as a {}x{} {}, {:.1f} ms{}, {} time labels", args.out,
-                 window.first, window.end, rs.width, rs.height,
+    spdlog::info("{}: frames [{}, {}) as a {}x{} {}, {:.1f} ms{}, {} time labels, {} event markers",
+                 args.out, window.first, window.end, rs.width, rs.height,
                  rs.layout == config::Layout::box ? "box" : "horseshoe", stats.render_ms,
-                 stats.skipped_empty_space ? " (empty space skipped)" : "", labelled);
+                 stats.skipped_empty_space ? " (empty space skipped)" : "", labelled, marked);
     if (stats.glyphs > 0 || stats.lines > 0) {
         const auto& cache = renderer->geometry_cache();
         spdlog::info(

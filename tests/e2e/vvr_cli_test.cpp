@@ -585,6 +585,29 @@ TEST_F(VvrCli, IllustrateDrawsEveryModeOfSyntheticAndRawVolumes) {
 
 // The fall scene's events through the whole pipeline (flow included): vvr
 // events prints them, vvr process --out writes events.json and a thumbnail per event.
+// The events of the frames shown are marked on the volume: a ring in the
+// type's colour (fell: BGR 0, 109, 255) at each place, none with --no-markers.
+TEST_F(VvrCli, RenderMarksTheEventsOfTheFramesShown) {
+    const std::string common = "render synthetic:fall --to 300 --size 480x360 --no-labels";
+    const CommandResult marked = run(common + " --out " + path("marked.png"));
+    ASSERT_EQ(marked.rc, 0) << marked.output;
+    // The figure enters (2.1 s) and falls (5.9 s) in the 12 s shown.
+    EXPECT_NE(marked.output.find(", 2 event markers"), std::string::npos) << marked.output;
+    const CommandResult bare = run(common + " --no-markers --out " + path("bare.png"));
+    ASSERT_EQ(bare.rc, 0) << bare.output;
+    EXPECT_NE(bare.output.find(", 0 event markers"), std::string::npos) << bare.output;
+    const auto fell_pixels = [](const cv::Mat& bgr) {
+        cv::Mat near;
+        cv::inRange(bgr, cv::Scalar(0, 90, 230), cv::Scalar(30, 130, 255), near);
+        return cv::countNonZero(near);
+    };
+    const cv::Mat m = cv::imread(path("marked.png"));
+    const cv::Mat b = cv::imread(path("bare.png"));
+    ASSERT_FALSE(m.empty());
+    ASSERT_FALSE(b.empty());
+    EXPECT_GT(fell_pixels(m), fell_pixels(b) + 30) << "no fell ring";
+}
+
 TEST_F(VvrCli, EventsOfTheFallSceneAreTabledAndWritten) {
     const CommandResult events = run("events synthetic:fall");
     ASSERT_EQ(events.rc, 0) << events.output;
