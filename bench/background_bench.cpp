@@ -180,8 +180,9 @@ const bool registered = [] {
     for (const Footage footage : {Footage::synthetic, Footage::vtest}) {
         const std::string from = footage == Footage::vtest ? "-vtest" : "";
         for (const cv::Size size : {cv::Size(384, 288), cv::Size(768, 576)}) {
-            const std::string wh =
-                "/" + std::to_string(size.width) + "x" + std::to_string(size.height);
+            // (Appended, not "/" + ...: GCC 12's -Wrestrict misfires on that.)
+            std::string wh = "/";
+            wh += std::to_string(size.width) + "x" + std::to_string(size.height);
             for (const auto& [name, kind] : {std::pair{"mixture", Subtractor::mixture},
                                              std::pair{"opencv-mog2", Subtractor::opencv_mog2},
                                              std::pair{"knn", Subtractor::knn}}) {
