@@ -789,8 +789,9 @@ void EventDetector::apply_rules(const EventFrame& f) {
             if (t.stopped_event) close_event(*t.stopped_event, f);
             t.stopped_event.reset();
         }
+        // Someone, not a fragment of someone: its body an eighth of the view high.
         if (t.still_since >= 0 && t.moved && !t.stopped_event && !t.fell_event &&
-            f.index - t.still_since >= stopped_frames) {
+            f.index - t.still_since >= stopped_frames && 8 * t.body.height >= working_.height) {
             t.stopped_event =
                 open_event(EventType::stopped, f, std::max<std::int64_t>(0, t.still_since),
                            std::max(0.0, t.still_since_t), f.wall, t.box, t.id, 1.0, f.colour);

@@ -20,7 +20,8 @@
 //                from the border);
 //   left_scene   a track ends at the border (one lost in the middle is a tracking
 //                failure, not a person leaving);
-//   stopped      a track's centre stays within max(3 px, height / 10) for
+//   stopped      a track an eighth of the view high whose centre stays within
+//                max(3 px, height / 10), or which shrinks in place, for
 //                stopped_after_s (not while it lies after a fall);
 //   fell         a track at least a tenth of the frame high whose height/width falls
 //                to under fell_ratio of its upright value within fell_within_s and
