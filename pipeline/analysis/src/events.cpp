@@ -170,6 +170,17 @@ EventDetector::Track EventDetector::new_track(const EventFrame& f, cv::Rect box,
     return t;
 }
 
+void EventDetector::see(Track& t, cv::Rect box, cv::Point2d centre, cv::Point2d velocity,
+                        std::int64_t index, double at, const cv::Mat& colour) {
+    t.box = box;
+    t.centre = centre;
+    t.velocity = velocity;
+    t.last_seen = index;
+    t.last_t = at;
+    t.last_colour = colour;
+    t.hidden = false;
+}
+
 cv::Rect EventDetector::standing_box(const Track& t) {
     if (t.hidden) return t.body;
     return t.still_since >= 0 ? t.box | t.still_box : t.box;
@@ -178,8 +189,7 @@ cv::Rect EventDetector::standing_box(const Track& t) {
 std::size_t EventDetector::open_event(EventType type, const EventFrame& f, std::int64_t first_frame,
                                       double start_t, std::optional<double> wall,
                                       cv::Rect working_box, std::int64_t track, double score,
-                                      const cv::Mat& colour,
-                                      std::optional<cv::Rect> thumbnail_box) {
+                                      const cv::Mat& colour) {
     Event e;
     e.source = source_;
     e.type = type;
@@ -200,7 +210,7 @@ std::size_t EventDetector::open_event(EventType type, const EventFrame& f, std::
     EventUpdate u;
     u.phase = EventPhase::opened;
     u.event = e;
-    const cv::Rect shown = thumbnail_box.value_or(working_box);
+    const cv::Rect& shown = working_box;
     if (!colour.empty() && shown.area() > 0) {
         // The box with half its size around it.
         const cv::Rect around(shown.x - shown.width / 2, shown.y - shown.height / 2,
@@ -444,7 +454,8 @@ void EventDetector::swap_at_border(const EventFrame& f,
         // The one coming: a track of its own from when it came in.
         const Track old = tracks_.at(sw.id);
         tracks_.erase(sw.id);
-        Track n = new_track(f, old.box, old.centre, old.velocity, old.last_colour);
+        // (Its motion is not the leaver's: unknown until it is matched again.)
+        Track n = new_track(f, old.box, old.centre, {}, old.last_colour);
         n.first_frame = sw.came;
         n.first_t = sw.came_t;
         n.came_in = true;
@@ -482,13 +493,8 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
         Track& t = tracks_.at(id);
         const Blob& b = found[i];
         const double gap = std::max<double>(1.0, static_cast<double>(f.index - t.last_seen));
-        t.velocity = f.flow.empty() ? (b.centre - t.centre) / gap : b.flow;
-        t.box = b.box;
-        t.centre = b.centre;
-        t.last_seen = f.index;
-        t.last_t = f.t;
-        t.last_colour = f.colour;
-        t.hidden = false;
+        see(t, b.box, b.centre, f.flow.empty() ? (b.centre - t.centre) / gap : b.flow, f.index, f.t,
+            f.colour);
         t.moved |= cv::norm(t.centre - centre_of(t.first_box)) > std::max(10.0, t.box.height / 2.0);
         t.clutter |= clutter;
         t.split |= clutter;
@@ -550,14 +556,8 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
         auto parent = tracks_.find(c.parent);
         if (parent != tracks_.end() && parent->second.hidden) {
             Track& p = parent->second;
-            p.box = c.box;
+            see(p, c.box, c.centre, c.velocity, c.last_seen, c.last_t, c.last_colour);
             p.body = c.body;
-            p.centre = c.centre;
-            p.velocity = c.velocity;
-            p.last_seen = c.last_seen;
-            p.last_t = c.last_t;
-            p.last_colour = c.last_colour;
-            p.hidden = false;
             p.history.insert(p.history.end(), c.history.begin(), c.history.end());
             spdlog::trace("{}: frame {}: track {} continues as {}", source_, f.index, c.id, p.id);
             it = tracks_.erase(it);

@@ -145,6 +145,9 @@ class EventDetector {
                       const std::vector<Blob>& moving);
     void apply_rules(const EventFrame& f);
     void judge_thing(const EventFrame& f, Thing& thing);
+    // A track seen (again) at `box` in frame `index`, at media time `at`.
+    static void see(Track& t, cv::Rect box, cv::Point2d centre, cv::Point2d velocity,
+                    std::int64_t index, double at, const cv::Mat& colour);
     // A track seen first in frame f at `box`.
     Track new_track(const EventFrame& f, cv::Rect box, cv::Point2d centre, cv::Point2d velocity,
                     const cv::Mat& colour);
@@ -152,8 +155,7 @@ class EventDetector {
     static cv::Rect standing_box(const Track& t);
     std::size_t open_event(EventType type, const EventFrame& f, std::int64_t first_frame,
                            double start_t, std::optional<double> wall, cv::Rect working_box,
-                           std::int64_t track, double score, const cv::Mat& colour,
-                           std::optional<cv::Rect> thumbnail_box = std::nullopt);
+                           std::int64_t track, double score, const cv::Mat& colour);
     // An open event's last frame moves on; its box, when it has moved, is told as an update.
     void refresh_event(std::size_t index, const EventFrame& f, cv::Rect working_box);
     void close_event(std::size_t index, const EventFrame& f);
