@@ -54,6 +54,18 @@ struct Footage {
     std::vector<cv::Mat> colour;
     std::vector<cv::Mat> grey;  // presmoothed, as the pipeline's
     std::vector<ObjectMasks> masks;
+
+    // Frame i as the pipeline hands it to the detector.
+    EventFrame frame(std::size_t i, double fps) const {
+        EventFrame e;
+        e.index = static_cast<std::int64_t>(i);
+        e.t = static_cast<double>(i) / fps;
+        e.colour = colour[i];
+        e.grey = grey[i];
+        e.moving = masks[i].moving;
+        e.stationary = masks[i].stationary;
+        return e;
+    }
 };
 
 Footage load(const std::string& which) {
@@ -103,14 +115,7 @@ void run_detector(benchmark::State& state, const std::string& which) {
     for (auto _ : state) {
         EventDetector detector({}, 5.0, kSize, kSize, 25.0, which);
         for (std::size_t i = 0; i < f.colour.size(); ++i) {
-            EventFrame e;
-            e.index = static_cast<std::int64_t>(i);
-            e.t = static_cast<double>(i) / 25.0;
-            e.colour = f.colour[i];
-            e.grey = f.grey[i];
-            e.moving = f.masks[i].moving;
-            e.stationary = f.masks[i].stationary;
-            events += detector.update(e).size();
+            events += detector.update(f.frame(i, 25.0)).size();
         }
         frames += static_cast<std::int64_t>(f.colour.size());
     }
@@ -152,14 +157,7 @@ void run_scores(benchmark::State& state) {
             EventDetector detector({}, 5.0, kSize, kSize, scene->params().fps, scenes[k]);
             std::vector<Event> found;
             for (std::size_t i = 0; i < f.colour.size(); ++i) {
-                EventFrame e;
-                e.index = static_cast<std::int64_t>(i);
-                e.t = static_cast<double>(i) / scene->params().fps;
-                e.colour = f.colour[i];
-                e.grey = f.grey[i];
-                e.moving = f.masks[i].moving;
-                e.stationary = f.masks[i].stationary;
-                for (const EventUpdate& u : detector.update(e)) {
+                for (const EventUpdate& u : detector.update(f.frame(i, scene->params().fps))) {
                     if (u.phase == EventPhase::opened) found.push_back(u.event);
                 }
             }

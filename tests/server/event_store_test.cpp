@@ -13,6 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <set>
 
+#include "test_events.hpp"
 #include "vvr/server/event_store.hpp"
 
 namespace vvr::server {
@@ -44,20 +45,10 @@ double now_s() {
         .count();
 }
 
+// Ten seconds apart (the queries below ask for 30 to 90 s).
 Event make_event(const std::string& source, int n, EventType type = EventType::entered,
                  std::optional<double> wall = std::nullopt) {
-    Event e;
-    e.id = source + "-" + std::to_string(n);
-    e.source = source;
-    e.type = type;
-    e.start_s = 10.0 * n;
-    e.first_frame = 250 * n;
-    e.last_frame = 250 * n;
-    e.wall_start = wall;
-    e.bbox = {n, 2 * n, 30, 40};
-    e.track = n;
-    e.score = 0.5;
-    return e;
+    return vvr::test::make_event(source, n, type, 10.0, wall);
 }
 
 cv::Mat thumbnail(int w = 64, int h = 48) {

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "../e2e/net_client.hpp"
+#include "test_events.hpp"
 #include "vvr/server/event_hub.hpp"
 #include "vvr/server/http_server.hpp"
 
@@ -22,6 +23,7 @@ using pipeline::Event;
 using pipeline::EventPhase;
 using pipeline::EventType;
 using vvr::test::http_get;
+using vvr::test::make_event;
 
 class EventsBackend final : public StreamBackend {
   public:
@@ -53,19 +55,6 @@ class EventsBackend final : public StreamBackend {
     EventHub& hub_;
     std::vector<std::string> ids_{"gate", "door"};
 };
-
-Event make_event(const std::string& source, int n, EventType type = EventType::entered) {
-    Event e;
-    e.id = source + "-" + std::to_string(n);
-    e.source = source;
-    e.type = type;
-    e.start_s = n;
-    e.first_frame = 25 * n;
-    e.last_frame = 25 * n;
-    e.bbox = {1, 2, 3, 4};
-    e.track = n;
-    return e;
-}
 
 class EventsHttp : public ::testing::Test {
   protected:

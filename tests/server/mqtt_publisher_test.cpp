@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "mqtt_broker.hpp"
+#include "test_events.hpp"
 #include "vvr/server/mqtt_publisher.hpp"
 
 namespace vvr::server {
@@ -32,22 +33,9 @@ using pipeline::EventPhase;
 using pipeline::EventType;
 using vvr::test::Broker;
 using vvr::test::eventually;
+using vvr::test::make_event;
 using vvr::test::Received;
 using vvr::test::Subscriber;
-
-Event make_event(int n, EventType type = EventType::entered) {
-    Event e;
-    e.id = "gate-" + std::to_string(n);
-    e.source = "gate";
-    e.type = type;
-    e.start_s = n;
-    e.first_frame = 25 * n;
-    e.last_frame = 25 * n;
-    e.bbox = {1, 2, 3, 4};
-    e.track = n;
-    e.score = 0.75;
-    return e;
-}
 
 std::unique_ptr<MqttPublisher> start_publisher(int port, int queue = 1000) {
     MqttPublisher::Options o;
@@ -79,8 +67,8 @@ TEST(MqttPublisher, EveryUpdateArrivesOnceOnItsTopics) {
     ASSERT_TRUE(eventually([&] { return !sub.on("vvrtest/availability").empty(); }));
     EXPECT_EQ(sub.on("vvrtest/availability").back().payload, "online");
 
-    Event a = make_event(1);
-    Event b = make_event(2, EventType::stopped);
+    Event a = make_event("gate", 1);
+    Event b = make_event("gate", 2, EventType::stopped);
     pub->publish({EventPhase::opened, a, cv::Mat()});
     pub->publish({EventPhase::opened, b, cv::Mat()});
     a.end_s = 3.0;
@@ -94,7 +82,7 @@ TEST(MqttPublisher, EveryUpdateArrivesOnceOnItsTopics) {
 
     const auto all = sub.on("vvrtest/events");
     ASSERT_EQ(all.size(), 3u);
-    EXPECT_EQ(all[0].payload, payload_of(make_event(1), EventPhase::opened));
+    EXPECT_EQ(all[0].payload, payload_of(make_event("gate", 1), EventPhase::opened));
     EXPECT_EQ(all[1].payload, payload_of(b, EventPhase::opened));
     EXPECT_EQ(all[2].payload, payload_of(a, EventPhase::closed));
     EXPECT_EQ(json::parse(all[2].payload)["phase"], "closed");
@@ -133,7 +121,7 @@ TEST(MqttPublisher, WhatWaitedWhileTheBrokerWasAwayArrivesOnceAfterItsReturn) {
     auto pub = start_publisher(broker.port());
     ASSERT_TRUE(pub);
     ASSERT_TRUE(eventually([&] { return pub->counters().connected; }));
-    pub->publish({EventPhase::opened, make_event(1), cv::Mat()});
+    pub->publish({EventPhase::opened, make_event("gate", 1), cv::Mat()});
     ASSERT_TRUE(eventually([&] {
         return sub->on("vvrtest/events").size() == 1 && sub->on("vvrtest/gate/entered").size() == 1;
     }));
@@ -141,7 +129,8 @@ TEST(MqttPublisher, WhatWaitedWhileTheBrokerWasAwayArrivesOnceAfterItsReturn) {
 
     broker.stop();
     ASSERT_TRUE(eventually([&] { return !pub->counters().connected; }));
-    for (int n = 2; n <= 6; ++n) pub->publish({EventPhase::opened, make_event(n), cv::Mat()});
+    for (int n = 2; n <= 6; ++n)
+        pub->publish({EventPhase::opened, make_event("gate", n), cv::Mat()});
     EXPECT_EQ(pub->counters().waiting, 10u);
     ASSERT_TRUE(broker.start());
 
@@ -155,12 +144,13 @@ TEST(MqttPublisher, WhatWaitedWhileTheBrokerWasAwayArrivesOnceAfterItsReturn) {
     for (const char* topic : {"vvrtest/events", "vvrtest/gate/entered"}) {
         std::vector<std::string> later;
         for (const auto& r : sub->on(topic)) {
-            if (r.payload != payload_of(make_event(1), EventPhase::opened))
+            if (r.payload != payload_of(make_event("gate", 1), EventPhase::opened))
                 later.push_back(r.payload);
         }
         ASSERT_EQ(later.size(), 5u) << topic;
         for (int n = 2; n <= 6; ++n)
-            EXPECT_EQ(later[n - 2], payload_of(make_event(n), EventPhase::opened)) << topic << n;
+            EXPECT_EQ(later[n - 2], payload_of(make_event("gate", n), EventPhase::opened))
+                << topic << n;
     }
     const auto c = pub->counters();
     EXPECT_EQ(c.dropped, 0u);
@@ -177,7 +167,8 @@ TEST(MqttPublisher, ABoundedQueueDropsTheOldest) {
     ASSERT_TRUE(eventually([&] { return pub->counters().connected; }));
     broker.stop();
     ASSERT_TRUE(eventually([&] { return !pub->counters().connected; }));
-    for (int n = 1; n <= 5; ++n) pub->publish({EventPhase::opened, make_event(n), cv::Mat()});
+    for (int n = 1; n <= 5; ++n)
+        pub->publish({EventPhase::opened, make_event("gate", n), cv::Mat()});
     EXPECT_EQ(pub->counters().dropped, 6u);  // 10 messages, 4 kept: events 4 and 5
     ASSERT_TRUE(broker.start());
     ASSERT_TRUE(eventually([&] { return sub->on("vvrtest/events").size() >= 2; }));
@@ -185,8 +176,8 @@ TEST(MqttPublisher, ABoundedQueueDropsTheOldest) {
         eventually([&] { return pub->counters().waiting == 0 && pub->counters().in_flight == 0; }));
     const auto events = sub->on("vvrtest/events");
     ASSERT_EQ(events.size(), 2u);
-    EXPECT_EQ(events[0].payload, payload_of(make_event(4), EventPhase::opened));
-    EXPECT_EQ(events[1].payload, payload_of(make_event(5), EventPhase::opened));
+    EXPECT_EQ(events[0].payload, payload_of(make_event("gate", 4), EventPhase::opened));
+    EXPECT_EQ(events[1].payload, payload_of(make_event("gate", 5), EventPhase::opened));
 }
 
 // The publisher's socket cut under it (as a network fault would): the broker
@@ -227,7 +218,7 @@ TEST(MqttPublisher, ALostConnectionLeavesItsLastWill) {
         const auto av = sub.on("vvrtest/availability");
         return av.size() >= 3 && av.back().payload == "online";
     }));
-    pub->publish({EventPhase::opened, make_event(7), cv::Mat()});
+    pub->publish({EventPhase::opened, make_event("gate", 7), cv::Mat()});
     ASSERT_TRUE(eventually([&] { return sub.on("vvrtest/events").size() == 1; }));
 }
 
