@@ -450,6 +450,29 @@ async function main() {
             return panel.items.map((i) => `${i.type} ${i.time}`).join(', ') + `; marker ${marker.icon}`;
         });
 
+        await step('a drag that starts on an event marker orbits the view', async () => {
+            const before = await waitForImage(page, 0, {}, 'full quality');
+            // The markers are drawn anew with each image: the centre of the one shown now.
+            const centre = await page.evaluate(() => {
+                const m = document.querySelector('.event-marker');
+                if (!m) return null;
+                const r = m.getBoundingClientRect();
+                return { x: r.left + r.width / 2, y: r.top + r.height / 2 };
+            });
+            check(centre !== null, 'no event marker on the horseshoe');
+            const { x, y } = centre;
+            await page.mouse.move(x, y);
+            await page.mouse.down();
+            for (let i = 1; i <= 8; i++) {
+                await page.mouse.move(x + i * 15, y);
+                await page.waitForTimeout(40);
+            }
+            await page.mouse.up();
+            const after = await waitForImage(page, (await lastImage(page)).seq,
+                { azimuthAwayFrom: before.view.azimuth, by: 20 }, `an azimuth 20° away from ${before.view.azimuth}`);
+            return `azimuth ${before.view.azimuth}° → ${after.view.azimuth}°`;
+        });
+
         await step('the legend names the object field\'s colours and Masks shows the mask tuner', async () => {
             await waitForImage(page, 0, {}, 'full quality');
             const legend = await page.$eval('#legend', (l) => ({

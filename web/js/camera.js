@@ -81,9 +81,13 @@ function toggleFullscreen() {
 }
 
 export function initCamera() {
-    el.canvas.addEventListener('pointerdown', (e) => {
+    // A drag orbits wherever it starts on the image, on an event marker too:
+    // the stage takes the pointer, and only a pointer that moves is captured,
+    // so that a click on a marker still chooses its event.
+    const stage = el.canvas.parentElement;
+    stage.addEventListener('pointerdown', (e) => {
         if (e.button !== 0) return;
-        el.canvas.setPointerCapture(e.pointerId);
+        if (e.target !== el.canvas && !e.target.closest('.event-marker')) return;
         state.drag = {
             id: e.pointerId,
             x: e.clientX,
@@ -92,15 +96,18 @@ export function initCamera() {
             elevation: state.view.elevation,
             moved: false,
         };
-        el.canvas.classList.add('dragging');
     });
 
-    el.canvas.addEventListener('pointermove', (e) => {
+    stage.addEventListener('pointermove', (e) => {
         const drag = state.drag;
         if (!drag || e.pointerId !== drag.id) return;
         const dx = e.clientX - drag.x;
         const dy = e.clientY - drag.y;
         if (!drag.moved && Math.abs(dx) + Math.abs(dy) < 2) return;  // a click, not a drag
+        if (!drag.moved) {
+            el.canvas.setPointerCapture(e.pointerId);
+            el.canvas.classList.add('dragging');
+        }
         drag.moved = true;
         changeView({
             // Dragging right turns the volume's front to the right, as if grabbed.
@@ -117,8 +124,9 @@ export function initCamera() {
         // The full-quality render on release never waits for the throttle.
         if (drag.moved) changeView({}, false, true);
     }
-    el.canvas.addEventListener('pointerup', endDrag);
-    el.canvas.addEventListener('pointercancel', endDrag);
+    // Anywhere: a press that left the stage before it moved ends here too.
+    window.addEventListener('pointerup', endDrag);
+    window.addEventListener('pointercancel', endDrag);
 
     el.canvas.addEventListener('dblclick', (e) => {
         e.preventDefault();
