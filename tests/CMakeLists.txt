@@ -10,7 +10,12 @@ function(vvr_add_test name label)
     target_compile_definitions(${name} PRIVATE
         VVR_BINARY_DIR="${CMAKE_BINARY_DIR}"
         VVR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-    gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+    # VVR_TEST_SERIAL set: its tests run alone (they bound how long the daemon takes).
+    set(serial)
+    if(VVR_TEST_SERIAL)
+        set(serial RUN_SERIAL TRUE)
+    endif()
+    gtest_discover_tests(${name} PROPERTIES LABELS ${label} ${serial} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 # vvr_add_tests(PREFIX [DIR dir] [GPU name...] [EXCLUDE name...]): every *_test.cpp of the

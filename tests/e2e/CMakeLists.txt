@@ -5,8 +5,12 @@ vvr_add_test(e2e_vvr_cli integration vvr_cli_test.cpp)
 target_compile_definitions(e2e_vvr_cli PRIVATE VVR_EXE="$<TARGET_FILE:vvr>")
 add_dependencies(e2e_vvr_cli vvr)
 
-# vvrd_test(NAME SOURCE): a test that runs the daemon (vvrd_fixture.hpp).
+# vvrd_test(NAME SOURCE [SERIAL]): a test that runs the daemon (vvrd_fixture.hpp). SERIAL:
+# its tests bound how long the daemon takes (to stop, to answer), so they run alone rather
+# than beside other tests on a two-core machine.
 function(vvrd_test name source)
+    cmake_parse_arguments(PARSE_ARGV 2 arg "SERIAL" "" "")
+    set(VVR_TEST_SERIAL ${arg_SERIAL})
     vvr_add_test(${name} integration ${source})
     target_link_libraries(${name} PRIVATE ${OpenCV_LIBS})
     target_compile_definitions(${name} PRIVATE VVRD_EXE="$<TARGET_FILE:vvrd>")
@@ -17,7 +21,7 @@ vvrd_test(e2e_vvrd vvrd_test.cpp)
 # The daemon on a LAN: hosts, origins, roles and limits.
 vvrd_test(e2e_vvrd_access vvrd_access_test.cpp)
 # Faults that stay inside their source, stops that never wait, seeks while paused.
-vvrd_test(e2e_vvrd_faults vvrd_faults_test.cpp)
+vvrd_test(e2e_vvrd_faults vvrd_faults_test.cpp SERIAL)
 # Several sources in one daemon, each rendered as if alone.
 vvrd_test(e2e_vvrd_sources vvrd_sources_test.cpp)
 # Events over MQTT to a real broker on loopback (tests/common/mqtt_broker.hpp).
