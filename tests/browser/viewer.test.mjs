@@ -156,6 +156,17 @@ const lastImage = (page) => page.evaluate(() => window.vvr && window.vvr.lastIma
 // Waits for a full-quality image newer than `afterSeq` whose metadata
 // matches `want`: {azimuthAwayFrom, by} and/or {transferFunction}. (The page's
 // CSP forbids eval, so the condition travels as data, not as code.)
+// A drag as an operator's: press at (x, y), eight moves of (dx, dy) 40 ms apart, release.
+async function drag(page, x, y, dx, dy) {
+    await page.mouse.move(x, y);
+    await page.mouse.down();
+    for (let i = 1; i <= 8; i++) {
+        await page.mouse.move(x + i * dx, y + i * dy);
+        await page.waitForTimeout(40);
+    }
+    await page.mouse.up();
+}
+
 async function waitForImage(page, afterSeq, want, what) {
     try {
         await page.waitForFunction(([after, w]) => {
@@ -296,13 +307,7 @@ async function main() {
             const box = await page.locator('canvas#view').boundingBox();
             const x = box.x + box.width / 2;
             const y = box.y + box.height / 2;
-            await page.mouse.move(x, y);
-            await page.mouse.down();
-            for (let i = 1; i <= 8; i++) {
-                await page.mouse.move(x + i * 15, y + i * 3);
-                await page.waitForTimeout(40);
-            }
-            await page.mouse.up();
+            await drag(page, x, y, 15, 3);
             const released = (await lastImage(page)).seq;
             const az0 = before.view.azimuth;
             const after = await waitForImage(page, released,
@@ -368,13 +373,7 @@ async function main() {
             const box = await page.locator('canvas#view').boundingBox();
             const x = box.x + box.width / 2;
             const y = box.y + box.height / 2;
-            await page.mouse.move(x, y);
-            await page.mouse.down();
-            for (let i = 1; i <= 8; i++) {
-                await page.mouse.move(x - i * 15, y);
-                await page.waitForTimeout(40);
-            }
-            await page.mouse.up();
+            await drag(page, x, y, -15, 0);
             const released = (await lastImage(page)).seq;
             await waitForImage(page, released, { azimuthAwayFrom: before.view.azimuth, by: 20 },
                 `an azimuth 20° away from ${before.view.azimuth}`);
@@ -461,13 +460,7 @@ async function main() {
             });
             check(centre !== null, 'no event marker on the horseshoe');
             const { x, y } = centre;
-            await page.mouse.move(x, y);
-            await page.mouse.down();
-            for (let i = 1; i <= 8; i++) {
-                await page.mouse.move(x + i * 15, y);
-                await page.waitForTimeout(40);
-            }
-            await page.mouse.up();
+            await drag(page, x, y, 15, 0);
             const after = await waitForImage(page, (await lastImage(page)).seq,
                 { azimuthAwayFrom: before.view.azimuth, by: 20 }, `an azimuth 20° away from ${before.view.azimuth}`);
             return `azimuth ${before.view.azimuth}° → ${after.view.azimuth}°`;

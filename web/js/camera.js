@@ -84,8 +84,7 @@ export function initCamera() {
     // A drag orbits wherever it starts on the image, on an event marker too:
     // the stage takes the pointer, and only a pointer that moves is captured,
     // so that a click on a marker still chooses its event.
-    const stage = el.canvas.parentElement;
-    stage.addEventListener('pointerdown', (e) => {
+    el.stage.addEventListener('pointerdown', (e) => {
         if (e.button !== 0) return;
         if (e.target !== el.canvas && !e.target.closest('.event-marker')) return;
         state.drag = {
@@ -98,7 +97,7 @@ export function initCamera() {
         };
     });
 
-    stage.addEventListener('pointermove', (e) => {
+    el.stage.addEventListener('pointermove', (e) => {
         const drag = state.drag;
         if (!drag || e.pointerId !== drag.id) return;
         const dx = e.clientX - drag.x;
