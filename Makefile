@@ -55,11 +55,12 @@ fuzz-ci:
 
 bench: deps
 	cmake --preset release -DVVR_BUILD_BENCH=ON
-	cmake --build --preset release -j $(JOBS) --target vvr_bench vvrd_bench capture_bench illustration_bench vvr vvrd
+	cmake --build --preset release -j $(JOBS) --target vvr_bench vvrd_bench vvrd_capacity capture_bench illustration_bench vvr vvrd
 	./build/release/bench/vvr_bench --benchmark_repetitions=3 --benchmark_report_aggregates_only=true
 	./build/release/bench/capture_bench
 	./build/release/bench/illustration_bench
 	./build/release/bench/vvrd_bench ./build/release/apps/vvrd/vvrd
+	./build/release/bench/vvrd_capacity ./build/release/apps/vvrd/vvrd
 
 format:
 	git ls-files '*.cpp' '*.hpp' | xargs clang-format -i

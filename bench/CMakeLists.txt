@@ -14,6 +14,12 @@ target_include_directories(vvrd_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/e2e)
 target_link_libraries(vvrd_bench PRIVATE nlohmann_json::nlohmann_json Threads::Threads vvr_warnings)
 add_dependencies(vvrd_bench vvrd)
 
+# vvrd_capacity VVRD: memory per source, and how many sources run in real time (watched or not).
+add_executable(vvrd_capacity service/vvrd_capacity.cpp)
+target_include_directories(vvrd_capacity PRIVATE ${PROJECT_SOURCE_DIR}/tests/e2e)
+target_link_libraries(vvrd_capacity PRIVATE nlohmann_json::nlohmann_json Threads::Threads vvr_warnings)
+add_dependencies(vvrd_capacity vvrd)
+
 # vvrd_soak VVRD [SECONDS] [--sources N] [--ws N] [--mjpeg N]: the daemon for minutes under
 # churning WebSocket and MJPEG clients (RSS trend, images/s per client, replies, errors, CPU).
 add_executable(vvrd_soak service/vvrd_soak.cpp)

@@ -36,11 +36,14 @@ const std::vector<pipeline::FieldFramePtr>& base_frames() {
         seeds.min_flow = 0.1f;
         std::vector<pipeline::FieldFramePtr> out;
         for (int i = 0; i < kFramesPerBrick; ++i) {
-            auto f = std::make_shared<pipeline::FieldFrame>();
-            f->index = i;
-            (*scene)->true_flow(i, f->flow);
-            f->seeds = pipeline::generate_seeds(f->flow, seeds);
-            out.push_back(f);
+            pipeline::FrameFields f;
+            auto frame = std::make_shared<pipeline::Frame>();
+            frame->grey = cv::Mat::zeros(288, 384, CV_8UC1);
+            f.frame = std::move(frame);
+            f.index = i;
+            (*scene)->true_flow(i, f.flow);
+            f.seeds = pipeline::generate_seeds(f.flow, seeds);
+            out.push_back(pipeline::pack(f, false));
         }
         return out;
     }();

@@ -61,7 +61,7 @@ class ProgressBar {
 // The middle frame's flow on the colour wheel, with its seeds as dots.
 cv::Mat brick_image(const pipeline::Brick& brick) {
     const auto& frame = *brick.frames[brick.frames.size() / 2];
-    cv::Mat image = pipeline::flow_to_colour(frame.flow);
+    cv::Mat image = pipeline::flow_to_colour(frame.flow.unpack());
     for (const auto& s : frame.seeds) {
         cv::circle(image, {s.x, s.y}, 2, cv::Scalar(0, 0, 0), cv::FILLED, cv::LINE_AA);
         cv::circle(image, {s.x, s.y}, 1, cv::Scalar(255, 255, 255), cv::FILLED, cv::LINE_AA);
@@ -76,11 +76,11 @@ Status write_masks(const pipeline::Brick& brick, const std::string& dir) {
         char name[32];
         std::snprintf(name, sizeof name, "%06lld.png", static_cast<long long>(f->index));
         for (const auto& [kind, mask] :
-             {std::pair<const char*, const cv::Mat*>{"moving", &f->moving},
-              {"stationary", &f->stationary}}) {
+             {std::pair<const char*, cv::Mat>{"moving", f->moving.unpack()},
+              {"stationary", f->stationary.unpack()}}) {
             const std::string path = (std::filesystem::path(dir) / kind / name).string();
             cv::Mat out;
-            cv::threshold(*mask, out, 0, 255, cv::THRESH_BINARY);  // |I − R| modes are graded
+            cv::threshold(mask, out, 0, 255, cv::THRESH_BINARY);  // |I − R| modes are graded
             if (!cv::imwrite(path, out)) return runtime_error(path + ": cannot write image");
         }
     }

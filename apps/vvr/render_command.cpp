@@ -180,6 +180,7 @@ int run_render(const RenderArgs& args) {
     options.compute_flow =
         rs.field == config::RenderField::flow || render::FlowGeometryParams::from(rs).any();
     if (args.to) options.max_frames = *args.to;
+    options.span_interval_s = rs.span_interval_s;  // the ring's colour frames, as below
     // The events of the frames shown are marked on the volume (as the viewer does).
     std::mutex events_mu;
     std::map<std::string, pipeline::Event> events;  // by id, as each is now; guarded by events_mu

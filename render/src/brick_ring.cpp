@@ -10,13 +10,6 @@
 
 namespace vvr::render {
 
-int span_stride_for(int frames_per_brick, int frames) {
-    for (int s = std::clamp(frames, 1, frames_per_brick); s > 1; --s) {
-        if (frames_per_brick % s == 0) return s;
-    }
-    return 1;
-}
-
 RingSettings ring_settings_for(const config::RenderSettings& render, int frames_per_brick,
                                double fps) {
     RingSettings ring;
@@ -43,25 +36,26 @@ int field_channels(config::RenderField field) {
 cv::Mat scalar_slice(const pipeline::FieldFrame& frame, config::RenderField field, float flow_max) {
     switch (field) {
         case config::RenderField::intensity:
-            return frame.frame->grey;
+            return frame.grey.unpack();
         case config::RenderField::object: {
-            if (frame.stationary.empty()) return frame.moving;
-            cv::Mat both;
-            cv::max(frame.moving, frame.stationary, both);
-            return both;
+            cv::Mat moving = frame.moving.unpack();
+            if (frame.stationary.empty()) return moving;
+            cv::max(moving, frame.stationary.unpack(), moving);
+            return moving;
         }
         case config::RenderField::moving:
-            return frame.moving;
+            return frame.moving.unpack();
         case config::RenderField::stationary:
-            return frame.stationary.empty() ? cv::Mat::zeros(frame.moving.size(), CV_8UC1)
-                                            : frame.stationary;
+            return frame.stationary.empty() ? cv::Mat::zeros(frame.size(), CV_8UC1)
+                                            : frame.stationary.unpack();
         case config::RenderField::flow: {
-            cv::Mat out(frame.flow.size(), CV_8UC1);
+            const cv::Mat flow = frame.flow.unpack();
+            cv::Mat out(flow.size(), CV_8UC1);
             const float scale = 255.0f / flow_max;
-            for (int y = 0; y < frame.flow.rows; ++y) {
-                const auto* f = frame.flow.ptr<cv::Vec2f>(y);
+            for (int y = 0; y < flow.rows; ++y) {
+                const auto* f = flow.ptr<cv::Vec2f>(y);
                 auto* o = out.ptr<std::uint8_t>(y);
-                for (int x = 0; x < frame.flow.cols; ++x) {
+                for (int x = 0; x < flow.cols; ++x) {
                     const float m = std::sqrt(f[x][0] * f[x][0] + f[x][1] * f[x][1]) * scale;
                     o[x] = static_cast<std::uint8_t>(std::min(255.0f, m + 0.5f));
                 }
@@ -74,10 +68,10 @@ cv::Mat scalar_slice(const pipeline::FieldFrame& frame, config::RenderField fiel
 
 cv::Mat volume_slice(const pipeline::FieldFrame& frame, config::RenderField field, float flow_max) {
     if (field != config::RenderField::object) return scalar_slice(frame, field, flow_max);
-    const cv::Mat stationary =
-        frame.stationary.empty() ? cv::Mat::zeros(frame.moving.size(), CV_8UC1) : frame.stationary;
+    const cv::Mat stationary = frame.stationary.empty() ? cv::Mat::zeros(frame.size(), CV_8UC1)
+                                                        : frame.stationary.unpack();
     cv::Mat both;
-    cv::merge(std::vector<cv::Mat>{frame.moving, stationary}, both);
+    cv::merge(std::vector<cv::Mat>{frame.moving.unpack(), stationary}, both);
     return both;
 }
 
@@ -126,6 +120,15 @@ std::int64_t BrickRing::end_frame() const {
     return resident_.empty() ? 0 : resident_.back()->first_frame + resident_.back()->frame_count;
 }
 
+std::uint64_t BrickRing::frame_bytes() const {
+    std::uint64_t n = 0;
+    for (const auto& brick : resident_) {
+        for (const auto& f : brick->frames) n += f->bytes();
+        n += brick->newest_colour.total() * brick->newest_colour.elemSize();
+    }
+    return n;
+}
+
 int BrickRing::colour_layer(std::int64_t frame) const {
     if (frame < first_frame() || frame >= end_frame()) return -1;
     if (frame == newest_frame()) return newest_layer();
@@ -142,7 +145,7 @@ Status BrickRing::push(const pipeline::BrickPtr& brick) {
                              std::to_string(brick->frame_count) + ") do not fit bricks of " +
                              std::to_string(m) + " frames");
     }
-    const cv::Size size = brick->frames.front()->frame->grey.size();
+    const cv::Size size = brick->frames.front()->size();
     if (size != size_) {
         return runtime_error("brick " + std::to_string(brick->index) + ": frames are " +
                              std::to_string(size.width) + "x" + std::to_string(size.height) +
@@ -233,8 +236,9 @@ void BrickRing::upload(const pipeline::Brick& brick, int from) {
 
     // Colour frames for the video span: the stride's frames and the newest.
     cv::Mat rgba;
-    auto upload_colour = [&](const pipeline::FieldFrame& f, int layer) {
-        cv::cvtColor(f.frame->colour, rgba, cv::COLOR_BGR2RGBA);
+    auto upload_colour = [&](const cv::Mat& bgr, int layer) {
+        if (bgr.empty()) return;  // a frame the bricks keep no colour of
+        cv::cvtColor(bgr, rgba, cv::COLOR_BGR2RGBA);
         colours_.upload({0, 0, layer}, {size_.width, size_.height, 1}, GL_RGBA, GL_UNSIGNED_BYTE,
                         rgba.data);
         stats_.bytes_uploaded += rgba.total() * 4;
@@ -242,11 +246,13 @@ void BrickRing::upload(const pipeline::Brick& brick, int from) {
     for (std::size_t i = first; i < count; ++i) {
         const std::int64_t frame = brick.first_frame + static_cast<std::int64_t>(i);
         if (frame % settings_.span_stride == 0) {
-            upload_colour(*brick.frames[i],
+            upload_colour(brick.frames[i]->frame->colour,
                           static_cast<int>((frame / settings_.span_stride) % (colour_layers_ - 1)));
         }
     }
-    upload_colour(*brick.frames[count - 1], colour_layers_ - 1);
+    upload_colour(
+        brick.newest_colour.empty() ? brick.frames[count - 1]->frame->colour : brick.newest_colour,
+        colour_layers_ - 1);
     ++version_;
 }
 

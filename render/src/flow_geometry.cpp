@@ -12,8 +12,8 @@ namespace vvr::render {
 FlowVolume::FlowVolume(std::vector<pipeline::FieldFramePtr> frames, std::int64_t first, float vt)
     : frames_(std::move(frames)), first_(first), vt_(vt) {
     if (!frames_.empty()) {
-        width_ = frames_.front()->flow.cols;
-        height_ = frames_.front()->flow.rows;
+        width_ = frames_.front()->flow.size().width;
+        height_ = frames_.front()->flow.size().height;
     }
 }
 
@@ -39,20 +39,8 @@ glm::vec3 FlowVolume::c_of(float x, float y, std::int64_t frame) const {
 }
 
 glm::vec2 FlowVolume::flow_at(int i, float x, float y) const {
-    const cv::Mat& flow = frames_[static_cast<std::size_t>(i)]->flow;
-    x = std::clamp(x, 0.0f, static_cast<float>(width_ - 1));
-    y = std::clamp(y, 0.0f, static_cast<float>(height_ - 1));
-    const int x0 = std::min(static_cast<int>(x), width_ - 2 < 0 ? 0 : width_ - 2);
-    const int y0 = std::min(static_cast<int>(y), height_ - 2 < 0 ? 0 : height_ - 2);
-    const int x1 = std::min(x0 + 1, width_ - 1);
-    const int y1 = std::min(y0 + 1, height_ - 1);
-    const float fx = x - static_cast<float>(x0);
-    const float fy = y - static_cast<float>(y0);
-    const auto at = [&](int yy, int xx) {
-        const cv::Vec2f v = flow.at<cv::Vec2f>(yy, xx);
-        return glm::vec2(v[0], v[1]);
-    };
-    return glm::mix(glm::mix(at(y0, x0), at(y0, x1), fx), glm::mix(at(y1, x0), at(y1, x1), fx), fy);
+    const cv::Vec2f v = frames_[static_cast<std::size_t>(i)]->flow.at(x, y);
+    return {v[0], v[1]};
 }
 
 std::optional<glm::vec3> FlowVolume::sample_frames(const glm::vec3& f) const {
@@ -374,8 +362,8 @@ const FlowGeometry& FlowGeometryCache::update(const std::vector<pipeline::BrickP
     int width = 0;
     int height = 0;
     if (!resident.empty() && !resident.front()->frames.empty()) {
-        width = resident.front()->frames.front()->flow.cols;
-        height = resident.front()->frames.front()->flow.rows;
+        width = resident.front()->frames.front()->flow.size().width;
+        height = resident.front()->frames.front()->flow.size().height;
     }
     bool changed = false;
     if (!(params == params_) || width != width_ || height != height_) {

@@ -31,7 +31,7 @@ std::shared_ptr<const BrickStrokes> StrokeCache::build(const pipeline::Brick& br
     out->first_frame = brick.first_frame;
     out->frames = static_cast<int>(brick.frames.size());
     if (brick.frames.empty()) return out;
-    const cv::Size frame = brick.frames.front()->frame->grey.size();
+    const cv::Size frame = brick.frames.front()->size();
     const cv::Size half(std::max(1, frame.width / out->downsample),
                         std::max(1, frame.height / out->downsample));
     pipeline::Volume volume({half.width, half.height, out->frames});

@@ -139,9 +139,8 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
     spdlog::info("renderer: {}", d->render_->renderer());
     if (Status s = check_gpu_memory(config, infos, d->render_->gl_info()); !s) return s.error();
     for (std::size_t i = 0; i < config.sources.size(); ++i) {
-        d->runners_.push_back(std::make_unique<SourceRunner>(i, config.sources[i], config.pipeline,
-                                                             config.stream, config.render.bricks,
-                                                             *d->render_));
+        d->runners_.push_back(std::make_unique<SourceRunner>(
+            i, config.sources[i], config.pipeline, config.stream, config.render, *d->render_));
         if (infos[i]) d->runners_.back()->describe(*infos[i]);
         EventHub* hub = d->events_.get();
         const std::string id = config.sources[i].id;
@@ -276,10 +275,11 @@ std::string Daemon::source_status(std::size_t source) const {
 std::string Daemon::api_status() const { return status_json(snapshot()).dump(2) + "\n"; }
 
 std::optional<std::vector<std::uint8_t>> Daemon::mask_view(std::size_t source) const {
-    const pipeline::FieldFramePtr frame = runners_.at(source)->newest_frame();
-    if (!frame) return std::nullopt;
-    const cv::Mat image =
-        pipeline::overlay_masks(frame->frame->colour, frame->moving, frame->stationary);
+    const pipeline::BrickPtr brick = runners_.at(source)->newest_brick();
+    if (!brick) return std::nullopt;
+    const pipeline::FieldFrame& frame = *brick->frames.back();
+    const cv::Mat image = pipeline::overlay_masks(brick->newest_colour, frame.moving.unpack(),
+                                                  frame.stationary.unpack());
     // A handle per request: the service thread is the only caller, and a
     // tuner asks about twice a second.
     auto encoder = JpegEncoder::create();

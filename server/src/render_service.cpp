@@ -456,6 +456,10 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                     ++slot.ring_version;
                     slot.stats.bricks += j.bricks.size();
                 }
+                if (j.shape || pushed) {
+                    slot.stats.gpu_bytes = L.ring ? L.ring->gpu_bytes() : 0;
+                    slot.stats.frame_bytes = L.ring ? L.ring->frame_bytes() : 0;
+                }
                 const auto now = Clock::now();
                 const bool refine = slot.refine_due(now);
                 render_now = j.wanted && L.ring && L.ring->end_frame() > 0 &&

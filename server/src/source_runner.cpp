@@ -54,13 +54,14 @@ std::string_view state_name(SourceState state) {
 
 SourceRunner::SourceRunner(std::size_t index, config::SourceSettings source,
                            const config::PipelineSettings& pipeline,
-                           const config::StreamSettings& stream, int ring_bricks,
-                           RenderService& render)
+                           const config::StreamSettings& stream,
+                           const config::RenderSettings& render_settings, RenderService& render)
     : index_(index),
       source_(std::move(source)),
       pipeline_(pipeline),
       stream_(stream),
-      ring_bricks_(ring_bricks),
+      ring_bricks_(render_settings.bricks),
+      span_interval_s_(render_settings.span_interval_s),
       render_(render),
       control_(std::make_shared<pipeline::PlaybackControl>(
           source_.input_settings.pace == config::Pacing::realtime ? 1.0 : 0.0)) {
@@ -120,7 +121,7 @@ Status SourceRunner::seek(double position_s) {
     return {};
 }
 
-pipeline::FieldFramePtr SourceRunner::newest_frame() const {
+pipeline::BrickPtr SourceRunner::newest_brick() const {
     std::lock_guard lock(mu_);
     return newest_;
 }
@@ -261,6 +262,7 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
     // cameras keep the newest frames.
     options.pace = info.seekable ? config::Pacing::fast : source_.input_settings.pace;
     options.live_edge_hz = stream_.live_edge_hz;
+    options.span_interval_s = span_interval_s_;
     options.reference = reference_;
     options.log_errors = false;  // set_state() logs them, once per change
     options.source_id = source_.id;
@@ -321,7 +323,7 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
                          static_cast<double>(stats.frames_in - frames_counted));
         frames_counted = stats.frames_in;
         status_.last_frame_unix_ms = unix_ms_of(newest.ingest);
-        newest_ = (*brick)->frames.back();
+        newest_ = *brick;
         if (!(*brick)->growing) ++status_.bricks;
         if (!logged_failure_.empty()) {
             spdlog::info("source {}: streaming again", source_.id);

@@ -66,6 +66,7 @@ nlohmann::json source_json(const SourceSnapshot& snap) {
         {"encode_ms", r.encode_ms},
         {"jpeg_bytes", r.jpeg_bytes},
         {"watchers", r.watchers},
+        {"memory", {{"gpu_bytes", r.gpu_bytes}, {"frame_bytes", r.frame_bytes}}},
         {"last_frame_ms",
          s.last_frame_unix_ms ? nlohmann::json(*s.last_frame_unix_ms) : nlohmann::json(nullptr)}};
     if (!s.reason.empty()) j["reason"] = s.reason;
@@ -117,6 +118,12 @@ std::string prometheus_text(const DaemonSnapshot& d) {
                });
     per_source(out, d, "vvr_frames_total", "counter", "Frames read from the source.",
                [](const S& s) -> Value { return s.source.frames; });
+    per_source(out, d, "vvr_gpu_memory_bytes", "gauge",
+               "GPU memory of the source's ring: the volume and the video span's colour layers.",
+               [](const S& s) -> Value { return s.render.gpu_bytes; });
+    per_source(out, d, "vvr_frame_memory_bytes", "gauge",
+               "CPU memory of the frames the source's ring keeps resident (packed fields, colour).",
+               [](const S& s) -> Value { return s.render.frame_bytes; });
     per_source(out, d, "vvr_frames_dropped_total", "counter",
                "Frames dropped because the pipeline fell behind.",
                [](const S& s) -> Value { return s.source.dropped; });

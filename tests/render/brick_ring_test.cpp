@@ -194,7 +194,8 @@ TEST_F(BrickRingTest, ChangingTheFieldUploadsTheResidentBricksAgain) {
     auto brick = make_brick(0, kM, kSize, frame_value);
     // Flow of 2 px/frame everywhere: at flow_max 4 it is 128 in the field.
     for (auto& f : brick->frames) {
-        std::const_pointer_cast<pipeline::FieldFrame>(f)->flow.setTo(cv::Scalar(2.0f, 0.0f));
+        std::const_pointer_cast<pipeline::FieldFrame>(f)->flow =
+            pipeline::PackedFlow::pack(cv::Mat(kSize, CV_32FC2, cv::Scalar(2.0f, 0.0f)));
     }
     ASSERT_TRUE(ring->push(brick).ok());
     ASSERT_TRUE(ring->set_field(config::RenderField::flow, 4.0f).ok());

@@ -18,6 +18,7 @@ namespace {
 using namespace vvr::render;
 using vvr::pipeline::FieldFrame;
 using vvr::pipeline::FieldFramePtr;
+using vvr::pipeline::PackedFlow;
 
 constexpr int kW = 192;
 constexpr int kH = 144;
@@ -27,7 +28,7 @@ std::vector<FieldFramePtr> constant_frames(int n, cv::Vec2f v) {
     for (int i = 0; i < n; ++i) {
         auto f = std::make_shared<FieldFrame>();
         f->index = i;
-        f->flow = cv::Mat(kH, kW, CV_32FC2, cv::Scalar(v[0], v[1]));
+        f->flow = PackedFlow::pack(cv::Mat(kH, kW, CV_32FC2, cv::Scalar(v[0], v[1])));
         frames.push_back(f);
     }
     return frames;
@@ -44,8 +45,10 @@ std::vector<FieldFramePtr> rotate_frames(int n) {
     for (int i = 0; i < n; ++i) {
         auto f = std::make_shared<FieldFrame>();
         f->index = i;
-        (*scene)->true_flow(i, f->flow);
-        f->seeds = vvr::pipeline::generate_seeds(f->flow, seeds);
+        cv::Mat flow;
+        (*scene)->true_flow(i, flow);
+        f->flow = PackedFlow::pack(flow);
+        f->seeds = vvr::pipeline::generate_seeds(flow, seeds);
         frames.push_back(f);
     }
     return frames;
@@ -81,7 +84,7 @@ TEST(FlowVolume, SamplesTheFrameFlowInCSpace) {
 TEST(FlowVolume, InterpolatesBetweenFrames) {
     auto frames = constant_frames(2, {0, 0});
     auto last = std::make_shared<FieldFrame>(*frames[1]);
-    last->flow = cv::Mat(kH, kW, CV_32FC2, cv::Scalar(4.0f, 0.0f));
+    last->flow = PackedFlow::pack(cv::Mat(kH, kW, CV_32FC2, cv::Scalar(4.0f, 0.0f)));
     frames[1] = last;
     const FlowVolume volume(frames, 0, 0.0f);
     // Halfway between frame 0 (t_C 0.75) and frame 1 (t_C 0.25).

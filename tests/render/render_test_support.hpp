@@ -38,19 +38,20 @@ inline pipeline::BrickPtr make_brick(std::int64_t index, int m, cv::Size size,
                 frame->grey.at<std::uint8_t>(y, x) = value(f, x, y);
         }
         cv::cvtColor(frame->grey, frame->colour, cv::COLOR_GRAY2BGR);
-        auto field = std::make_shared<pipeline::FieldFrame>();
-        field->index = f;
-        field->moving = frame->grey;
-        field->stationary = cv::Mat::zeros(size, CV_8UC1);
+        pipeline::FrameFields field;
+        field.index = f;
+        field.moving = frame->grey;
+        field.stationary = cv::Mat::zeros(size, CV_8UC1);
         if (stationary) {
             for (int y = 0; y < size.height; ++y) {
                 for (int x = 0; x < size.width; ++x)
-                    field->stationary.at<std::uint8_t>(y, x) = stationary(f, x, y);
+                    field.stationary.at<std::uint8_t>(y, x) = stationary(f, x, y);
             }
         }
-        field->flow = cv::Mat::zeros(size, CV_32FC2);
-        field->frame = frame;
-        brick->frames.push_back(field);
+        field.flow = cv::Mat::zeros(size, CV_32FC2);
+        field.frame = frame;
+        brick->frames.push_back(pipeline::pack(field, true));
+        brick->newest_colour = frame->colour;
     }
     return brick;
 }

@@ -753,7 +753,8 @@ class TwoRingsTest : public VolumeRendererTest {
             auto brick = std::make_shared<pipeline::Brick>(*make_brick(j, 10, size, value));
             for (auto& f : brick->frames) {
                 auto field = std::make_shared<pipeline::FieldFrame>(*f);
-                field->flow = cv::Mat(size, CV_32FC2, cv::Scalar(flow[0], flow[1]));
+                field->flow = pipeline::PackedFlow::pack(
+                    cv::Mat(size, CV_32FC2, cv::Scalar(flow[0], flow[1])));
                 for (int dy = -4; dy <= 4; dy += 4) {
                     for (int dx = -4; dx <= 4; dx += 4) {
                         field->seeds.push_back({static_cast<std::uint16_t>(where.x + dx),

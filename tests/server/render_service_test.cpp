@@ -68,6 +68,12 @@ TEST(RenderService, ASourceWhoseRingCannotBeMadeIsInErrorAndBacksOff) {
     EXPECT_LE(bad.failures, 4u) << "tries in " << seconds << " s";
     EXPECT_FALSE(service->latest(1));
     EXPECT_TRUE(service->latest(0));
+    // What the source costs: its ring of 3 bricks of 5 frames (R8G8 volume,
+    // 3 · 5 / 5 + 1 colour layers), and the packed frames of the 3 resident bricks.
+    EXPECT_EQ(good.gpu_bytes, 32u * 24u * (2u * 15u + 4u * 4u));
+    EXPECT_GT(good.frame_bytes, 15u * 32u * 24u / 4u) << "at least the grey of 15 frames";
+    EXPECT_LT(good.frame_bytes, 15u * 32u * 24u * 8u) << "not the full frames";
+    EXPECT_EQ(bad.gpu_bytes, 0u) << "no ring";
 }
 
 // Images of a size the GPU cannot render: every render fails; it is tried

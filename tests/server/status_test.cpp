@@ -29,6 +29,8 @@ DaemonSnapshot sample() {
     a.render.fps = 3.0;
     a.render.render_ms = 25.0;
     a.render.watchers = 2;
+    a.render.gpu_bytes = 104'000'000;
+    a.render.frame_bytes = 55'000'000;
     SourceSnapshot b;
     b.source.id = "yard-2";
     b.source.state = SourceState::reconnecting;
@@ -49,6 +51,8 @@ TEST(Status, JsonHasEverySourceWithItsCounters) {
     EXPECT_EQ(a["frames"], 1000);
     EXPECT_EQ(a["dropped"], 7);
     EXPECT_EQ(a["fps_out"], 3.0);
+    EXPECT_EQ(a["memory"]["gpu_bytes"], 104'000'000);
+    EXPECT_EQ(a["memory"]["frame_bytes"], 55'000'000);
     EXPECT_EQ(a["playback"]["duration_s"], 40.0);
     EXPECT_TRUE(a["last_frame_ms"].is_null());
     EXPECT_FALSE(a.contains("reason"));

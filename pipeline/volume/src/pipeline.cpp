@@ -81,6 +81,13 @@ Pipeline::Pipeline(std::unique_ptr<Source> source, const PipelineOptions& option
     }
 }
 
+int Pipeline::colour_stride() const {
+    if (options_.span_interval_s <= 0.0) return 1;
+    return span_stride_for(
+        frames_per_brick_,
+        static_cast<int>(std::lround(options_.span_interval_s * source_->info().fps)));
+}
+
 bool Pipeline::detects_events() const {
     return options_.events.enabled && (options_.on_event || options_.on_track_counts);
 }
@@ -229,37 +236,37 @@ void Pipeline::run_worker() {
     const cv::Mat& ignore = preprocessor_.ignore_mask();  // read-only after create()
     while (auto job = jobs_.pop_numbered()) {
         auto& [index, work] = *job;
-        auto out = std::make_shared<FieldFrame>();
-        out->frame = work.frame->frame;
-        out->index = static_cast<std::int64_t>(index);
-        out->moving = work.frame->moving;
-        out->stationary = work.frame->stationary;
+        FrameFields out;
+        out.frame = work.frame->frame;
+        out.index = static_cast<std::int64_t>(index);
+        out.moving = work.frame->moving;
+        out.stationary = work.frame->stationary;
         const auto t0 = Clock::now();
         if (work.next && options_.compute_flow) {
-            flow->compute(work.frame->flow_input, work.next->flow_input, out->flow);
+            flow->compute(work.frame->flow_input, work.next->flow_input, out.flow);
         } else {
             // create + setTo, not Mat::zeros: OpenCV's MatExpr singleton is
             // initialised with an unsynchronised check that races across workers.
-            out->flow.create(work.frame->flow_input.size(), CV_32FC2);
-            out->flow.setTo(cv::Scalar::all(0));
+            out.flow.create(work.frame->flow_input.size(), CV_32FC2);
+            out.flow.setTo(cv::Scalar::all(0));
         }
-        if (!ignore.empty()) out->flow.setTo(cv::Scalar::all(0), ignore);
-        out->flow_done = Clock::now();
-        out->flow_ms = ms_between(t0, out->flow_done);
-        out->mean_flow = mean_magnitude(out->flow);
-        out->seeds = generate_seeds(out->flow, options_.pipeline.seeds, ignore, out->frame->seq);
+        if (!ignore.empty()) out.flow.setTo(cv::Scalar::all(0), ignore);
+        out.flow_done = Clock::now();
+        out.flow_ms = ms_between(t0, out.flow_done);
+        out.mean_flow = mean_magnitude(out.flow);
+        out.seeds = generate_seeds(out.flow, options_.pipeline.seeds, ignore, out.frame->seq);
         {
             std::lock_guard lock(mu_);
-            flow_ms_total_ += out->flow_ms;
+            flow_ms_total_ += out.flow_ms;
             ++flow_count_;
         }
-        PreparedFramePtr fields_from = out->moving.empty() ? work.frame : nullptr;
+        PreparedFramePtr fields_from = out.moving.empty() ? work.frame : nullptr;
         if (!results_.push({index, std::move(out), std::move(fields_from)})) break;
     }
 }
 
 void Pipeline::run_bricker() {
-    Bricker bricker(frames_per_brick_);
+    Bricker bricker(frames_per_brick_, colour_stride());
     std::map<std::uint64_t, Numbered> pending;  // results that came out of order
     std::uint64_t next_index = 0;
     const auto live_edge = options_.live_edge_hz > 0.0
@@ -315,14 +322,14 @@ void Pipeline::run_bricker() {
             Numbered& r = it->second;
             if (r.prepared) {
                 ObjectMasks masks = preprocessor_.object_fields(*r.prepared);
-                r.frame->moving = std::move(masks.moving);
-                r.frame->stationary = std::move(masks.stationary);
+                r.frame.moving = std::move(masks.moving);
+                r.frame.stationary = std::move(masks.stationary);
             }
             if (detector_ && !event_frames_.push(r.frame)) {
                 open = false;
                 break;
             }
-            if (!emit(bricker.add(std::move(r.frame)))) {
+            if (!emit(bricker.add(r.frame))) {
                 open = false;
                 break;
             }
@@ -343,7 +350,7 @@ void Pipeline::run_events() {
     const bool live = source_->info().live;
     TrackCounts counts;
     while (auto next = event_frames_.pop()) {
-        const FieldFrame& field = **next;
+        const FrameFields& field = *next;
         EventFrame f;
         f.index = field.index;
         f.t = field.frame->timestamp_s;

@@ -9,11 +9,18 @@
 namespace vvr::pipeline {
 namespace {
 
-FieldFramePtr field_frame(std::int64_t index) {
-    auto f = std::make_shared<FieldFrame>();
-    f->index = index;
-    f->mean_flow = static_cast<float>(index);
-    f->seeds.resize(static_cast<std::size_t>(index % 3));
+FrameFields field_frame(std::int64_t index) {
+    auto frame = std::make_shared<Frame>();
+    frame->seq = index;
+    frame->grey = cv::Mat(3, 4, CV_8UC1, cv::Scalar(static_cast<double>(index % 256)));
+    frame->colour = cv::Mat(3, 4, CV_8UC3, cv::Scalar::all(static_cast<double>(index % 256)));
+    FrameFields f;
+    f.frame = std::move(frame);
+    f.index = index;
+    f.moving = cv::Mat::zeros(3, 4, CV_8UC1);
+    f.flow = cv::Mat::zeros(3, 4, CV_32FC2);
+    f.mean_flow = static_cast<float>(index);
+    f.seeds.resize(static_cast<std::size_t>(index % 3));
     return f;
 }
 

@@ -65,16 +65,17 @@ TEST(Pipeline, FrameOrderIsRestoredWithSeveralWorkers) {
         EXPECT_EQ(f.frame->seq, static_cast<std::int64_t>(i));
         (*scene)->render(f.frame->seq, expected);
         EXPECT_EQ(cv::norm(f.frame->colour, expected, cv::NORM_INF), 0.0) << "frame " << i;
-        ASSERT_EQ(f.flow.type(), CV_32FC2);
+        const cv::Mat flow = f.flow.unpack();
+        ASSERT_EQ(flow.type(), CV_32FC2);
         // Frame t's flow is the motion from t to t+1: about (1, 0) in the
         // interior; the last frame has no successor and no flow.
-        const cv::Vec2f centre = f.flow.at<cv::Vec2f>(f.flow.rows / 2, f.flow.cols / 2);
+        const cv::Vec2f centre = flow.at<cv::Vec2f>(flow.rows / 2, flow.cols / 2);
         if (i + 1 < frames.size()) {
             EXPECT_NEAR(centre[0], 1.0f, 0.2f) << "frame " << i;
             EXPECT_NEAR(centre[1], 0.0f, 0.2f) << "frame " << i;
             EXPECT_FALSE(f.seeds.empty());
         } else {
-            EXPECT_EQ(cv::countNonZero(f.flow.reshape(1)), 0);
+            EXPECT_EQ(cv::countNonZero(flow.reshape(1)), 0);
             EXPECT_TRUE(f.seeds.empty());
         }
     }
@@ -166,7 +167,7 @@ TEST(Pipeline, WithoutFlowFramesHaveZeroFlowAndNoSeeds) {
     ASSERT_EQ(frames.size(), 10u);
     for (const auto& f : frames) {
         EXPECT_EQ(f->flow.size(), cv::Size(384, 288));
-        EXPECT_EQ(cv::countNonZero(f->flow.reshape(1)), 0);
+        EXPECT_EQ(cv::countNonZero(f->flow.unpack().reshape(1)), 0);
         EXPECT_TRUE(f->seeds.empty());
         EXPECT_FALSE(f->moving.empty());
         EXPECT_FALSE(f->stationary.empty());

@@ -43,9 +43,7 @@ struct RingSettings {
     std::uint64_t gpu_bytes(cv::Size size) const;
 };
 
-// The largest divisor of m not above `frames` (at least 1): span frames stay
-// aligned with bricks, so each brick's first frame is one of them.
-int span_stride_for(int frames_per_brick, int frames);
+using pipeline::span_stride_for;  // the bricks keep the colour of the same frames
 
 // The ring the render settings ask for, for a stream of m frames per brick at `fps`.
 RingSettings ring_settings_for(const config::RenderSettings& render, int frames_per_brick,
@@ -107,6 +105,10 @@ class BrickRing {
         std::uint64_t bytes_uploaded = 0;   // scalar and colour
     };
     const Stats& stats() const { return stats_; }
+    // What the ring holds: on the GPU (settings().gpu_bytes of its frame
+    // size) and, in its resident bricks' frames, on the CPU.
+    std::uint64_t gpu_bytes() const { return settings_.gpu_bytes(size_); }
+    std::uint64_t frame_bytes() const;
 
   private:
     BrickRing(cv::Size size, const RingSettings& settings, Texture volume, Texture colours);

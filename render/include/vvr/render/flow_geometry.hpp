@@ -59,7 +59,7 @@ class FlowVolume {
     std::optional<glm::vec3> sample_frames(const glm::vec3& f) const;
 
   private:
-    glm::vec2 flow_at(int frame_index, float x, float y) const;  // bilinear, px/frame
+    glm::vec2 flow_at(int frame_index, float x, float y) const;  // bilinear, px/frame (PackedFlow)
 
     std::vector<pipeline::FieldFramePtr> frames_;
     std::int64_t first_;

@@ -56,6 +56,9 @@ struct RenderStats {
     double encode_ms = 0.0;
     std::size_t jpeg_bytes = 0;
     int watchers = 0;
+    std::uint64_t gpu_bytes = 0;  // the ring's textures: the volume and the span's colour layers
+    std::uint64_t frame_bytes =
+        0;                       // the resident bricks' frames on the CPU (packed fields, colour)
     std::string error;           // why the source cannot be shown now ("" when it can)
     std::uint64_t failures = 0;  // renders (or encodings) that failed, and GPU rings not made
 };

@@ -59,7 +59,7 @@ class SourceRunner {
   public:
     SourceRunner(std::size_t index, config::SourceSettings source,
                  const config::PipelineSettings& pipeline, const config::StreamSettings& stream,
-                 int ring_bricks, RenderService& render);
+                 const config::RenderSettings& render_settings, RenderService& render);
     ~SourceRunner();  // stops and joins
 
     SourceRunner(const SourceRunner&) = delete;
@@ -87,8 +87,8 @@ class SourceRunner {
     Status seek(double position_s);
 
     SourceStatus status() const;
-    // The newest frame with its fields, or null before the first.
-    pipeline::FieldFramePtr newest_frame() const;
+    // The newest brick (its newest frame and that frame's colour), or null before the first.
+    pipeline::BrickPtr newest_brick() const;
 
   private:
     void run();
@@ -103,7 +103,8 @@ class SourceRunner {
     config::SourceSettings source_;
     config::PipelineSettings pipeline_;
     config::StreamSettings stream_;
-    int ring_bricks_;  // k: a seek refills k bricks' worth of frames
+    int ring_bricks_;         // k: a seek refills k bricks' worth of frames
+    double span_interval_s_;  // bricks keep colour for the video span's frames
     RenderService& render_;
     config::EventRuleSettings event_rules_;
     std::function<void(const pipeline::EventUpdate&)> on_event_;
@@ -116,7 +117,7 @@ class SourceRunner {
     bool stop_ = false;                           // guarded by mu_
     std::optional<std::int64_t> seek_frame_;      // guarded by mu_
     SourceStatus status_;                         // guarded by mu_
-    pipeline::FieldFramePtr newest_;              // guarded by mu_
+    pipeline::BrickPtr newest_;                   // guarded by mu_
     std::string logged_failure_;                  // guarded by mu_: until a stream delivers again
     std::uint64_t epoch_ = 0;                     // guarded by mu_
     std::uint64_t frames_before_ = 0;             // guarded by mu_: of earlier pipelines

@@ -48,6 +48,10 @@ struct PipelineOptions {
     // delivered as it grows (Brick::growing), so the newest frames show
     // before the brick is complete. 0: complete bricks only.
     double live_edge_hz = 0.0;
+    // The video span's interval (SPEC §3, /render/span_interval_s): bricks
+    // keep the colour of the span's frames, every span_stride_for(m, its
+    // frames)-th, and of their newest (Bricker). 0: of every frame.
+    double span_interval_s = 0.0;
     // The frame the object field's first-frame reference is taken from
     // instead of the stream's first (a replay that starts mid-file keeps the
     // file's own first frame as R). At the source's size.
@@ -89,6 +93,7 @@ class Pipeline {
     const SourceInfo& source_info() const { return source_->info(); }
     cv::Size working_size() const { return preprocessor_.size(); }
     int frames_per_brick() const { return frames_per_brick_; }
+    int colour_stride() const;  // bricks' frames keep their colour every this many
     bool drops_when_behind() const { return frame_policy_ == Overflow::drop_oldest; }
 
     void start();
@@ -114,7 +119,7 @@ class Pipeline {
     };
     struct Numbered {
         std::uint64_t index;
-        std::shared_ptr<FieldFrame> frame;
+        FrameFields frame;
         PreparedFramePtr prepared;  // for its object fields, unless it has them
     };
 
@@ -143,7 +148,7 @@ class Pipeline {
     BoundedQueue<Numbered> results_;
     BoundedQueue<BrickPtr> bricks_;
     // Frames in order, fields made, for the event thread (blocks: a gap would break the tracks).
-    BoundedQueue<FieldFramePtr> event_frames_;
+    BoundedQueue<FrameFields> event_frames_;
     std::unique_ptr<EventDetector> detector_;  // used on the event thread only
 
     std::thread source_thread_;
