@@ -3,10 +3,18 @@
 // changes back. Native ES modules (js/), no build step; the server's CSP
 // allows only same-origin scripts, styles and WebSockets.
 //
-// The entry: starts the view the page shows, which takes the protocol's
-// messages, then connects.
-import { connect, loadSources } from './js/protocol.js';
+// The entry: with several sources and none named in the address, the wall
+// of every source (wall.js); else the single-source view (viewer.js), which
+// takes the protocol's messages, then connects.
+import { connect, fetchSources, loadSources } from './js/protocol.js';
+import { state } from './js/state.js';
 import { startViewer } from './js/viewer.js';
+import { startWall } from './js/wall.js';
 
-startViewer();
-loadSources().then(connect);
+const sources = state.source ? null : await fetchSources();
+if (sources && sources.length > 1) {
+    startWall(sources);
+} else {
+    startViewer();
+    loadSources().then(connect);
+}

@@ -97,6 +97,10 @@ void read_stream(ObjectReader r, StreamSettings& out) {
     r.number("preview_scale", out.preview_scale, {0.05, 1.0});
     r.number("animate_hz", out.animate_hz, {0.0, 60.0, true, false});
     r.number("animate_speed", out.animate_speed, {-100.0, 100.0});
+    r.number("render_budget", out.render_budget, {0.0, 1.0, true, false});
+    r.integer("tile_width", out.tile_width, {32, 1920});
+    r.integer("tile_height", out.tile_height, {32, 1080});
+    r.number("tile_hz", out.tile_hz, {0.0, 30.0, true, false});
     r.finish();
 }
 

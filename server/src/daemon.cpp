@@ -272,6 +272,36 @@ std::string Daemon::source_status(std::size_t source) const {
     return j.dump();
 }
 
+void Daemon::watch_tiles(int delta) { render_->watch_tiles(delta); }
+StreamImagePtr Daemon::latest_tile(std::size_t source) const {
+    return render_->latest_tile(source);
+}
+
+std::string Daemon::wall_hello() const {
+    nlohmann::json sources = nlohmann::json::array();
+    for (std::size_t i = 0; i < runners_.size(); ++i) {
+        nlohmann::json s = source_json(source_snapshot(i));
+        s["events"] = events_->summary(ids_[i]);
+        sources.push_back(std::move(s));
+    }
+    const nlohmann::json j = {{"type", "wall"},
+                              {"protocol", "vvr.v1"},
+                              {"version", kVersion},
+                              {"tile",
+                               {{"width", config_.stream.tile_width},
+                                {"height", config_.stream.tile_height},
+                                {"hz", config_.stream.tile_hz}}},
+                              {"sources", std::move(sources)}};
+    return j.dump();
+}
+
+std::string Daemon::wall_status(std::size_t source) const {
+    nlohmann::json j = source_json(source_snapshot(source));
+    j["type"] = "status";
+    j["events"] = events_->summary(ids_.at(source));
+    return j.dump();
+}
+
 std::string Daemon::api_status() const { return status_json(snapshot()).dump(2) + "\n"; }
 
 std::optional<std::vector<std::uint8_t>> Daemon::mask_view(std::size_t source) const {

@@ -84,14 +84,17 @@ Result<EventQuery> parse_event_query(
     return q;
 }
 
+std::string thumbnail_url(const std::string& event_id) {
+    return "/api/events/" + event_id + "/thumbnail.jpg";
+}
+
 std::string events_json(const EventPage& page) {
     nlohmann::json events = nlohmann::json::array();
     for (const auto& s : page.events) {
         nlohmann::json j = pipeline::to_json(s.event);
         j["phase"] = pipeline::to_string(s.phase);
-        j["thumbnail"] = s.thumbnail
-                             ? nlohmann::json("/api/events/" + s.event.id + "/thumbnail.jpg")
-                             : nlohmann::json(nullptr);
+        j["thumbnail"] =
+            s.thumbnail ? nlohmann::json(thumbnail_url(s.event.id)) : nlohmann::json(nullptr);
         events.push_back(std::move(j));
     }
     const nlohmann::json out = {
@@ -126,8 +129,21 @@ void EventHub::publish(const pipeline::EventUpdate& update) {
                               .dump();
     {
         std::lock_guard lock(mu_);
+        const std::pair key{update.event.source,
+                            std::string(pipeline::to_string(update.event.type))};
+        TypeSummary& sum = summaries_[key];
         if (update.phase == pipeline::EventPhase::opened) {
-            ++opened_[{update.event.source, pipeline::to_string(update.event.type)}];
+            ++opened_[key];
+            ++sum.count;
+        }
+        if (update.event.open()) {
+            sum.open.insert(update.event.id);
+        } else {
+            sum.open.erase(update.event.id);
+        }
+        if (sum.newest.id.empty() || sum.newest.id == update.event.id ||
+            update.event.start_s >= sum.newest.start_s) {
+            sum.newest = update.event;
         }
         auto& recent = recent_[update.event.source];
         recent.emplace_back(++seq_, std::move(message));
@@ -139,6 +155,22 @@ void EventHub::publish(const pipeline::EventUpdate& update) {
 
 void EventHub::set_track_counts(const std::string& source, const pipeline::TrackCounts& counts) {
     if (mqtt_) mqtt_->set_track_counts(source, counts);
+}
+
+nlohmann::json EventHub::summary(const std::string& source) const {
+    nlohmann::json out = nlohmann::json::object();
+    std::lock_guard lock(mu_);
+    for (auto it = summaries_.lower_bound({source, ""});
+         it != summaries_.end() && it->first.first == source; ++it) {
+        const TypeSummary& sum = it->second;
+        nlohmann::json newest = pipeline::to_json(sum.newest);
+        newest["thumbnail"] = sum.newest.type == pipeline::EventType::scene_empty
+                                  ? nlohmann::json(nullptr)
+                                  : nlohmann::json(thumbnail_url(sum.newest.id));
+        out[it->first.second] = {
+            {"count", sum.count}, {"open", sum.open.size()}, {"newest", std::move(newest)}};
+    }
+    return out;
 }
 
 std::uint64_t EventHub::event_seq() const {

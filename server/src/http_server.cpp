@@ -54,8 +54,28 @@ struct FramedImage {
         : image(img), metadata(img->metadata), jpeg({}, img->jpeg, {}) {}
 };
 
+// A wall tile framed for the wall's WebSockets: metadata, horseshoe, frame.
+struct FramedTile {
+    StreamImagePtr image;
+    Framed metadata;
+    Framed horseshoe;
+    Framed frame;
+    explicit FramedTile(StreamImagePtr img)
+        : image(img),
+          metadata(img->metadata),
+          horseshoe({}, img->jpeg, {}),
+          frame({}, img->frame_jpeg, {}) {}
+};
+
 struct WsSession {
     lws* wsi = nullptr;
+    // The wall (/ws/wall): every source's tiles and status, no control.
+    bool wall = false;
+    std::vector<std::uint64_t> tile_sent;    // per source, the newest tile sent
+    std::vector<std::uint64_t> wall_events;  // per source, the newest event message
+    std::size_t next_tile = 0;               // round robin over the sources
+    std::shared_ptr<FramedTile> tile_next;   // metadata sent, images not yet
+    int tile_parts_sent = 0;
     Role role = Role::none;
     std::optional<TokenBucket> bucket;  // control messages
     std::size_t source = 0;
@@ -120,8 +140,9 @@ struct HttpServer::Impl {
     StreamBackend& backend;
     lws_context* context = nullptr;
     std::set<WsSession*> ws_sessions;
-    std::set<HttpSession*> stream_sessions;            // MJPEG and waiting snapshots
-    std::vector<std::shared_ptr<FramedImage>> framed;  // per source, the newest
+    std::set<HttpSession*> stream_sessions;                 // MJPEG and waiting snapshots
+    std::vector<std::shared_ptr<FramedImage>> framed;       // per source, the newest
+    std::vector<std::shared_ptr<FramedTile>> framed_tiles;  // per source, the newest
 
     std::mutex mu;
     std::vector<bool> new_image;  // guarded by mu: per source, since the last wake
@@ -132,6 +153,7 @@ struct HttpServer::Impl {
           policy(AccessPolicy::from(s, !s.tls_cert.empty())),
           backend(b),
           framed(b.source_ids().size()),
+          framed_tiles(b.source_ids().size()),
           new_image(b.source_ids().size(), false) {}
 
     // WebSockets, MJPEG streams and snapshots waiting for their image.
@@ -193,6 +215,14 @@ struct HttpServer::Impl {
         if (!img) return nullptr;
         auto& f = framed[source];
         if (!f || f->image->seq != img->seq) f = std::make_shared<FramedImage>(img);
+        return f;
+    }
+
+    std::shared_ptr<FramedTile> framed_tile(std::size_t source) {
+        StreamImagePtr img = backend.latest_tile(source);
+        if (!img) return nullptr;
+        auto& f = framed_tiles[source];
+        if (!f || f->image->seq != img->seq) f = std::make_shared<FramedTile>(img);
         return f;
     }
 
@@ -503,8 +533,10 @@ struct HttpServer::Impl {
             fresh = new_image;
             std::fill(new_image.begin(), new_image.end(), false);
         }
+        const bool any = std::find(fresh.begin(), fresh.end(), true) != fresh.end();
         for (WsSession* ws : ws_sessions) {
-            if (ws->valid_source && fresh[ws->source]) lws_callback_on_writable(ws->wsi);
+            if (ws->wall ? any : ws->valid_source && fresh[ws->source])
+                lws_callback_on_writable(ws->wsi);
         }
         for (HttpSession* s : stream_sessions) {
             if (!fresh[s->source]) continue;
@@ -543,7 +575,52 @@ struct HttpServer::Impl {
         return 0;
     }
 
+    int ws_write_binary(WsSession& ws, Framed& f) {
+        if (lws_write(ws.wsi, f.payload(), f.size(), LWS_WRITE_BINARY) !=
+            static_cast<int>(f.size()))
+            return -1;
+        count([&](ServerCounters& c) { c.bytes_sent += f.size(); });
+        return 0;
+    }
+
+    // The wall: text first, then a tile's two images right after its
+    // metadata, then the next source (round robin) with a newer tile.
+    int wall_writable(WsSession& ws) {
+        if (ws.tile_next) {
+            FramedTile& t = *ws.tile_next;
+            if (ws_write_binary(ws, ws.tile_parts_sent == 0 ? t.horseshoe : t.frame)) return -1;
+            if (++ws.tile_parts_sent == 2) {
+                ws.tile_next.reset();
+                count([](ServerCounters& c) { ++c.tiles_sent; });
+            }
+            lws_callback_on_writable(ws.wsi);
+            return 0;
+        }
+        if (!ws.outbox.empty()) {
+            const std::string text = std::move(ws.outbox.front());
+            ws.outbox.pop_front();
+            if (ws_write_text(ws, text)) return -1;
+            lws_callback_on_writable(ws.wsi);
+            return 0;
+        }
+        const std::size_t n = ws.tile_sent.size();
+        for (std::size_t k = 0; k < n; ++k) {
+            const std::size_t i = (ws.next_tile + k) % n;
+            auto f = framed_tile(i);
+            if (!f || f->image->seq == ws.tile_sent[i]) continue;
+            if (ws_write_text(ws, f->image->metadata)) return -1;
+            ws.tile_sent[i] = f->image->seq;
+            ws.tile_next = f;
+            ws.tile_parts_sent = 0;
+            ws.next_tile = (i + 1) % n;
+            lws_callback_on_writable(ws.wsi);
+            return 0;
+        }
+        return 0;
+    }
+
     int ws_writable(WsSession& ws) {
+        if (ws.wall) return wall_writable(ws);
         // An image's JPEG follows its metadata at once: nothing goes between them.
         if (ws.binary_next) {
             Framed& jpeg = ws.binary_next->jpeg;
@@ -735,7 +812,7 @@ int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std
     switch (reason) {
         case LWS_CALLBACK_FILTER_PROTOCOL_CONNECTION: {
             const std::string uri = header(wsi, WSI_TOKEN_GET_URI);
-            if (uri != "/ws") {
+            if (uri != "/ws" && uri != "/ws/wall") {
                 impl->count([](ServerCounters& c) { ++c.rejected; });
                 return 1;
             }
@@ -765,10 +842,20 @@ int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std
                 impl->pending_role.erase(it);
             }
             ws->bucket.emplace(impl->settings.control_rate_hz, impl->settings.control_burst);
-            bool given = false;
-            const auto source = impl->source_index(wsi, &given);
             impl->ws_sessions.insert(ws);
             impl->count([](ServerCounters& c) { ++c.ws_clients; });
+            if (header(wsi, WSI_TOKEN_GET_URI) == "/ws/wall") {
+                const std::size_t n = impl->backend.source_ids().size();
+                ws->wall = true;
+                ws->tile_sent.assign(n, 0);
+                ws->wall_events.assign(n, impl->backend.event_seq());
+                impl->backend.watch_tiles(+1);
+                impl->queue_text(*ws, impl->backend.wall_hello());
+                lws_set_timer_usecs(wsi, kStatusPeriod);
+                return 0;
+            }
+            bool given = false;
+            const auto source = impl->source_index(wsi, &given);
             if (!source) {
                 ws->valid_source = false;
                 impl->queue_text(
@@ -785,10 +872,29 @@ int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std
         case LWS_CALLBACK_SERVER_WRITEABLE:
             return *slot ? impl->ws_writable(**slot) : 0;
         case LWS_CALLBACK_RECEIVE:
+            if (*slot && (*slot)->wall) {
+                // Control is per source: the wall's connection only watches.
+                WsSession& ws = **slot;
+                if (lws_is_final_fragment(wsi) && lws_remaining_packet_payload(wsi) == 0)
+                    impl->queue_text(ws, error_reply({nullptr, "/type",
+                                                      "the wall (/ws/wall) takes no messages; "
+                                                      "control a source on /ws?source=ID"}));
+                return 0;
+            }
             if (*slot && (*slot)->valid_source)
                 impl->ws_receive(**slot, static_cast<const char*>(in), len);
             return 0;
         case LWS_CALLBACK_TIMER:
+            if (*slot && (*slot)->wall) {
+                WsSession& ws = **slot;
+                for (std::size_t i = 0; i < ws.wall_events.size(); ++i) {
+                    for (std::string& m : impl->backend.event_messages(i, ws.wall_events[i]))
+                        impl->queue_text(ws, std::move(m));
+                    impl->queue_text(ws, impl->backend.wall_status(i));
+                }
+                lws_set_timer_usecs(wsi, kStatusPeriod);
+                return 0;
+            }
             if (*slot && (*slot)->valid_source) {
                 WsSession& ws = **slot;
                 for (std::string& m : impl->backend.event_messages(ws.source, ws.event_seq)) {
@@ -805,7 +911,11 @@ int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std
             if (*slot) {
                 WsSession* ws = *slot;
                 impl->ws_sessions.erase(ws);
-                if (ws->valid_source) impl->backend.watch(ws->source, -1);
+                if (ws->wall) {
+                    impl->backend.watch_tiles(-1);
+                } else if (ws->valid_source) {
+                    impl->backend.watch(ws->source, -1);
+                }
                 impl->count([](ServerCounters& c) { --c.ws_clients; });
                 delete ws;
                 *slot = nullptr;

@@ -7,6 +7,8 @@
 #include <map>
 #include <optional>
 
+#include <opencv2/imgproc.hpp>
+
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
@@ -16,6 +18,7 @@
 #include "vvr/render/time_labels.hpp"
 #include "vvr/render/volume_renderer.hpp"
 #include "vvr/server/jpeg.hpp"
+#include "vvr/server/render_scheduler.hpp"
 #include "vvr/server/wall_clock.hpp"
 
 namespace vvr::server {
@@ -141,6 +144,28 @@ struct RenderService::Slot {
         return ring_version != 0 &&
                (ring_version != rendered_ring_version || view_version != rendered_view_version);
     }
+
+    // The wall's tile: the ring and view it shows, when, and how often.
+    StreamImagePtr tile;
+    std::uint64_t next_tile_seq = 1;
+    std::uint64_t tile_ring_version = 0;
+    std::uint64_t tile_view_version = 0;
+    Clock::time_point tile_last{};
+    RateMeter tiles;
+    bool tile_stale() const {
+        return ring_version != 0 &&
+               (ring_version != tile_ring_version || view_version != tile_view_version);
+    }
+};
+
+// What the render thread takes of a slot for one turn.
+struct RenderService::Job {
+    std::optional<StreamShape> shape;
+    std::vector<pipeline::BrickPtr> bricks;
+    ViewState view;
+    std::uint64_t view_version = 0;
+    std::uint64_t dropped = 0;
+    bool preview = false;
 };
 
 // The render thread's own part of a slot: the source's ring and what the
@@ -281,6 +306,17 @@ void RenderService::request_image(std::size_t source) {
     wake_.notify_all();
 }
 
+void RenderService::watch_tiles(int delta) {
+    std::lock_guard lock(mu_);
+    tile_watchers_ += delta;
+    wake_.notify_all();
+}
+
+StreamImagePtr RenderService::latest_tile(std::size_t source) const {
+    std::lock_guard lock(mu_);
+    return slots_.at(source)->tile;
+}
+
 StreamImagePtr RenderService::latest(std::size_t source) const {
     std::lock_guard lock(mu_);
     return slots_.at(source)->latest;
@@ -302,23 +338,26 @@ RenderStats RenderService::stats(std::size_t source) const {
     std::lock_guard lock(mu_);
     const Slot& s = *slots_.at(source);
     RenderStats out = s.stats;
-    out.fps = s.images.rate(Clock::now());
+    const auto now = Clock::now();
+    out.fps = s.images.rate(now);
+    out.tile_fps = s.tiles.rate(now);
     return out;
 }
 
-bool RenderService::has_work_locked() const {
-    const auto now = Clock::now();
-    for (const auto& p : slots_) {
-        const Slot& s = *p;
-        if (s.shape || !s.pending.empty()) return true;
-        if (s.ring_version == 0) continue;
-        if (!s.render_failure.due(now)) continue;
-        if (s.requests > 0) return true;
-        if (s.watchers > 0 && (s.stale() || s.refine_due(now))) return true;
-        if (s.animation_due(now, animate_period())) return true;
-        if (s.strokes_due(now)) return true;
-    }
-    return false;
+bool RenderService::uploads_pending_locked() const {
+    return std::any_of(slots_.begin(), slots_.end(),
+                       [](const auto& p) { return p->shape || !p->pending.empty(); });
+}
+
+bool RenderService::render_due_locked(const Slot& s, Clock::time_point now) const {
+    if (s.ring_version == 0 || !s.render_failure.due(now)) return false;
+    return s.requests > 0 || (s.watchers > 0 && (s.stale() || s.refine_due(now))) ||
+           s.animation_due(now, animate_period()) || s.strokes_due(now);
+}
+
+bool RenderService::tile_due_locked(const Slot& s, Clock::time_point now) const {
+    return tile_watchers_ > 0 && s.tile_stale() && s.render_failure.due(now) &&
+           (!s.tile || now - s.tile_last >= tile_period());
 }
 
 void RenderService::run(const render::EglOptions& egl, std::function<void(Status)> started) {
@@ -345,41 +384,41 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
     started = nullptr;  // the promise it refers to is gone once start() returns
 
     std::vector<Local> locals(slots_.size());
-    std::size_t next_first = 0;  // round robin: who renders first
+    RenderScheduler scheduler(slots_.size(), stream_.render_budget);
+    // Each turn: every source's new bricks into its ring, then one render,
+    // of the source the scheduler picks.
     for (;;) {
-        struct Job {
-            std::optional<StreamShape> shape;
-            std::vector<pipeline::BrickPtr> bricks;
-            ViewState view;
-            std::uint64_t view_version = 0;
-            std::uint64_t dropped = 0;
-            bool wanted = false;  // watched or requested
-            bool preview = false;
-        };
         std::vector<Job> jobs(slots_.size());
         {
             std::unique_lock lock(mu_);
             for (;;) {
-                if (stop_ || has_work_locked()) break;
-                // Sleep until woken, or until the next full-resolution refine.
+                if (stop_ || uploads_pending_locked()) break;
+                const auto now = Clock::now();
+                const bool due = std::any_of(slots_.begin(), slots_.end(), [&](const auto& p) {
+                    return render_due_locked(*p, now) || tile_due_locked(*p, now);
+                });
+                // Sleep until woken, the budget allows the next render, or
+                // the next refine, animation step, stroke poll, retry or tile.
                 std::optional<Clock::time_point> deadline;
+                const auto until = [&](Clock::time_point t) {
+                    if (!deadline || t < *deadline) deadline = t;
+                };
+                if (due) {
+                    const auto wait = scheduler.wait(now);
+                    if (wait <= Clock::duration::zero()) break;
+                    until(now + wait);
+                }
                 for (const auto& p : slots_) {
-                    if (p->rendered_preview && p->watchers > 0) {
-                        const auto t = p->view_changed + kRefineDelay;
-                        if (!deadline || t < *deadline) deadline = t;
-                    }
-                    if (p->animating() && p->watchers > 0 && p->ring_version != 0) {
-                        const auto t = p->last_image + animate_period();
-                        if (!deadline || t < *deadline) deadline = t;
-                    }
-                    if (p->strokes_pending && p->watchers > 0 && p->ring_version != 0) {
-                        const auto t = p->last_image + kStrokePoll;
-                        if (!deadline || t < *deadline) deadline = t;
-                    }
-                    if (p->render_failure.failing() && (p->watchers > 0 || p->requests > 0)) {
-                        const auto t = p->render_failure.retry_at;
-                        if (!deadline || t < *deadline) deadline = t;
-                    }
+                    if (p->rendered_preview && p->watchers > 0)
+                        until(p->view_changed + kRefineDelay);
+                    if (p->animating() && p->watchers > 0 && p->ring_version != 0)
+                        until(p->last_image + animate_period());
+                    if (p->strokes_pending && p->watchers > 0 && p->ring_version != 0)
+                        until(p->last_image + kStrokePoll);
+                    if (p->render_failure.failing() &&
+                        (p->watchers > 0 || p->requests > 0 || tile_watchers_ > 0))
+                        until(p->render_failure.retry_at);
+                    if (tile_watchers_ > 0 && p->tile_stale()) until(p->tile_last + tile_period());
                 }
                 if (deadline)
                     wake_.wait_until(lock, *deadline);
@@ -396,210 +435,45 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
                 j.view = s.view;
                 j.view_version = s.view_version;
                 j.dropped = s.dropped;
-                j.wanted = s.watchers > 0 || s.requests > 0;
                 j.preview = s.interactive_recent(now) && s.requests == 0;
             }
         }
 
-        for (std::size_t n = 0; n < slots_.size(); ++n) {
-            const std::size_t i = (next_first + n) % slots_.size();
-            Job& j = jobs[i];
-            Local& L = locals[i];
-            Slot& slot = *slots_[i];
-            const config::RenderSettings& rs = j.view.render;
-            bool pushed = false;
-            if (j.shape) {
-                L.shape = j.shape;
-                L.ring.reset();
-                L.state = {};
-            }
-            for (const auto& brick : j.bricks) {
-                if (!L.ring && L.shape) {
-                    {
-                        std::lock_guard lock(mu_);
-                        if (!slot.ring_failure.due(Clock::now())) break;  // backing off
-                    }
-                    auto created = render::BrickRing::create(
-                        L.shape->frame_size,
-                        render::ring_settings_for(rs, L.shape->frames_per_brick, L.shape->fps));
-                    std::lock_guard lock(mu_);
-                    if (!created) {
-                        slot.ring_failure.fail(slot.id, created.error().message, Clock::now());
-                        slot.stats.error = "GPU ring: " + created.error().message;
-                        ++slot.stats.failures;
-                        break;
-                    }
-                    slot.ring_failure.succeed(slot.id);
-                    slot.stats.error.clear();
-                    L.ring.emplace(std::move(created).value());
-                }
-                if (!L.ring) break;
-                if (Status s = L.ring->push(brick); !s) {
-                    spdlog::error("source {}: brick {}: {}", slot.id, brick->index,
-                                  s.error().message);
-                    continue;
-                }
-                pushed = true;
-            }
-            if (L.ring && (L.ring->settings().field != rs.field ||
-                           L.ring->settings().flow_max != rs.flow_max)) {
-                if (Status s = L.ring->set_field(rs.field, rs.flow_max); !s) {
-                    spdlog::error("source {}: {}", slot.id, s.error().message);
-                }
-                pushed = true;
-            }
-            bool render_now = false;
-            {
-                std::lock_guard lock(mu_);
-                if (j.shape) slot.ring_version = 0;
-                if (pushed) {
-                    ++slot.ring_version;
-                    slot.stats.bricks += j.bricks.size();
-                }
-                if (j.shape || pushed) {
-                    slot.stats.gpu_bytes = L.ring ? L.ring->gpu_bytes() : 0;
-                    slot.stats.frame_bytes = L.ring ? L.ring->frame_bytes() : 0;
-                }
-                const auto now = Clock::now();
-                const bool refine = slot.refine_due(now);
-                render_now = j.wanted && L.ring && L.ring->end_frame() > 0 &&
-                             slot.render_failure.due(now) &&
-                             (slot.stale() || refine || slot.requests > 0 ||
-                              slot.animation_due(now, animate_period()) || slot.strokes_due(now));
-            }
-            if (!render_now) continue;
-
-            const float scale = j.preview ? stream_.preview_scale : 1.0f;
-            config::RenderSettings settings = rs;
-            if (j.view.animate) {
-                // The phase runs with the clock, so every viewer sees the stripes move alike.
-                settings.streamlines.texture = true;
-                settings.streamlines.phase += static_cast<float>(
-                    stream_.animate_speed *
-                    std::fmod(std::chrono::duration<double>(Clock::now() - started_at_).count(),
-                              3600.0));
-            }
-            // A failure is this image's: the source keeps its last image, is
-            // tried again after a backoff, and the other sources go on. The
-            // image stays due (stale), so the backoff's due() alone times the
-            // retry, also for a source that gets no new brick (paused, ended).
-            const auto failed = [&](const std::string& message) {
-                std::lock_guard lock(mu_);
-                slot.render_failure.fail(slot.id, message, Clock::now());
-                slot.stats.error = "render: " + message;
-                ++slot.stats.failures;
-            };
-            Result<cv::Mat> image = usage_error("not rendered");
-            try {
-                image = renderer->render(*L.ring, L.state, settings, std::nullopt, scale);
-            } catch (const std::exception& e) {  // out of memory for one buffer, an OpenCV error
-                image = runtime_error(e.what());
-            }
-            if (!image) {
-                failed(image.error().message);
-                continue;
-            }
+        for (std::size_t i = 0; i < slots_.size(); ++i) {
+            if (!jobs[i].shape && jobs[i].bricks.empty()) continue;
             const auto t0 = Clock::now();
-            auto jpeg = encoder->encode(*image, stream_.jpeg_quality);
-            const double encode_ms =
-                std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-            if (!jpeg) {
-                failed("JPEG: " + jpeg.error().message);
-                continue;
-            }
-            const auto& resident = L.ring->resident();
-            const pipeline::Brick& newest = *resident.back();
-            const pipeline::Frame& frame = *newest.frames.back()->frame;
-            const auto& stats = renderer->last();
-            const auto& cam = renderer->camera();
-            const render::FrameWindow& shown = renderer->window();
-            // Live sources are labelled by the wall clock, files and scenes by media time.
-            const auto labels = render::time_labels(
-                *L.ring, *renderer, image->size(),
-                L.shape && L.shape->live ? render::LabelClock::wall : render::LabelClock::media);
-            nlohmann::json labels_json = nlohmann::json::array();
-            for (const render::TimeLabel& l : labels) {
-                labels_json.push_back({{"text", l.text},
-                                       {"x", l.x},
-                                       {"y", l.y},
-                                       {"frame", l.frame},
-                                       {"side", render::label_side_name(l.side)}});
-            }
-            auto out = std::make_shared<StreamImage>();
-            out->source = i;
-            out->width = image->cols;
-            out->height = image->rows;
-            out->preview = j.preview;
-            out->jpeg = std::move(jpeg).value();
-            j.view.effective_distance = glm::length(cam.eye - cam.target);
-            {
-                std::lock_guard lock(mu_);
-                const auto now = Clock::now();
-                slot.view.effective_distance = j.view.effective_distance;
-                out->seq = slot.next_seq++;
-                slot.images.add(now);
-                nlohmann::json meta = {{"type", "image"},
-                                       {"source", slot.id},
-                                       {"seq", out->seq},
-                                       {"width", out->width},
-                                       {"height", out->height},
-                                       {"bytes", out->jpeg.size()},
-                                       {"preview", j.preview},
-                                       {"frames", {shown.first, shown.end}},
-                                       {"brick", newest.index},
-                                       {"growing", newest.growing},
-                                       {"newest_frame", frame.seq},
-                                       {"media_time_s", frame.timestamp_s},
-                                       {"capture_ms", unix_ms_of(frame.ingest)},
-                                       {"rendered_ms", unix_ms(std::chrono::system_clock::now())},
-                                       {"render_ms", stats.render_ms},
-                                       {"glyphs", stats.glyphs},
-                                       {"strokes", stats.strokes},
-                                       {"lines", stats.lines},
-                                       {"encode_ms", encode_ms},
-                                       {"fps", slot.images.rate(now)},
-                                       {"dropped", j.dropped},
-                                       {"view", view_json(j.view)}};
-                meta["labels"] = std::move(labels_json);
-                std::vector<render::EventMarker> markers;
-                for (const auto& [id, m] : slot.markers) markers.push_back(m);
-                std::sort(markers.begin(), markers.end(),
-                          [](const auto& a, const auto& b) { return a.frame < b.frame; });
-                nlohmann::json markers_json = nlohmann::json::array();
-                for (const render::EventMarker& m : render::place_markers(
-                         std::move(markers), shown, renderer->geometry(), cam, image->size())) {
-                    markers_json.push_back({{"id", m.id},
-                                            {"type", m.type},
-                                            {"frame", m.frame},
-                                            {"x", m.x},
-                                            {"y", m.y}});
-                }
-                meta["markers"] = std::move(markers_json);
-                meta["label_px"] = render::LabelLayout::for_image(image->size()).font_px;
-                out->metadata = meta.dump();
-                if (slot.render_failure.failing()) {
-                    slot.render_failure.succeed(slot.id);
-                    slot.stats.error.clear();
-                }
-                slot.latest = out;
-                slot.requests = 0;
-                slot.rendered_ring_version = slot.ring_version;
-                slot.rendered_view_version = j.view_version;
-                slot.rendered_preview = j.preview;
-                slot.last_image = now;
-                slot.strokes_pending =
-                    renderer->strokes_pending() > 0 &&
-                    (settings.illustration.mode == config::IllustrationMode::hatching ||
-                     settings.illustration.mode == config::IllustrationMode::hatching_surface);
-                ++slot.stats.images;
-                if (j.preview) ++slot.stats.previews;
-                slot.stats.render_ms = stats.render_ms;
-                slot.stats.encode_ms = encode_ms;
-                slot.stats.jpeg_bytes = out->jpeg.size();
-            }
-            if (on_image_) on_image_(i);
+            upload(i, jobs[i], locals[i]);
+            const auto t1 = Clock::now();
+            scheduler.charge(i, t1 - t0, t1);
         }
-        next_first = (next_first + 1) % slots_.size();
+
+        // The one render of this turn: a viewer's image before the source's tile.
+        std::vector<std::size_t> due;
+        std::vector<bool> view_due(slots_.size(), false);
+        const auto now = Clock::now();
+        if (scheduler.wait(now) > Clock::duration::zero()) continue;
+        {
+            std::lock_guard lock(mu_);
+            for (std::size_t i = 0; i < slots_.size(); ++i) {
+                const Local& L = locals[i];
+                if (!L.ring || L.ring->end_frame() <= 0) continue;
+                view_due[i] = render_due_locked(*slots_[i], now);
+                if (view_due[i] || tile_due_locked(*slots_[i], now)) due.push_back(i);
+            }
+        }
+        const auto pick = scheduler.pick(due, now);
+        if (!pick) continue;
+        const std::size_t i = *pick;
+        const bool made = view_due[i] ? render_view(i, jobs[i], locals[i], *renderer, *encoder)
+                                      : render_tile(i, jobs[i], locals[i], *renderer, *encoder);
+        const auto t1 = Clock::now();
+        scheduler.charge(i, t1 - now, t1);
+        {
+            std::lock_guard lock(mu_);
+            for (std::size_t k = 0; k < slots_.size(); ++k)
+                slots_[k]->stats.usage = scheduler.usage(k, t1);
+        }
+        if (made && on_image_) on_image_(i);
     }
     // GL objects go before the context, on this thread; the renderer's
     // stroke builds stop at their next row or seed.
@@ -608,6 +482,257 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
     renderer = Result<render::VolumeRenderer>(usage_error("stopped"));
     spdlog::debug("renderer released in {:.0f} ms",
                   std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+}
+
+bool RenderService::upload(std::size_t i, Job& j, Local& L) {
+    Slot& slot = *slots_[i];
+    const config::RenderSettings& rs = j.view.render;
+    bool pushed = false;
+    if (j.shape) {
+        L.shape = j.shape;
+        L.ring.reset();
+        L.state = {};
+    }
+    for (const auto& brick : j.bricks) {
+        if (!L.ring && L.shape) {
+            {
+                std::lock_guard lock(mu_);
+                if (!slot.ring_failure.due(Clock::now())) break;  // backing off
+            }
+            auto created = render::BrickRing::create(
+                L.shape->frame_size,
+                render::ring_settings_for(rs, L.shape->frames_per_brick, L.shape->fps));
+            std::lock_guard lock(mu_);
+            if (!created) {
+                slot.ring_failure.fail(slot.id, created.error().message, Clock::now());
+                slot.stats.error = "GPU ring: " + created.error().message;
+                ++slot.stats.failures;
+                break;
+            }
+            slot.ring_failure.succeed(slot.id);
+            slot.stats.error.clear();
+            L.ring.emplace(std::move(created).value());
+        }
+        if (!L.ring) break;
+        if (Status s = L.ring->push(brick); !s) {
+            spdlog::error("source {}: brick {}: {}", slot.id, brick->index, s.error().message);
+            continue;
+        }
+        pushed = true;
+    }
+    if (L.ring &&
+        (L.ring->settings().field != rs.field || L.ring->settings().flow_max != rs.flow_max)) {
+        if (Status s = L.ring->set_field(rs.field, rs.flow_max); !s) {
+            spdlog::error("source {}: {}", slot.id, s.error().message);
+        }
+        pushed = true;
+    }
+    std::lock_guard lock(mu_);
+    if (j.shape) slot.ring_version = 0;
+    if (pushed) {
+        ++slot.ring_version;
+        slot.stats.bricks += j.bricks.size();
+    }
+    if (j.shape || pushed) {
+        slot.stats.gpu_bytes = L.ring ? L.ring->gpu_bytes() : 0;
+        slot.stats.frame_bytes = L.ring ? L.ring->frame_bytes() : 0;
+    }
+    return j.shape || pushed;
+}
+
+bool RenderService::render_view(std::size_t i, Job& j, Local& L, render::VolumeRenderer& renderer,
+                                JpegEncoder& encoder) {
+    Slot& slot = *slots_[i];
+    const float scale = j.preview ? stream_.preview_scale : 1.0f;
+    config::RenderSettings settings = j.view.render;
+    if (j.view.animate) {
+        // The phase runs with the clock, so every viewer sees the stripes move alike.
+        settings.streamlines.texture = true;
+        settings.streamlines.phase += static_cast<float>(
+            stream_.animate_speed *
+            std::fmod(std::chrono::duration<double>(Clock::now() - started_at_).count(), 3600.0));
+    }
+    // A failure is this image's: the source keeps its last image, is tried
+    // again after a backoff, and the other sources go on. The image stays
+    // due (stale), so the backoff's due() alone times the retry, also for a
+    // source that gets no new brick (paused, ended).
+    const auto failed = [&](const std::string& message) {
+        std::lock_guard lock(mu_);
+        slot.render_failure.fail(slot.id, message, Clock::now());
+        slot.stats.error = "render: " + message;
+        ++slot.stats.failures;
+    };
+    Result<cv::Mat> image = usage_error("not rendered");
+    try {
+        image = renderer.render(*L.ring, L.state, settings, std::nullopt, scale);
+    } catch (const std::exception& e) {  // out of memory for one buffer, an OpenCV error
+        image = runtime_error(e.what());
+    }
+    if (!image) {
+        failed(image.error().message);
+        return false;
+    }
+    const auto t0 = Clock::now();
+    auto jpeg = encoder.encode(*image, stream_.jpeg_quality);
+    const double encode_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    if (!jpeg) {
+        failed("JPEG: " + jpeg.error().message);
+        return false;
+    }
+    const auto& resident = L.ring->resident();
+    const pipeline::Brick& newest = *resident.back();
+    const pipeline::Frame& frame = *newest.frames.back()->frame;
+    const auto& stats = renderer.last();
+    const auto& cam = renderer.camera();
+    const render::FrameWindow& shown = renderer.window();
+    // Live sources are labelled by the wall clock, files and scenes by media time.
+    const auto labels = render::time_labels(
+        *L.ring, renderer, image->size(),
+        L.shape && L.shape->live ? render::LabelClock::wall : render::LabelClock::media);
+    nlohmann::json labels_json = nlohmann::json::array();
+    for (const render::TimeLabel& l : labels) {
+        labels_json.push_back({{"text", l.text},
+                               {"x", l.x},
+                               {"y", l.y},
+                               {"frame", l.frame},
+                               {"side", render::label_side_name(l.side)}});
+    }
+    auto out = std::make_shared<StreamImage>();
+    out->source = i;
+    out->width = image->cols;
+    out->height = image->rows;
+    out->preview = j.preview;
+    out->jpeg = std::move(jpeg).value();
+    j.view.effective_distance = glm::length(cam.eye - cam.target);
+    std::lock_guard lock(mu_);
+    const auto now = Clock::now();
+    slot.view.effective_distance = j.view.effective_distance;
+    out->seq = slot.next_seq++;
+    slot.images.add(now);
+    nlohmann::json meta = {{"type", "image"},
+                           {"source", slot.id},
+                           {"seq", out->seq},
+                           {"width", out->width},
+                           {"height", out->height},
+                           {"bytes", out->jpeg.size()},
+                           {"preview", j.preview},
+                           {"frames", {shown.first, shown.end}},
+                           {"brick", newest.index},
+                           {"growing", newest.growing},
+                           {"newest_frame", frame.seq},
+                           {"media_time_s", frame.timestamp_s},
+                           {"capture_ms", unix_ms_of(frame.ingest)},
+                           {"rendered_ms", unix_ms(std::chrono::system_clock::now())},
+                           {"render_ms", stats.render_ms},
+                           {"glyphs", stats.glyphs},
+                           {"strokes", stats.strokes},
+                           {"lines", stats.lines},
+                           {"encode_ms", encode_ms},
+                           {"fps", slot.images.rate(now)},
+                           {"dropped", j.dropped},
+                           {"view", view_json(j.view)}};
+    meta["labels"] = std::move(labels_json);
+    std::vector<render::EventMarker> markers;
+    for (const auto& [id, m] : slot.markers) markers.push_back(m);
+    std::sort(markers.begin(), markers.end(),
+              [](const auto& a, const auto& b) { return a.frame < b.frame; });
+    nlohmann::json markers_json = nlohmann::json::array();
+    for (const render::EventMarker& m : render::place_markers(
+             std::move(markers), shown, renderer.geometry(), cam, image->size())) {
+        markers_json.push_back(
+            {{"id", m.id}, {"type", m.type}, {"frame", m.frame}, {"x", m.x}, {"y", m.y}});
+    }
+    meta["markers"] = std::move(markers_json);
+    meta["label_px"] = render::LabelLayout::for_image(image->size()).font_px;
+    out->metadata = meta.dump();
+    if (slot.render_failure.failing()) {
+        slot.render_failure.succeed(slot.id);
+        slot.stats.error.clear();
+    }
+    slot.latest = out;
+    slot.requests = 0;
+    slot.rendered_ring_version = slot.ring_version;
+    slot.rendered_view_version = j.view_version;
+    slot.rendered_preview = j.preview;
+    slot.last_image = now;
+    slot.strokes_pending =
+        renderer.strokes_pending() > 0 &&
+        (settings.illustration.mode == config::IllustrationMode::hatching ||
+         settings.illustration.mode == config::IllustrationMode::hatching_surface);
+    ++slot.stats.images;
+    if (j.preview) ++slot.stats.previews;
+    slot.stats.render_ms = stats.render_ms;
+    slot.stats.encode_ms = encode_ms;
+    slot.stats.jpeg_bytes = out->jpeg.size();
+    return true;
+}
+
+bool RenderService::render_tile(std::size_t i, Job& j, Local& L, render::VolumeRenderer& renderer,
+                                JpegEncoder& encoder) {
+    Slot& slot = *slots_[i];
+    // The source's view, small and still: no preview, no moving stripes.
+    config::RenderSettings settings = j.view.render;
+    settings.width = stream_.tile_width;
+    settings.height = stream_.tile_height;
+    std::uint64_t ring_version = 0;
+    {
+        std::lock_guard lock(mu_);
+        ring_version = slot.ring_version;
+    }
+    Result<std::vector<std::uint8_t>> horseshoe = usage_error("not rendered");
+    Result<std::vector<std::uint8_t>> frame_jpeg = usage_error("no frame");
+    const pipeline::Brick& newest = *L.ring->resident().back();
+    try {
+        auto image = renderer.render(*L.ring, L.state, settings);
+        horseshoe = image ? encoder.encode(*image, stream_.jpeg_quality)
+                          : Result<std::vector<std::uint8_t>>(image.error());
+        // The newest video frame, no larger than the tile.
+        if (!newest.newest_colour.empty()) {
+            cv::Mat frame = newest.newest_colour;
+            const double fit = std::min(
+                {1.0, double(settings.width) / frame.cols, double(settings.height) / frame.rows});
+            if (fit < 1.0) cv::resize(frame, frame, {}, fit, fit, cv::INTER_AREA);
+            frame_jpeg = encoder.encode(frame, stream_.jpeg_quality);
+        }
+    } catch (const std::exception& e) {
+        horseshoe = runtime_error(e.what());
+    }
+    std::lock_guard lock(mu_);
+    const auto now = Clock::now();
+    // A tile that failed waits for the ring or view to change, or its period.
+    slot.tile_ring_version = ring_version;
+    slot.tile_view_version = j.view_version;
+    slot.tile_last = now;
+    if (!horseshoe) {
+        spdlog::debug("source {}: tile: {}", slot.id, horseshoe.error().message);
+        return false;
+    }
+    auto out = std::make_shared<StreamImage>();
+    out->source = i;
+    out->width = settings.width;
+    out->height = settings.height;
+    out->jpeg = std::move(horseshoe).value();
+    if (frame_jpeg) out->frame_jpeg = std::move(frame_jpeg).value();
+    out->seq = slot.next_tile_seq++;
+    slot.tiles.add(now);
+    const pipeline::Frame& frame = *newest.frames.back()->frame;
+    out->metadata = nlohmann::json{{"type", "tile"},
+                                   {"source", slot.id},
+                                   {"seq", out->seq},
+                                   {"width", out->width},
+                                   {"height", out->height},
+                                   {"bytes", out->jpeg.size()},
+                                   {"frame_bytes", out->frame_jpeg.size()},
+                                   {"newest_frame", frame.seq},
+                                   {"media_time_s", frame.timestamp_s},
+                                   {"capture_ms", unix_ms_of(frame.ingest)},
+                                   {"rendered_ms", unix_ms(std::chrono::system_clock::now())},
+                                   {"render_ms", renderer.last().render_ms},
+                                   {"fps", slot.tiles.rate(now)}}
+                        .dump();
+    slot.tile = out;
+    ++slot.stats.tile_images;
+    return true;
 }
 
 }  // namespace vvr::server

@@ -67,6 +67,8 @@ nlohmann::json source_json(const SourceSnapshot& snap) {
         {"jpeg_bytes", r.jpeg_bytes},
         {"watchers", r.watchers},
         {"memory", {{"gpu_bytes", r.gpu_bytes}, {"frame_bytes", r.frame_bytes}}},
+        {"tile", {{"images", r.tile_images}, {"fps", r.tile_fps}}},
+        {"render_usage", r.usage},
         {"last_frame_ms",
          s.last_frame_unix_ms ? nlohmann::json(*s.last_frame_unix_ms) : nlohmann::json(nullptr)}};
     if (!s.reason.empty()) j["reason"] = s.reason;
@@ -92,6 +94,7 @@ nlohmann::json status_json(const DaemonSnapshot& d) {
               {"mjpeg_clients", c.mjpeg_clients},
               {"images_sent", c.images_sent},
               {"images_skipped", c.images_skipped},
+              {"tiles_sent", c.tiles_sent},
               {"bytes_sent", c.bytes_sent},
               {"rejected", c.rejected},
               {"rejected_host", c.rejected_host},
@@ -124,6 +127,11 @@ std::string prometheus_text(const DaemonSnapshot& d) {
     per_source(out, d, "vvr_frame_memory_bytes", "gauge",
                "CPU memory of the frames the source's ring keeps resident (packed fields, colour).",
                [](const S& s) -> Value { return s.render.frame_bytes; });
+    per_source(out, d, "vvr_tiles_total", "counter", "Wall tiles rendered for the source.",
+               [](const S& s) -> Value { return s.render.tile_images; });
+    per_source(out, d, "vvr_render_usage_ratio", "gauge",
+               "The share of the render thread's time the source took lately.",
+               [](const S& s) -> Value { return s.render.usage; });
     per_source(out, d, "vvr_frames_dropped_total", "counter",
                "Frames dropped because the pipeline fell behind.",
                [](const S& s) -> Value { return s.source.dropped; });
@@ -150,6 +158,8 @@ std::string prometheus_text(const DaemonSnapshot& d) {
     single(out, "vvr_mjpeg_clients", "gauge", "MJPEG clients connected.", Value{c.mjpeg_clients});
     single(out, "vvr_images_sent_total", "counter", "Images sent to clients.",
            Value{c.images_sent});
+    single(out, "vvr_tiles_sent_total", "counter", "Wall tiles sent to the wall's clients.",
+           Value{c.tiles_sent});
     single(out, "vvr_images_skipped_total", "counter",
            "Images a client skipped because a newer one came first.", Value{c.images_skipped});
     single(out, "vvr_sent_bytes_total", "counter", "Bytes sent to clients.", Value{c.bytes_sent});

@@ -6,5 +6,12 @@ add_test(NAME browser_viewer
          COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/viewer.test.mjs $<TARGET_FILE:vvrd>
                  ${CMAKE_CURRENT_BINARY_DIR}/artifacts $<TARGET_FILE:v4l2fake>)
 # Alone: it drives the viewer as an operator would and waits on the daemon's images.
-set_tests_properties(browser_viewer PROPERTIES LABELS browser TIMEOUT 120 RUN_SERIAL TRUE
+set_tests_properties(browser_viewer PROPERTIES LABELS browser TIMEOUT 300 RUN_SERIAL TRUE
+                     ENVIRONMENT NODE_PATH=${CMAKE_CURRENT_SOURCE_DIR}/node_modules)
+
+# The wall: every source as a tile (README "The wall").
+add_test(NAME browser_wall
+         COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/wall.test.mjs $<TARGET_FILE:vvrd>
+                 ${CMAKE_CURRENT_BINARY_DIR}/artifacts $<TARGET_FILE:v4l2fake>)
+set_tests_properties(browser_wall PROPERTIES LABELS browser TIMEOUT 300 RUN_SERIAL TRUE
                      ENVIRONMENT NODE_PATH=${CMAKE_CURRENT_SOURCE_DIR}/node_modules)

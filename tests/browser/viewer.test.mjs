@@ -9,24 +9,14 @@
 //
 //   node viewer.test.mjs <path-to-vvrd> <artifact-dir> <path-to-libv4l2fake.so>
 //
-// VVR_WEB_DIR=web serves the viewer from that folder instead of the copy
-// built into vvrd (for working on the viewer without rebuilding).
-// CHROMIUM overrides /usr/bin/chromium.
+// VVR_WEB_DIR and CHROMIUM as in harness.mjs.
 
-import { spawn } from 'node:child_process';
+import { mkdirSync } from 'node:fs';
 import http from 'node:http';
-import { mkdirSync, mkdtempSync, rmSync } from 'node:fs';
-import { createRequire } from 'node:module';
-import os from 'node:os';
 import path from 'node:path';
-import readline from 'node:readline';
 
-const TEST_BUDGET_MS = 55_000;
-const STARTUP_MS = 20_000;
-const STEP_MS = 15_000;
-// Sanitizer builds run several times slower; their test presets say by how much.
-const TIME_SCALE = Math.max(1, Number(process.env.VVR_TEST_TIME_SCALE) || 1);
-const EXIT_MS = 2_000 * TIME_SCALE;
+import { Daemon, EXIT_MS, STEP_MS, TIME_SCALE, TOKEN, check, launchChromium, run, seconds, step, within }
+    from './harness.mjs';
 
 const [vvrdPath, artifactDir, fakeCameraLib] = process.argv.slice(2);
 if (!vvrdPath || !artifactDir || !fakeCameraLib) {
@@ -34,98 +24,7 @@ if (!vvrdPath || !artifactDir || !fakeCameraLib) {
     process.exit(2);
 }
 
-// ESM ignores NODE_PATH: resolve playwright-core next to this script.
-let chromium;
-try {
-    ({ chromium } = createRequire(import.meta.url)('playwright-core'));
-} catch (e) {
-    console.error(`cannot load playwright-core (${e.message}); run: npm ci --prefix tests/browser`);
-    process.exit(2);
-}
-
-const started = Date.now();
-// The promise's value, or null if it takes longer than `ms`.
-function within(promise, ms) {
-    let timer;
-    const late = new Promise((resolve) => { timer = setTimeout(() => resolve(null), ms); });
-    return Promise.race([promise, late]).finally(() => clearTimeout(timer));
-}
-const seconds = (ms) => (ms / 1000).toFixed(1) + ' s';
-let passed = 0;
-let failed = 0;
-
-async function step(name, body) {
-    const t0 = Date.now();
-    try {
-        const note = await body();
-        passed++;
-        console.log(`ok ${passed} - ${name} (${seconds(Date.now() - t0)})${note ? ': ' + note : ''}`);
-    } catch (e) {
-        failed++;
-        console.log(`not ok ${passed + failed} - ${name} (${seconds(Date.now() - t0)})`);
-        throw e;
-    }
-}
-
-function check(condition, message) {
-    if (!condition) throw new Error(message);
-}
-
-// --- vvrd --------------------------------------------------------------
-
-// The daemon runs with a token, as on a LAN; the page is opened with it once.
-const TOKEN = 'browser-test-token-0123456789';
-
-let vvrd = null;
-let stateDir = null;  // the daemon's event store, removed at the end
-const vvrdLog = [];
-let vvrdExit = null;  // resolves to {code, signal}
-
-function startVvrd() {
-    // A second source: a camera that sends 10 frames, then nothing (no signal
-    // after 3 s, reopened, 10 frames, ...).
-    const args = ['--port', '0', '--source', 'synthetic:left-box', '--source', 'cam=v4l2:/dev/video-fake0'];
-    if (process.env.VVR_WEB_DIR) args.push('--web-dir', path.resolve(process.env.VVR_WEB_DIR));
-    const asan = process.env.ASAN_OPTIONS;
-    // The daemon's event store in a folder of this run's own.
-    stateDir = mkdtempSync(path.join(os.tmpdir(), 'vvr-viewer-state-'));
-    const env = {
-        ...process.env,
-        XDG_STATE_HOME: stateDir,
-        VVR_TOKEN: TOKEN,
-        LD_PRELOAD: fakeCameraLib,
-        VVR_V4L2FAKE: 'width=320;height=240;fps=25;stall_after=10',
-        // ASan wants its runtime first in the preload order; the fake comes first here.
-        ASAN_OPTIONS: (asan ? asan + ':' : '') + 'verify_asan_link_order=0',
-    };
-    vvrd = spawn(vvrdPath, args, { stdio: ['ignore', 'pipe', 'pipe'], env });
-    vvrdExit = new Promise((resolve) => {
-        vvrd.on('exit', (code, signal) => resolve({ code, signal }));
-        // A binary that cannot start gives no 'exit'.
-        vvrd.on('error', (error) => resolve({ code: null, signal: null, error }));
-    });
-    readline.createInterface({ input: vvrd.stderr }).on('line', (line) => {
-        vvrdLog.push(line);
-        if (vvrdLog.length > 200) vvrdLog.shift();
-    });
-    return new Promise((resolve, reject) => {
-        const timer = setTimeout(() => {
-            reject(new Error(`vvrd printed no URL within ${seconds(STARTUP_MS)}`));
-        }, STARTUP_MS);
-        vvrdExit.then(({ code, signal, error }) => {
-            clearTimeout(timer);
-            reject(new Error(error ? `cannot start ${vvrdPath}: ${error.message}`
-                : `vvrd exited before listening (code ${code}, signal ${signal})`));
-        });
-        const lines = readline.createInterface({ input: vvrd.stdout });
-        lines.once('line', (line) => {
-            clearTimeout(timer);
-            const url = line.trim();
-            if (/^https?:\/\/\S+\/$/.test(url)) resolve(url);
-            else reject(new Error(`vvrd's first line is not a URL: ${JSON.stringify(line)}`));
-        });
-    });
-}
+let daemon = null;
 
 // --- Page helpers ------------------------------------------------------
 
@@ -203,21 +102,21 @@ async function main() {
     try {
         let url;
         await step('vvrd starts and prints its URL', async () => {
-            url = await startVvrd();
+            // A second source: a camera that sends 10 frames, then nothing (no
+            // signal after 3 s, reopened, 10 frames, ...).
+            daemon = new Daemon(vvrdPath, fakeCameraLib,
+                ['--source', 'synthetic:left-box', '--source', 'cam=v4l2:/dev/video-fake0'],
+                'width=320;height=240;fps=25;stall_after=10');
+            url = await daemon.url;
             return url;
         });
 
         let page;
         await step('Chromium starts', async () => {
-            const executablePath = process.env.CHROMIUM || '/usr/bin/chromium';
-            browser = await chromium.launch({
-                executablePath,
-                headless: true,
-                args: ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run',
-                    '--disable-background-networking', '--disable-component-update', '--disable-sync'],
-            });
+            let version;
+            ({ browser, version } = await launchChromium());
             page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
-            return `${executablePath} ${browser.version()}`;
+            return version;
         });
         page.on('console', (msg) => {
             if (msg.type() === 'error') pageErrors.push(`console: ${msg.text()}`);
@@ -228,7 +127,7 @@ async function main() {
         };
 
         await step('the viewer loads, connects and shows updating images', async () => {
-            const response = await page.goto(url + '?token=' + TOKEN, { waitUntil: 'load' });
+            const response = await page.goto(url + '?source=left-box&token=' + TOKEN, { waitUntil: 'load' });
             check(response && response.ok(), `GET ${url}: HTTP ${response && response.status()}`);
             const canvas = await page.$('canvas#view');
             check(canvas, 'the page has no <canvas id="view"> (is the built-in viewer a placeholder?)');
@@ -567,12 +466,11 @@ async function main() {
 
         await step('vvrd stops on SIGTERM with code 0 and the viewer notices', async () => {
             const t0 = Date.now();
-            vvrd.kill('SIGTERM');
-            const result = await within(vvrdExit, EXIT_MS);
+            daemon.proc.kill('SIGTERM');
+            const result = await within(daemon.exited, EXIT_MS);
             check(result, `vvrd still runs ${seconds(EXIT_MS)} after SIGTERM`);
             check(result.code === 0, `vvrd exited with code ${result.code}, signal ${result.signal}`);
             const took = Date.now() - t0;
-            vvrd = null;
             // Its failed reconnects log errors from here on; those are expected.
             await page.waitForFunction(
                 () => document.body.dataset.connection === 'reconnecting', null, { timeout: 5000, polling: 100 },
@@ -584,27 +482,7 @@ async function main() {
         });
     } finally {
         if (browser) await browser.close().catch(() => {});
-        if (vvrd) {
-            vvrd.kill('SIGKILL');
-            await within(vvrdExit, EXIT_MS);
-        }
-        if (stateDir) rmSync(stateDir, { recursive: true, force: true });
     }
 }
 
-const watchdog = setTimeout(() => {
-    console.error(`the test ran over ${seconds(TEST_BUDGET_MS)}`);
-    if (vvrd) vvrd.kill('SIGKILL');
-    process.exit(1);
-}, TEST_BUDGET_MS);
-
-try {
-    await main();
-} catch (e) {
-    console.error(`\nFAILED: ${e.message}`);
-    if (vvrdLog.length) console.error(`\nvvrd's last log lines:\n${vvrdLog.slice(-30).join('\n')}`);
-    process.exitCode = 1;
-} finally {
-    clearTimeout(watchdog);
-}
-console.log(`browser viewer: ${passed} passed, ${failed} failed (${seconds(Date.now() - started)})`);
+await run('browser viewer', 55_000, () => (daemon ? [daemon] : []), main);

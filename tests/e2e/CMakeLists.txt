@@ -22,6 +22,8 @@ vvrd_test(e2e_vvrd vvrd_test.cpp)
 vvrd_test(e2e_vvrd_access vvrd_access_test.cpp)
 # Faults that stay inside their source, stops that never wait, seeks while paused.
 vvrd_test(e2e_vvrd_faults vvrd_faults_test.cpp SERIAL)
+# Image rates per client, alone and beside others.
+vvrd_test(e2e_vvrd_rates vvrd_rates_test.cpp SERIAL)
 # Several sources in one daemon, each rendered as if alone.
 vvrd_test(e2e_vvrd_sources vvrd_sources_test.cpp)
 # Events over MQTT to a real broker on loopback (tests/common/mqtt_broker.hpp).

@@ -15,6 +15,9 @@
 #include "../render/render_test_support.hpp"
 #include "vvr/render/time_labels.hpp"
 
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
 namespace vvr::server {
 namespace {
 
@@ -191,6 +194,71 @@ TEST(RenderService, TheImageMetadataCarriesTheTimeLabels) {
     ASSERT_EQ(text.size(), 8u) << text;  // hh:mm:ss, today
     EXPECT_EQ(text[2], ':');
     EXPECT_EQ(text[5], ':');
+}
+
+}  // namespace
+}  // namespace vvr::server
+
+namespace vvr::server {
+namespace {
+
+// A wall watches: every source gets a tile at the tile size, with its newest
+// frame, at most tile_hz a second, and no full image while no viewer watches.
+TEST(RenderService, WallTilesComeSmallAtTheirRateWithTheNewestFrame) {
+    config::RenderSettings render;
+    render.width = 320;
+    render.height = 240;
+    render.bricks = 2;
+    config::StreamSettings stream;
+    stream.tile_width = 96;
+    stream.tile_height = 72;
+    stream.tile_hz = 4.0;
+    std::atomic<int> images{0};
+    auto started =
+        RenderService::start({"a", "b"}, render, stream, {}, [&images](std::size_t) { ++images; });
+    ASSERT_TRUE(started.ok()) << started.error().message;
+    auto service = std::move(started).value();
+    const cv::Size size(32, 24);
+    service->begin_stream(0, {1, size, 5, 25.0});
+    service->begin_stream(1, {1, size, 5, 25.0});
+    service->watch_tiles(+1);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < 40; ++i) {  // a brick every 50 ms, for 2 s
+        service->submit(0, 1, brick(i, size), 0);
+        service->submit(1, 1, brick(i, size), 0);
+        std::this_thread::sleep_for(50ms);
+    }
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    for (std::size_t s = 0; s < 2; ++s) {
+        const StreamImagePtr tile = service->latest_tile(s);
+        ASSERT_TRUE(tile) << "source " << s;
+        EXPECT_EQ(tile->width, 96);
+        EXPECT_EQ(tile->height, 72);
+        const cv::Mat horseshoe = cv::imdecode(tile->jpeg, cv::IMREAD_COLOR);
+        EXPECT_EQ(horseshoe.size(), cv::Size(96, 72));
+        const cv::Mat frame = cv::imdecode(tile->frame_jpeg, cv::IMREAD_COLOR);
+        EXPECT_EQ(frame.size(), size) << "the newest frame, no larger than the tile";
+        const auto meta = nlohmann::json::parse(tile->metadata);
+        EXPECT_EQ(meta["type"], "tile");
+        EXPECT_EQ(meta["source"], s == 0 ? "a" : "b");
+        EXPECT_GE(meta["newest_frame"].get<int>(), 5);
+        const RenderStats stats = service->stats(s);
+        EXPECT_GE(stats.tile_images, 2u) << "source " << s;
+        // At most 4 a second, and one at the start.
+        EXPECT_LE(static_cast<double>(stats.tile_images), 4.0 * seconds + 1.0) << "source " << s;
+        EXPECT_EQ(stats.images, 0u) << "no viewer, no full image";
+        EXPECT_FALSE(service->latest(s));
+    }
+    // The wall closes: no more tiles.
+    service->watch_tiles(-1);
+    std::this_thread::sleep_for(300ms);
+    const auto before = service->stats(0).tile_images;
+    for (int i = 40; i < 50; ++i) {
+        service->submit(0, 1, brick(i, size), 0);
+        std::this_thread::sleep_for(50ms);
+    }
+    EXPECT_EQ(service->stats(0).tile_images, before);
 }
 
 }  // namespace

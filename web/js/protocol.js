@@ -32,15 +32,21 @@ export function setConnection(connection, detail = '') {
     handlers.connection();
 }
 
-export async function loadSources() {
+// The daemon's sources (/api/sources), or null when it cannot say.
+export async function fetchSources() {
     try {
         const response = await fetch(withToken('/api/sources'), { cache: 'no-store' });
-        if (!response.ok) return;
+        if (!response.ok) return null;
         const list = await response.json();
-        if (Array.isArray(list)) handlers.sources(list);
+        return Array.isArray(list) ? list : null;
     } catch {
-        // The daemon may be down; the WebSocket retry loop reports that.
+        return null;  // the daemon may be down; the WebSocket retry loop reports that
     }
+}
+
+export async function loadSources() {
+    const list = await fetchSources();
+    if (list) handlers.sources(list);
 }
 
 export function connect() {

@@ -56,6 +56,12 @@ struct StreamSettings {
     float preview_scale = 0.5f;  // ray resolution while a client changes the view
     double animate_hz = 5.0;     // images per second of animated trace lines
     double animate_speed = 1.0;  // zebra periods per second they move along the flow
+    // The share of the render thread's time spent rendering, (0, 1]; the
+    // rest waits (README "The wall").
+    double render_budget = 1.0;
+    int tile_width = 400;  // wall tiles: size and most images per second
+    int tile_height = 300;
+    double tile_hz = 1.0;
 
     bool operator==(const StreamSettings&) const = default;
 };

@@ -52,6 +52,10 @@ class Daemon final : public StreamBackend {
     bool image_current(std::size_t source) const override;
     void request_image(std::size_t source) override;
     void watch(std::size_t source, int delta) override;
+    void watch_tiles(int delta) override;
+    StreamImagePtr latest_tile(std::size_t source) const override;
+    std::string wall_hello() const override;
+    std::string wall_status(std::size_t source) const override;
     std::string control(std::size_t source, const ControlMessage& message) override;
     std::string hello(std::size_t source) const override;
     std::string source_status(std::size_t source) const override;

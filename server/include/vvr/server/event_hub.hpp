@@ -15,9 +15,12 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "vvr/config/result.hpp"
 #include "vvr/config/settings.hpp"
@@ -33,6 +36,9 @@ namespace vvr::server {
 // parameter and what it must be.
 Result<EventQuery> parse_event_query(
     const std::function<std::optional<std::string>(const char* name)>& arg);
+
+// Where GET /api/events/ID/thumbnail.jpg serves an event's thumbnail.
+std::string thumbnail_url(const std::string& event_id);
 
 // {"events": [event JSON + "phase" + "thumbnail" (its URL or null)], "next": cursor|null}
 std::string events_json(const EventPage& page);
@@ -57,6 +63,9 @@ class EventHub {
     std::uint64_t event_seq() const;
     std::vector<std::string> event_messages(const std::string& source, std::uint64_t& after) const;
 
+    // What the wall shows of a source's events since the daemon started:
+    // {TYPE: {"count", "open", "newest": event JSON + "thumbnail" (URL|null)}}.
+    nlohmann::json summary(const std::string& source) const;
     // Opened events per (source, type).
     std::map<std::pair<std::string, std::string>, std::uint64_t> opened() const;
     // The hub's part of /metrics (Prometheus text).
@@ -69,6 +78,12 @@ class EventHub {
     std::unique_ptr<MqttPublisher> mqtt_;
     mutable std::mutex mu_;
     std::map<std::pair<std::string, std::string>, std::uint64_t> opened_;  // guarded by mu_
+    struct TypeSummary {
+        std::uint64_t count = 0;
+        std::set<std::string> open;  // ids
+        pipeline::Event newest;      // by start
+    };
+    std::map<std::pair<std::string, std::string>, TypeSummary> summaries_;  // guarded by mu_
     static constexpr std::size_t kRecent = 256;  // messages kept per source for the WebSockets
     std::uint64_t seq_ = 0;                      // guarded by mu_
     std::map<std::string, std::deque<std::pair<std::uint64_t, std::string>>>

@@ -37,6 +37,13 @@ class StreamBackend {
     virtual bool image_current(std::size_t source) const = 0;
     virtual void request_image(std::size_t source) = 0;
     virtual void watch(std::size_t source, int delta) = 0;
+    // The wall (README "The wall"): a wall client opened (+1) or closed (-1);
+    // a source's newest tile; the wall's first message; a source's status
+    // for the wall, with its events' summary.
+    virtual void watch_tiles(int /*delta*/) {}
+    virtual StreamImagePtr latest_tile(std::size_t /*source*/) const { return nullptr; }
+    virtual std::string wall_hello() const { return R"({"type":"wall","sources":[]})"; }
+    virtual std::string wall_status(std::size_t source) const { return source_status(source); }
     // Applies a valid control message; the reply text (an ack or an error).
     virtual std::string control(std::size_t source, const ControlMessage& message) = 0;
     // JSON texts: the hello a WebSocket gets first, the status message it
@@ -72,6 +79,7 @@ struct ServerCounters {
     std::uint64_t mjpeg_clients = 0;   // connected now
     std::uint64_t images_sent = 0;     // WebSocket and MJPEG
     std::uint64_t images_skipped = 0;  // newer images came before a client could take one
+    std::uint64_t tiles_sent = 0;      // wall tiles, on the wall's WebSockets
     std::uint64_t bytes_sent = 0;
     std::uint64_t rejected = 0;               // unauthorised, over the client limit, bad request
     std::uint64_t rejected_host = 0;          // of which: a Host the daemon does not answer to

@@ -11,6 +11,13 @@
 // image is JPEG-encoded once and left in the source's latest-image slot;
 // on_image is called (on the render thread) after each one.
 //
+// Wall tiles (README "The wall"): while a wall watches, each source also gets
+// a small image (/stream/tile_width × tile_height) of the same view, with its
+// newest video frame, at most /stream/tile_hz times a second and only when
+// its ring or view changed. Renders run one at a time, the next one chosen by
+// a RenderScheduler: every source gets an equal share of the thread's time,
+// under /stream/render_budget.
+//
 // Thread-safe, apart from construction and destruction.
 
 #include <chrono>
@@ -35,7 +42,13 @@
 #include "vvr/server/rate_meter.hpp"
 #include "vvr/server/stream_image.hpp"
 
+namespace vvr::render {
+class VolumeRenderer;
+}
+
 namespace vvr::server {
+
+class JpegEncoder;
 
 // What a source's ring is made for; a new one starts the ring afresh (a new
 // pipeline after a seek, another frame size).
@@ -57,9 +70,12 @@ struct RenderStats {
     std::size_t jpeg_bytes = 0;
     int watchers = 0;
     std::uint64_t gpu_bytes = 0;  // the ring's textures: the volume and the span's colour layers
-    std::uint64_t frame_bytes =
-        0;                       // the resident bricks' frames on the CPU (packed fields, colour)
-    std::string error;           // why the source cannot be shown now ("" when it can)
+    // The resident bricks' frames on the CPU (packed fields, colour).
+    std::uint64_t frame_bytes = 0;
+    std::uint64_t tile_images = 0;  // wall tiles rendered and encoded
+    double tile_fps = 0.0;          // tiles per second lately
+    double usage = 0.0;  // the render thread's time the source took lately, seconds per second
+    std::string error;   // why the source cannot be shown now ("" when it can)
     std::uint64_t failures = 0;  // renders (or encodings) that failed, and GPU rings not made
 };
 
@@ -109,7 +125,11 @@ class RenderService {
     void change_view(std::size_t source, const ViewChange& change);
     void change_render(std::size_t source, const RenderChange& change);
     void request_image(std::size_t source);  // renders once even if nobody watches
+    // A wall opened (+1) or closed (-1): every source's tile is watched.
+    void watch_tiles(int delta);
     StreamImagePtr latest(std::size_t source) const;
+    // The newest wall tile (its horseshoe and newest frame), none before the first.
+    StreamImagePtr latest_tile(std::size_t source) const;
     // The latest image shows the current ring and view at full resolution.
     bool image_current(std::size_t source) const;
     ViewState view(std::size_t source) const;
@@ -121,11 +141,26 @@ class RenderService {
     struct Slot;
     struct Local;
     struct Backoff;
+    struct Job;
 
     RenderService(std::vector<std::string> ids, const config::RenderSettings& render,
                   const config::StreamSettings& stream, ImageCallback on_image);
     void run(const render::EglOptions& egl, std::function<void(Status)> started);
-    bool has_work_locked() const;
+    bool uploads_pending_locked() const;
+    bool render_due_locked(const Slot& s, std::chrono::steady_clock::time_point now) const;
+    bool tile_due_locked(const Slot& s, std::chrono::steady_clock::time_point now) const;
+    // The ring's part of a job: a new stream, its bricks, a field change.
+    // True when the ring changed.
+    bool upload(std::size_t source, Job& job, Local& local);
+    // One image of the source's view, or its wall tile; false when none was made.
+    bool render_view(std::size_t source, Job& job, Local& local, render::VolumeRenderer& renderer,
+                     JpegEncoder& encoder);
+    bool render_tile(std::size_t source, Job& job, Local& local, render::VolumeRenderer& renderer,
+                     JpegEncoder& encoder);
+    std::chrono::steady_clock::duration tile_period() const {
+        return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+            std::chrono::duration<double>(1.0 / stream_.tile_hz));
+    }
     std::chrono::steady_clock::duration animate_period() const {
         return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
             std::chrono::duration<double>(1.0 / stream_.animate_hz));
@@ -140,6 +175,7 @@ class RenderService {
     mutable std::mutex mu_;
     std::condition_variable wake_;
     std::vector<std::unique_ptr<Slot>> slots_;  // each Slot's fields are guarded by mu_
+    int tile_watchers_ = 0;                     // guarded by mu_
     bool stop_ = false;                         // guarded by mu_
     std::thread thread_;
 };

@@ -20,6 +20,8 @@ struct StreamImage {
     // The JSON text message sent before the image (the protocol's "image"
     // message; web/app.js reads it).
     std::string metadata;
+    // A wall tile's newest video frame (JPEG), sent after its horseshoe.
+    std::vector<std::uint8_t> frame_jpeg;
 };
 
 using StreamImagePtr = std::shared_ptr<const StreamImage>;
