@@ -12,8 +12,8 @@ all: deps
 deps:
 	@bash scripts/install-deps.sh
 
-# The main job: the daemon on the built-in synthetic scenes, looping at real time, with the viewer
-# on http://127.0.0.1:8080/ (Ctrl-C stops it; the viewer's source menu switches scenes). First,
+# The main job: the daemon on the built-in synthetic scenes, looping at real time, with the wall
+# of all of them on http://127.0.0.1:8080/ (Ctrl-C stops it; a tile opens its scene's viewer). First,
 # the offline tool renders the scene's story (its first 18 s: the figure enters, leaves the box
 # and goes) as two pictures, and the left-bag scene (a bag left, a suitcase taken) as a third.
 demo: deps
@@ -23,8 +23,9 @@ demo: deps
 	./build/release/apps/vvr/vvr render '$(DEMO_INPUT)' --to 450 --layout box --out build/demo/box.png
 	./build/release/apps/vvr/vvr render synthetic:left-bag --to 1025 --out build/demo/left-bag.png
 	@echo "vvrd: open the viewer at the URL below (Ctrl-C stops the daemon)"
-	./build/release/apps/vvrd/vvrd --source 'left-box=$(DEMO_INPUT)' \
-		--source left-bag=synthetic:left-bag --source crowd-start=synthetic:crowd-start
+	./build/release/apps/vvrd/vvrd --source 'left-box=$(DEMO_INPUT)' --source fall=synthetic:fall \
+		--source left-bag=synthetic:left-bag --source crowd-start=synthetic:crowd-start \
+		--source lights=synthetic:lights
 
 test: deps
 	cmake --preset dev

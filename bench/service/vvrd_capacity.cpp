@@ -11,16 +11,17 @@
 // process's memory too, so the CPU side is the resident memory per source
 // less the GPU bytes.
 //
-// Capacity: N = 1, 2, … sources, each run SECONDS after a warm-up, nobody
-// watching and then with one WebSocket viewer per source reading every image
-// (the single-source view at the daemon's image rate): the frames the sources
-// dropped (/api/status, over the window), the daemon's CPU in % of one core,
-// images per second per viewer. A run keeps up when no frame was dropped and,
-// watched, each viewer still got 90% of the image rate one watched source
-// gets. Each series stops at the first N that does not keep up, or when the
-// budget of seconds is spent. Reported: the most sources that kept up, and
-// what one more source costs in % of a core (the least-squares slope of CPU
-// over N, runs that kept up). Exit status 1 if vvrd did not start.
+// Capacity: N = 1, 2, … sources, each run SECONDS after a warm-up, in three
+// series: nobody watching; the wall open (one /ws/wall client reading every
+// tile, at the default 1 tile/s per source); and one WebSocket viewer per
+// source reading every image (the single-source view at the daemon's image
+// rate). Each run: the frames the sources dropped (/api/status, over the
+// window), the daemon's CPU in % of one core, and images (tiles) per second
+// per source. A run keeps up when no frame was dropped and each source's
+// images still came at 90% of the rate one source gets. Each series stops at
+// the first N that does not keep up, or when its budget of seconds is spent. Reported: the most
+// sources that kept up, and what one more source costs in % of a core (the least-squares slope of
+// CPU over N, runs that kept up). Exit status 1 if vvrd did not start.
 
 #include <unistd.h>
 
@@ -174,16 +175,20 @@ std::optional<Memory> measure_memory(const Options& o, int sources) {
     return Memory{rss_bytes(d.pid()), totals(*status)};
 }
 
+enum class Watch { nobody, wall, viewers };
+const char* watch_name(Watch w) {
+    return w == Watch::nobody ? "unwatched" : w == Watch::wall ? "wall" : "watched";
+}
+
 struct Run {
     int sources = 0;
-    bool watched = false;
     double cpu_percent = 0.0;
     std::uint64_t frames = 0;
     std::uint64_t dropped = 0;
     double images_per_viewer_s = 0.0;
 };
 
-std::optional<Run> run(const Options& o, int sources, bool watched) {
+std::optional<Run> run(const Options& o, int sources, Watch watch) {
     Daemon d(o, sources);
     if (!d.ok()) {
         std::fprintf(stderr, "vvrd did not start:\n%s", d.log().c_str());
@@ -193,7 +198,25 @@ std::optional<Run> run(const Options& o, int sources, bool watched) {
     std::atomic<std::uint64_t> images{0};
     std::atomic<bool> counting{false};
     std::vector<std::thread> viewers;
-    if (watched) {
+    if (watch == Watch::wall) {
+        viewers.emplace_back([&] {
+            auto ws = vvr::test::WsClient::connect(d.port(), "/ws/wall");
+            if (!ws) return;
+            bool tile = false;  // a tile's metadata came: its two images follow
+            int parts = 0;
+            while (!done) {
+                auto m = ws->receive(200ms);
+                if (!m) continue;
+                if (!m->binary) {
+                    tile = m->data.find("\"type\":\"tile\"") != std::string::npos;
+                    parts = 0;
+                } else if (tile && ++parts == 2 && counting) {
+                    ++images;
+                }
+            }
+        });
+    }
+    if (watch == Watch::viewers) {
         for (int i = 0; i < sources; ++i) {
             viewers.emplace_back([&, i] {
                 auto ws = vvr::test::WsClient::connect(d.port(),
@@ -223,11 +246,11 @@ std::optional<Run> run(const Options& o, int sources, bool watched) {
     const Totals b = totals(*after);
     Run r;
     r.sources = sources;
-    r.watched = watched;
     r.cpu_percent = 100.0 * cpu / seconds;
     r.frames = b.frames - a.frames;
     r.dropped = b.dropped - a.dropped;
-    r.images_per_viewer_s = watched ? static_cast<double>(images.load()) / seconds / sources : 0.0;
+    r.images_per_viewer_s =
+        watch == Watch::nobody ? 0.0 : static_cast<double>(images.load()) / seconds / sources;
     return r;
 }
 
@@ -260,7 +283,6 @@ int main(int argc, char** argv) {
         return 2;
     }
     const Options& o = *options;
-    const auto start = Clock::now();
     std::string scenes;
     for (const auto& s : kScenes) scenes += (scenes.empty() ? "" : ", ") + s;
     std::printf("vvrd_capacity: %u cores; synthetic %s in turn, 384x288 at 25 fps; defaults\n",
@@ -280,46 +302,44 @@ int main(int argc, char** argv) {
         "rasteriser) + CPU %.0f MB, of which resident frames %.0f MB\n",
         mb(rss_per), mb(gpu_per), mb(rss_per - gpu_per), mb(frames_per));
 
-    std::vector<std::pair<double, double>> idle_cpu;
-    std::vector<std::pair<double, double>> watched_cpu;
-    int idle_max = 0;
-    int watched_max = 0;
-    bool idle_behind = false;
-    bool watched_behind = false;
-    double one_watched_rate = 0.0;
-    for (const bool watched : {false, true}) {
-        for (int n = 1; n <= o.max_sources; ++n) {
-            const double spent = std::chrono::duration<double>(Clock::now() - start).count();
-            if (spent + kWarmupS + o.seconds > o.budget) {
-                std::printf("(budget of %d s spent)\n", o.budget);
-                break;
-            }
-            const auto r = run(o, n, watched);
-            if (!r) return 1;
-            if (watched && n == 1) one_watched_rate = r->images_per_viewer_s;
-            const bool real_time =
-                r->dropped == 0 &&
-                (!watched || r->images_per_viewer_s >= kKeptRate * one_watched_rate);
-            std::printf("%-9s sources %2d  CPU %6.1f%% of a core  frames %6llu  dropped %5llu%s",
-                        watched ? "watched" : "unwatched", n, r->cpu_percent,
-                        static_cast<unsigned long long>(r->frames),
-                        static_cast<unsigned long long>(r->dropped), real_time ? "" : "  (behind)");
-            if (watched) std::printf("  images/s per viewer %.2f", r->images_per_viewer_s);
-            std::printf("\n");
-            std::fflush(stdout);
-            if (!real_time) {
-                (watched ? watched_behind : idle_behind) = true;
-                break;
-            }
-            (watched ? watched_cpu : idle_cpu).emplace_back(n, r->cpu_percent);
-            (watched ? watched_max : idle_max) = n;
-        }
-    }
     const auto summary = [](const char* what, int most, bool behind, double cost) {
         std::printf("capacity %s: %s%d sources kept up, one more costs %.1f%% of a core\n", what,
                     behind ? "" : "at least ", most, cost);
     };
-    summary("unwatched", idle_max, idle_behind, slope(idle_cpu));
-    summary("watched", watched_max, watched_behind, slope(watched_cpu));
+    for (const Watch watch : {Watch::nobody, Watch::wall, Watch::viewers}) {
+        std::vector<std::pair<double, double>> cpu;
+        int most = 0;
+        bool behind = false;
+        double one_rate = 0.0;  // one source's images per second
+        const auto series_start = Clock::now();
+        for (int n = 1; n <= o.max_sources; ++n) {
+            const double spent = std::chrono::duration<double>(Clock::now() - series_start).count();
+            if (spent + kWarmupS + o.seconds > o.budget) {
+                std::printf("(budget of %d s spent)\n", o.budget);
+                break;
+            }
+            const auto r = run(o, n, watch);
+            if (!r) return 1;
+            if (n == 1) one_rate = r->images_per_viewer_s;
+            const bool real_time =
+                r->dropped == 0 && r->images_per_viewer_s >= kKeptRate * one_rate;
+            std::printf("%-9s sources %2d  CPU %6.1f%% of a core  frames %6llu  dropped %5llu%s",
+                        watch_name(watch), n, r->cpu_percent,
+                        static_cast<unsigned long long>(r->frames),
+                        static_cast<unsigned long long>(r->dropped), real_time ? "" : "  (behind)");
+            if (watch != Watch::nobody)
+                std::printf("  %s/s per source %.2f", watch == Watch::wall ? "tiles" : "images",
+                            r->images_per_viewer_s);
+            std::printf("\n");
+            std::fflush(stdout);
+            if (!real_time) {
+                behind = true;
+                break;
+            }
+            cpu.emplace_back(n, r->cpu_percent);
+            most = n;
+        }
+        summary(watch_name(watch), most, behind, slope(cpu));
+    }
     return 0;
 }

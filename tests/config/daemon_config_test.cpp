@@ -59,7 +59,7 @@ TEST(DaemonConfig, SourcesTakeInputDefaultsAndTheirOwnOverrides) {
 TEST(DaemonConfig, ErrorsNameTheKeyAndAllComeAtOnce) {
     const std::string e = errors_of(R"({
         "server": {"port": 70000, "listen": "", "max_clients": 0, "tls": true},
-        "stream": {"jpeg_quality": 0},
+        "stream": {"jpeg_quality": 0, "render_budget": 0, "tile_width": 8, "tile_hz": 0},
         "render": {"span": "sometimes"},
         "sources": [
             {"id": "cam 1", "input": "v4l2:/dev/video0"},
@@ -73,6 +73,9 @@ TEST(DaemonConfig, ErrorsNameTheKeyAndAllComeAtOnce) {
              "/server/max_clients: must be in [1, 4096], got 0",
              "/server/tls: unknown key",
              "/stream/jpeg_quality: must be in [1, 100], got 0",
+             "/stream/render_budget: must be in (0, 1], got 0",
+             "/stream/tile_width: must be in [32, 1920], got 8",
+             "/stream/tile_hz: must be in (0, 30], got 0",
              "/render/span:",
              "/sources/0/id: must be 1 to 32 letters, digits, '_' or '-', got \"cam 1\"",
              "/sources/1/input: must name a file",

@@ -174,3 +174,44 @@ TEST_F(EventsHttp, TheRoutesNeedAToken) {
 
 }  // namespace
 }  // namespace vvr::server
+
+namespace vvr::server {
+namespace {
+
+// What the wall shows of a source's events: counts per type, how many are
+// open, the newest; another source's are its own.
+TEST_F(EventsHttp, TheWallsSummaryCountsOpenAndNewestPerType) {
+    Event first = make_event("gate", 1, EventType::fell);
+    Event second = make_event("gate", 2, EventType::fell);
+    hub_->publish({EventPhase::opened, first, {}});
+    hub_->publish({EventPhase::opened, second, {}});
+    hub_->publish({EventPhase::opened, make_event("gate", 3, EventType::entered), {}});
+    hub_->publish({EventPhase::opened, make_event("door", 4, EventType::fell), {}});
+    json s = hub_->summary("gate");
+    ASSERT_TRUE(s.contains("fell")) << s.dump();
+    EXPECT_EQ(s["fell"]["count"], 2);
+    EXPECT_EQ(s["fell"]["open"], 2);
+    EXPECT_EQ(s["fell"]["newest"]["id"], "gate-2");
+    EXPECT_EQ(s["fell"]["newest"]["thumbnail"], "/api/events/gate-2/thumbnail.jpg");
+    EXPECT_EQ(s["entered"]["count"], 1);
+    EXPECT_FALSE(s.contains("abandoned"));
+
+    // The newest fall closes, then updates of the older one: still the newest is the newer.
+    second.end_s = second.start_s + 4.0;
+    hub_->publish({EventPhase::closed, second, {}});
+    first.last_frame += 10;
+    hub_->publish({EventPhase::updated, first, {}});
+    s = hub_->summary("gate");
+    EXPECT_EQ(s["fell"]["count"], 2) << "closing or updating counts nothing new";
+    EXPECT_EQ(s["fell"]["open"], 1);
+    EXPECT_EQ(s["fell"]["newest"]["id"], "gate-2");
+    EXPECT_FALSE(s["fell"]["newest"]["end_s"].is_null());
+
+    const json door = hub_->summary("door");
+    EXPECT_EQ(door["fell"]["count"], 1);
+    EXPECT_FALSE(door.contains("entered"));
+    EXPECT_TRUE(hub_->summary("nowhere").empty());
+}
+
+}  // namespace
+}  // namespace vvr::server

@@ -8,6 +8,7 @@ export const el = {
     sourceSelect: $('source'),
     sourceName: $('source-name'),
     sourceState: $('source-state'),
+    toWall: $('to-wall'),
     ips: $('m-ips'),
     latency: $('m-latency'),
     drops: $('m-drops'),

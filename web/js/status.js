@@ -50,6 +50,8 @@ export function setSources(list) {
     }
     select.hidden = ids.length < 2;
     el.sourceName.hidden = ids.length >= 2;
+    // With several sources, / is the wall.
+    el.toWall.hidden = ids.length < 2;
     showSource();
 }
 
