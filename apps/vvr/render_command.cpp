@@ -240,17 +240,28 @@ int run_render(const RenderArgs& args) {
     }
 
     render::FrameWindow window = render::default_window(*ring);
-    if (args.to) {
-        if (*args.to > ring->end_frame()) {
+    // A camera's frames the pipeline had no room for are dropped, not in the
+    // volume: its window ends where its frames do.
+    const std::int64_t dropped = static_cast<std::int64_t>(pipe.stats().dropped);
+    std::optional<std::int64_t> to = args.to;
+    if (to && *to > ring->end_frame() && pipe.source_info().live && dropped > 0) {
+        spdlog::warn(
+            "--to {}: {} frames of {} were dropped (the pipeline fell behind the "
+            "camera); the volume ends at frame {}",
+            *to, dropped, args.input, ring->end_frame());
+        to = ring->end_frame();
+    }
+    if (to) {
+        if (*to > ring->end_frame()) {
             spdlog::error("--to {}: {} has only {} frames", *args.to, args.input,
                           ring->end_frame());
             return 2;
         }
-        window.end = *args.to;
+        window.end = *to;
     }
     if (args.from)
         window.first = *args.from;
-    else if (args.to)
+    else if (to)
         window.first = std::max(ring->first_frame(), window.end - ring_frames);
     if (window.first < ring->first_frame() || window.first >= window.end) {
         spdlog::error("--from {}: frames [{}, {}) are not all in the ring, which holds [{}, {})",

@@ -385,6 +385,7 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
 
     std::vector<Local> locals(slots_.size());
     RenderScheduler scheduler(slots_.size(), stream_.render_budget);
+    bool uploaded_again = false;
     // Each turn: every source's new bricks into its ring, then one render,
     // of the source the scheduler picks.
     for (;;) {
@@ -454,6 +455,13 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
         if (scheduler.wait(now) > Clock::duration::zero()) continue;
         {
             std::lock_guard lock(mu_);
+            // Bricks that came during the uploads go in first, so the image
+            // shows them; once, so a stream of bricks never holds images back.
+            if (!uploaded_again && uploads_pending_locked()) {
+                uploaded_again = true;
+                continue;
+            }
+            uploaded_again = false;
             for (std::size_t i = 0; i < slots_.size(); ++i) {
                 const Local& L = locals[i];
                 if (!L.ring || L.ring->end_frame() <= 0) continue;

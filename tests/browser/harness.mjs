@@ -59,7 +59,9 @@ function playwright() {
     }
 }
 
-export async function launchChromium() {
+// Headless Chromium and a page of `viewport`; noErrors(when) fails if the
+// page logged an error (CSP violations included).
+export async function chromiumPage(viewport) {
     const executablePath = process.env.CHROMIUM || '/usr/bin/chromium';
     const browser = await playwright().chromium.launch({
         executablePath,
@@ -67,7 +69,16 @@ export async function launchChromium() {
         args: ['--headless', '--no-sandbox', '--disable-gpu', '--no-first-run',
             '--disable-background-networking', '--disable-component-update', '--disable-sync'],
     });
-    return { browser, version: `${executablePath} ${browser.version()}` };
+    const page = await browser.newPage({ viewport });
+    const errors = [];
+    page.on('console', (msg) => {
+        if (msg.type() === 'error') errors.push(`console: ${msg.text()}`);
+    });
+    page.on('pageerror', (e) => errors.push(`page error: ${e.message}`));
+    const noErrors = (when) => {
+        check(errors.length === 0, `the page logged errors ${when}:\n  ${errors.join('\n  ')}`);
+    };
+    return { browser, page, noErrors, version: `${executablePath} ${browser.version()}` };
 }
 
 // vvrd with `args` (a free port and the token added), the fake camera

@@ -15,7 +15,7 @@ import { mkdirSync } from 'node:fs';
 import http from 'node:http';
 import path from 'node:path';
 
-import { Daemon, EXIT_MS, STEP_MS, TIME_SCALE, TOKEN, check, launchChromium, run, seconds, step, within }
+import { Daemon, EXIT_MS, STEP_MS, TIME_SCALE, TOKEN, check, chromiumPage, run, seconds, step, within }
     from './harness.mjs';
 
 const [vvrdPath, artifactDir, fakeCameraLib] = process.argv.slice(2);
@@ -98,7 +98,6 @@ async function waitForImage(page, afterSeq, want, what) {
 async function main() {
     mkdirSync(artifactDir, { recursive: true });
     let browser = null;
-    const pageErrors = [];
     try {
         let url;
         await step('vvrd starts and prints its URL', async () => {
@@ -112,19 +111,12 @@ async function main() {
         });
 
         let page;
+        let noErrors;
         await step('Chromium starts', async () => {
             let version;
-            ({ browser, version } = await launchChromium());
-            page = await browser.newPage({ viewport: { width: 1280, height: 800 } });
+            ({ browser, page, noErrors, version } = await chromiumPage({ width: 1280, height: 800 }));
             return version;
         });
-        page.on('console', (msg) => {
-            if (msg.type() === 'error') pageErrors.push(`console: ${msg.text()}`);
-        });
-        page.on('pageerror', (e) => pageErrors.push(`page error: ${e.message}`));
-        const noErrors = (when) => {
-            check(pageErrors.length === 0, `the page logged errors ${when}:\n  ${pageErrors.join('\n  ')}`);
-        };
 
         await step('the viewer loads, connects and shows updating images', async () => {
             const response = await page.goto(url + '?source=left-box&token=' + TOKEN, { waitUntil: 'load' });

@@ -14,7 +14,7 @@
 import { mkdirSync, writeFileSync } from 'node:fs';
 import path from 'node:path';
 
-import { Daemon, STEP_MS, TIME_SCALE, TOKEN, check, launchChromium, run, step } from './harness.mjs';
+import { Daemon, STEP_MS, TIME_SCALE, TOKEN, check, chromiumPage, run, step } from './harness.mjs';
 
 const [vvrdPath, artifactDir, fakeCameraLib] = process.argv.slice(2);
 if (!vvrdPath || !artifactDir || !fakeCameraLib) {
@@ -37,7 +37,6 @@ const tileCounts = (page) => page.evaluate(() => Object.fromEntries(
 async function main() {
     mkdirSync(artifactDir, { recursive: true });
     let browser = null;
-    const pageErrors = [];
     try {
         let url;
         await step('vvrd starts with five sources', async () => {
@@ -51,19 +50,12 @@ async function main() {
         });
 
         let page;
+        let noErrors;
         await step('Chromium starts', async () => {
             let version;
-            ({ browser, version } = await launchChromium());
-            page = await browser.newPage({ viewport: { width: 1920, height: 1080 } });
+            ({ browser, page, noErrors, version } = await chromiumPage({ width: 1920, height: 1080 }));
             return version;
         });
-        page.on('console', (msg) => {
-            if (msg.type() === 'error') pageErrors.push(`console: ${msg.text()}`);
-        });
-        page.on('pageerror', (e) => pageErrors.push(`page error: ${e.message}`));
-        const noErrors = (when) => {
-            check(pageErrors.length === 0, `the page logged errors ${when}:\n  ${pageErrors.join('\n  ')}`);
-        };
 
         await step('/ shows a tile per source, each with images that update', async () => {
             const response = await page.goto(url + '?token=' + TOKEN, { waitUntil: 'load' });

@@ -47,10 +47,12 @@ TEST_F(Vvrd, WallTilesArriveAtTheirRateWhileAViewerGetsItsFullRate) {
     config["stream"]["tile_hz"] = 2.0;
     config["stream"]["tile_width"] = 200;
     config["stream"]["tile_height"] = 150;
-    config["pipeline"]["object_field"]["reference"] = "first-frame";  // four pipelines, two cores
+    // Four pipelines on two cores (under a sanitizer too): small scenes, a simple reference.
+    config["pipeline"]["object_field"]["reference"] = "first-frame";
     config["sources"] = json::array();
     for (const char* id : {"a", "b", "c", "d"})
-        config["sources"].push_back({{"id", id}, {"input", "synthetic:left-box"}});
+        config["sources"].push_back(
+            {{"id", id}, {"input", "synthetic:left-box?width=192&height=144"}});
     std::ofstream(path("vvrd.json")) << config.dump();
     const int port = start();
     ASSERT_GT(port, 0);

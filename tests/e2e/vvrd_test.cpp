@@ -1,6 +1,8 @@
 // Runs vvrd as a user (or a browser, an NVR) would: a synthetic scene on a
 // free loopback port, talked to over HTTP and the vvr.v1 WebSocket.
 
+#include <map>
+
 #include "vvrd_fixture.hpp"
 
 namespace {
@@ -364,12 +366,32 @@ TEST_F(Vvrd, EventsReachTheWebSocketTheStoreAndTheHorseshoe) {
     const int port = start({"--source", "fall=synthetic:fall"});
     auto ws = WsClient::connect(port, "/ws?source=fall");
     ASSERT_TRUE(ws);
+    // Every image's markers as they come, by event id (with the image's
+    // frames and size): the marker shows while its frame is in the window,
+    // which may be before the event message is read.
+    std::map<std::string, std::pair<json, json>> markers;
+    const auto read = [&](std::chrono::milliseconds timeout) -> std::optional<json> {
+        auto m = ws->receive(timeout);
+        if (!m || m->binary) return m ? std::optional<json>(json::object()) : std::nullopt;
+        json j = json::parse(m->data);
+        if (j["type"] == "image") {
+            EXPECT_TRUE(j["markers"].is_array()) << j.dump();
+            for (const auto& mk : j["markers"]) {
+                markers.emplace(mk["id"].get<std::string>(),
+                                std::pair{mk, json{{"frames", j["frames"]},
+                                                   {"width", j["width"]},
+                                                   {"height", j["height"]}}});
+            }
+        }
+        return j;
+    };
     // The figure comes in from the left after 2.1 s and is tracked 0.6 s later.
     std::optional<json> entered;
     const auto deadline = vvr::test::Clock::now() + scaled(30s);
     while (!entered && vvr::test::Clock::now() < deadline) {
-        auto m = next_of_type(*ws, "event", scaled(30s));
-        ASSERT_TRUE(m) << "no event message";
+        auto m = read(scaled(30s));
+        ASSERT_TRUE(m) << "no message";
+        if ((*m)["type"] != "event") continue;
         EXPECT_TRUE((*m)["phase"] == "opened" || (*m)["phase"] == "updated" ||
                     (*m)["phase"] == "closed")
             << m->dump();
@@ -398,27 +420,21 @@ TEST_F(Vvrd, EventsReachTheWebSocketTheStoreAndTheHorseshoe) {
     EXPECT_FALSE(decode(thumbnail.body).empty());
 
     // Its marker on the horseshoe: in the images' metadata while its frame is shown.
-    std::optional<json> marker;
     for (const auto until = vvr::test::Clock::now() + scaled(20s);
-         !marker && vvr::test::Clock::now() < until;) {
-        auto image = next_of_type(*ws, "image", scaled(20s));
-        ASSERT_TRUE(image) << "no image message";
-        ASSERT_TRUE((*image)["markers"].is_array()) << image->dump();
-        for (const auto& m : (*image)["markers"]) {
-            if (m["id"] != id) continue;
-            marker = m;
-            const auto frames = (*image)["frames"];
-            EXPECT_GE(m["frame"].get<std::int64_t>(), frames[0].get<std::int64_t>());
-            EXPECT_LT(m["frame"].get<std::int64_t>(), frames[1].get<std::int64_t>());
-            EXPECT_GE(m["x"].get<double>(), 0.0);
-            EXPECT_LT(m["x"].get<double>(), (*image)["width"].get<double>());
-            EXPECT_GE(m["y"].get<double>(), 0.0);
-            EXPECT_LT(m["y"].get<double>(), (*image)["height"].get<double>());
-        }
+         !markers.count(id) && vvr::test::Clock::now() < until;) {
+        ASSERT_TRUE(read(scaled(20s))) << "no message";
     }
-    ASSERT_TRUE(marker) << "no image marked " << id;
-    EXPECT_EQ((*marker)["type"], "entered");
-    EXPECT_EQ((*marker)["frame"], e["first_frame"]);
+    ASSERT_TRUE(markers.count(id)) << "no image marked " << id;
+    const auto& [marker, image] = markers.at(id);
+    const auto frames = image["frames"];
+    EXPECT_GE(marker["frame"].get<std::int64_t>(), frames[0].get<std::int64_t>());
+    EXPECT_LT(marker["frame"].get<std::int64_t>(), frames[1].get<std::int64_t>());
+    EXPECT_GE(marker["x"].get<double>(), 0.0);
+    EXPECT_LT(marker["x"].get<double>(), image["width"].get<double>());
+    EXPECT_GE(marker["y"].get<double>(), 0.0);
+    EXPECT_LT(marker["y"].get<double>(), image["height"].get<double>());
+    EXPECT_EQ(marker["type"], "entered");
+    EXPECT_EQ(marker["frame"], e["first_frame"]);
 }
 
 TEST_F(Vvrd, MjpegStreamDeliversJpegParts) {

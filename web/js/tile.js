@@ -37,7 +37,7 @@ export class Tile {
         this.horseshoe.hidden = this.frame.hidden = true;
         this.alert = part('p', 'tile-alert', body);
         this.alert.hidden = true;
-        this.overlay = part('div', 'tile-overlay', body);
+        this.overlay = part('div', 'overlay tile-overlay', body);
         this.overlayTitle = part('p', 'overlay-title', this.overlay);
         this.overlayDetail = part('p', 'overlay-detail', this.overlay);
         const foot = part('footer', 'tile-foot', a);
