@@ -536,7 +536,13 @@ bool RenderService::upload(std::size_t i, Job& j, Local& L) {
         pushed = true;
     }
     std::lock_guard lock(mu_);
-    if (j.shape) slot.ring_version = 0;
+    if (j.shape) {
+        // A new ring, counted afresh: what was rendered of the old one says
+        // nothing of it (its versions could come round to the same numbers).
+        slot.ring_version = 0;
+        slot.rendered_ring_version = 0;
+        slot.tile_ring_version = 0;
+    }
     if (pushed) {
         ++slot.ring_version;
         slot.stats.bricks += j.bricks.size();

@@ -605,11 +605,15 @@ TEST_F(Vvrd, PlaybackPausesSeeksAndResumes) {
     // Seek while paused: the ring refills with the window that ends there.
     ASSERT_TRUE(ws->send_text(R"({"type":"playback","action":"seek","position_s":20})"));
     ASSERT_TRUE(next_of_type(*ws, "ack"));
-    auto seeked = next_image_where(*ws, [](const json& m) {
+    std::string seen;  // every image's media time, for the message
+    auto seeked = next_image_where(*ws, [&seen](const json& m) {
         const double t = m["media_time_s"].get<double>();
+        seen += " " + std::to_string(t);
         return t > 19.0 && t < 20.5;
     });
-    ASSERT_TRUE(seeked) << "an image of the window ending at 20 s";
+    ASSERT_TRUE(seeked) << "an image of the window ending at 20 s; images at media times:" << seen
+                        << "; status "
+                        << json::parse(http_get(port, "/api/status").body)["sources"][0].dump();
     std::this_thread::sleep_for(500ms);
     const json st = json::parse(http_get(port, "/api/status").body)["sources"][0];
     EXPECT_GE(st["playback"]["position_s"].get<double>(), 19.0);
