@@ -59,6 +59,10 @@ void RenderScheduler::charge(std::size_t source, Clock::duration took, Clock::ti
     u.last_cost = seconds(took);
     u.at = now;
     u.served = ++serial_;
+    spend(took, now);
+}
+
+void RenderScheduler::spend(Clock::duration took, Clock::time_point now) {
     credit_s_ = credit(now) - seconds(took);
     credit_at_ = now;
 }

@@ -445,7 +445,7 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
             const auto t0 = Clock::now();
             upload(i, jobs[i], locals[i]);
             const auto t1 = Clock::now();
-            scheduler.charge(i, t1 - t0, t1);
+            scheduler.spend(t1 - t0, t1);
         }
 
         // The one render of this turn: a viewer's image before the source's tile.
@@ -455,13 +455,6 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
         if (scheduler.wait(now) > Clock::duration::zero()) continue;
         {
             std::lock_guard lock(mu_);
-            // Bricks that came during the uploads go in first, so the image
-            // shows them; once, so a stream of bricks never holds images back.
-            if (!uploaded_again && uploads_pending_locked()) {
-                uploaded_again = true;
-                continue;
-            }
-            uploaded_again = false;
             for (std::size_t i = 0; i < slots_.size(); ++i) {
                 const Local& L = locals[i];
                 if (!L.ring || L.ring->end_frame() <= 0) continue;
@@ -471,6 +464,17 @@ void RenderService::run(const render::EglOptions& egl, std::function<void(Status
         }
         const auto pick = scheduler.pick(due, now);
         if (!pick) continue;
+        {
+            // Bricks that came during the uploads go in first, so the image
+            // shows them; once per image, so a stream of bricks never holds
+            // images back.
+            std::lock_guard lock(mu_);
+            if (!uploaded_again && uploads_pending_locked()) {
+                uploaded_again = true;
+                continue;
+            }
+        }
+        uploaded_again = false;
         const std::size_t i = *pick;
         const bool made = view_due[i] ? render_view(i, jobs[i], locals[i], *renderer, *encoder)
                                       : render_tile(i, jobs[i], locals[i], *renderer, *encoder);

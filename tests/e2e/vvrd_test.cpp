@@ -363,6 +363,12 @@ TEST_F(Vvrd, TheMaskViewShowsTheNewestFramesMasks) {
 // A source's events reach its WebSocket clients as they open and close, and
 // the same events are in the store behind /api/events, with thumbnails.
 TEST_F(Vvrd, EventsReachTheWebSocketTheStoreAndTheHorseshoe) {
+    // A ring of 12 s: the entry's frame stays in the window shown while its
+    // event is detected, stored and read here, also when a sanitizer slows
+    // detection down.
+    json config = json::parse(kConfig);
+    config["render"]["bricks"] = 12;
+    std::ofstream(path("vvrd.json")) << config.dump();
     const int port = start({"--source", "fall=synthetic:fall"});
     auto ws = WsClient::connect(port, "/ws?source=fall");
     ASSERT_TRUE(ws);

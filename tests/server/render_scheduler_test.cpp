@@ -110,6 +110,18 @@ TEST(RenderScheduler, RenderingStaysWithinTheBudget) {
     EXPECT_NEAR(seconds(sources[0].busy), seconds(sources[1].busy), 0.2);
 }
 
+// Uploads are spent from the budget but are no source's share.
+TEST(RenderScheduler, UploadsCountAgainstTheBudgetButNoSourcesShare) {
+    RenderScheduler scheduler(2, 0.5);
+    Clock::time_point now{1h};
+    scheduler.spend(2s, now);
+    EXPECT_EQ(scheduler.usage(0, now), 0.0);
+    EXPECT_EQ(scheduler.usage(1, now), 0.0);
+    // 2 s of work at half the thread: (2 − 0.25 s burst) / 0.5 to wait.
+    EXPECT_NEAR(seconds(scheduler.wait(now)), 3.5, 1e-6);
+    EXPECT_EQ(scheduler.wait(now + 4s), Clock::duration::zero());
+}
+
 TEST(RenderScheduler, UsageIsTheShareOfTheThreadLately) {
     RenderScheduler scheduler(2, 1.0);
     Clock::time_point now{1h};

@@ -34,8 +34,12 @@ class RenderScheduler {
     std::optional<std::size_t> pick(std::span<const std::size_t> due, Clock::time_point now) const;
     // How long to wait before the next render so the budget holds (zero: now).
     Clock::duration wait(Clock::time_point now) const;
-    // `source` rendered (or uploaded) for `took`, ending at `now`.
+    // `source` rendered for `took`, ending at `now`: its share and the budget.
     void charge(std::size_t source, Clock::duration took, Clock::time_point now);
+    // Work every source must have done (its bricks into its ring), not a
+    // choice between them: the budget only, so a source whose bricks are
+    // large is not also left the fewest images.
+    void spend(Clock::duration took, Clock::time_point now);
 
     // A source's use of the thread lately, in seconds per second.
     double usage(std::size_t source, Clock::time_point now) const;
