@@ -103,8 +103,11 @@ async function main() {
                 throw new Error(`no alert on the fall's tile; its events: ${JSON.stringify(chips)}`);
             });
             const text = await page.$eval('.tile[data-source="fall"] .tile-alert', (p) => p.textContent);
-            const others = await page.$$eval('.tile.alert', (t) => t.map((x) => x.dataset.source));
-            check(others.length === 1, `other tiles stand out too: ${others}`);
+            // The bag scene's bag becomes abandoned 30 s after it is left; the
+            // other scenes have neither a fall nor an abandoned object.
+            const alerts = await page.$$eval('.tile.alert', (t) => t.map((x) => x.dataset.source));
+            const wrong = alerts.filter((id) => !['fall', 'bag'].includes(id));
+            check(wrong.length === 0, `tiles without a fall or an abandoned object stand out: ${wrong}`);
             await page.screenshot({ path: path.join(artifactDir, 'wall-1920x1080.png') });
             return `"${text}"`;
         });
