@@ -36,8 +36,12 @@ std::optional<std::size_t> RenderScheduler::pick(std::span<const std::size_t> du
         // Its use halfway through the render it asks for (as long as its
         // last): compared before, a slow source's renders would outweigh
         // the others' on average; compared after, they would fall short.
+        // One that has waited kPatience since its last image goes first
+        // (the longest waiting of them), so a render longer than everyone's
+        // use lately still comes.
         const Use& use = use_.at(s);
-        const double u = decayed(use, now) + 0.5 * use.last_cost;
+        const bool overdue = use.served != 0 && now - use.at >= kPatience;
+        const double u = overdue ? -seconds(now - use.at) : decayed(use, now) + 0.5 * use.last_cost;
         if (!best || u < best_use || (u == best_use && use_[s].served < use_[*best].served)) {
             best = s;
             best_use = u;

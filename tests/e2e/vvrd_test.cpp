@@ -191,7 +191,7 @@ TEST_F(Vvrd, EveryImageMessageIsFollowedByItsJpegWhateverElseIsSent) {
     int images = 0;
     int replies = 0;
     bool expect_binary = false;
-    const auto end = vvr::test::Clock::now() + 4s;
+    const auto end = vvr::test::Clock::now() + scaled(4s);
     while (vvr::test::Clock::now() < end) {
         auto m = ws->receive(500ms);
         if (!m) continue;
@@ -584,7 +584,7 @@ TEST_F(Vvrd, SigtermStopsCleanlyWithinTwoSeconds) {
     EXPECT_LT(took.count(), limit.count());
     EXPECT_NE(daemon_->log().find("stopped in"), std::string::npos);
     // What was on the way still arrives; then the close.
-    const auto deadline = vvr::test::Clock::now() + 3s;
+    const auto deadline = vvr::test::Clock::now() + scaled(3s);
     while (!ws->closed() && vvr::test::Clock::now() < deadline) ws->receive(500ms);
     EXPECT_TRUE(ws->closed()) << "the WebSocket was closed";
 }

@@ -110,6 +110,20 @@ TEST(RenderScheduler, RenderingStaysWithinTheBudget) {
     EXPECT_NEAR(seconds(sources[0].busy), seconds(sources[1].busy), 0.2);
 }
 
+// A source whose one render takes longer than the others' use lately still
+// renders while the others always want images: it waits, it is not starved.
+TEST(RenderScheduler, ARenderLongerThanEveryonesUseStillComes) {
+    RenderScheduler scheduler(3, 1.0);
+    std::vector<Source> sources{{4s}, {50ms}, {50ms}};
+    simulate(scheduler, sources, 60s);
+    // It goes once it has waited kPatience: about one 4 s image in 8 s.
+    EXPECT_GE(sources[0].images, 6) << "the 4 s source";
+    EXPECT_LE(sources[0].images, 9) << "the 4 s source";
+    // The others share the rest.
+    EXPECT_GE(sources[1].images, 250);
+    EXPECT_GE(sources[2].images, 250);
+}
+
 // Uploads are spent from the budget but are no source's share.
 TEST(RenderScheduler, UploadsCountAgainstTheBudgetButNoSourcesShare) {
     RenderScheduler scheduler(2, 0.5);

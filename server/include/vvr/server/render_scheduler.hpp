@@ -29,8 +29,9 @@ class RenderScheduler {
     RenderScheduler(std::size_t sources, double budget);
 
     // Of the sources in `due`, the one to render now (none when `due` is
-    // empty): the least used lately (counting half its next render), ties
-    // to the one served longest ago.
+    // empty): one waiting kPatience since its last image, else the least
+    // used lately (counting half its next render); ties to the one served
+    // longest ago.
     std::optional<std::size_t> pick(std::span<const std::size_t> due, Clock::time_point now) const;
     // How long to wait before the next render so the budget holds (zero: now).
     Clock::duration wait(Clock::time_point now) const;
@@ -47,6 +48,8 @@ class RenderScheduler {
 
     // How far back "lately" reaches: use decays by e every kMemory.
     static constexpr std::chrono::seconds kMemory{2};
+    // A source due this long after its last image goes first, whatever its use.
+    static constexpr std::chrono::seconds kPatience{4};
     // The most render time saved up while idle, as a time at the budget's rate.
     static constexpr std::chrono::milliseconds kBurst{500};
 
