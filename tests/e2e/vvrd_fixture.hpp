@@ -185,8 +185,8 @@ class Vvrd : public ::testing::Test {
     // before a pause still reach the ring, under a sanitizer long after the ack), waiting up to
     // `first` for the first. Times are scaled; none when no full-size image came.
     static std::optional<Image> settled(WsClient& ws, std::chrono::milliseconds quiet = 2000ms,
-                                        std::chrono::milliseconds first = 30s) {
-        std::optional<Image> last;
+                                        std::chrono::milliseconds first = 30s,
+                                        std::optional<Image> last = std::nullopt) {
         const auto deadline = vvr::test::Clock::now() + scaled(90s);
         while (vvr::test::Clock::now() < deadline) {
             auto img = next_image(ws, last ? scaled(quiet) : scaled(first));

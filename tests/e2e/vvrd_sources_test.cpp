@@ -102,15 +102,19 @@ TEST_F(VvrdSources, EachSourcesImageIsTheOneItGetsAlone) {
         }
         for (std::size_t i = 0; i < kSources.size(); ++i) {
             const std::string what = kSources[i].first + ", " + mode.name;
+            std::optional<Image> got_first;
+            std::optional<Image> want_first;
             if (mode.name == "hatching") {
                 // Strokes are built off the render thread, one source's after the other's
-                // in the shared daemon: wait for them before waiting for quiet.
+                // in the shared daemon: wait for them before waiting for quiet. The
+                // image with them may be the last one.
                 auto has_strokes = [](const json& m) { return m["strokes"].get<int>() > 0; };
-                ASSERT_TRUE(next_image_where(in_shared[i], has_strokes)) << what;
-                ASSERT_TRUE(next_image_where(by_itself[i], has_strokes)) << what;
+                got_first = next_image_where(in_shared[i], has_strokes);
+                want_first = next_image_where(by_itself[i], has_strokes);
+                ASSERT_TRUE(got_first && want_first) << what;
             }
-            auto got = settled(in_shared[i]);
-            auto want = settled(by_itself[i]);
+            auto got = settled(in_shared[i], 2000ms, 30s, std::move(got_first));
+            auto want = settled(by_itself[i], 2000ms, 30s, std::move(want_first));
             ASSERT_TRUE(got && want) << what;
             EXPECT_EQ(got->meta["frames"], want->meta["frames"]) << what;
             EXPECT_EQ(got->meta["glyphs"], want->meta["glyphs"]) << what;
