@@ -20,18 +20,21 @@ function layout() {
     const n = Math.max(1, wall.order.length);
     const w = grid.clientWidth || window.innerWidth;
     const h = grid.clientHeight || window.innerHeight;
+    // A tile's name, rates and events take about 8 lines of type and gaps.
+    const text = 8 * parseFloat(getComputedStyle(document.documentElement).fontSize);
+    const gap = 12;
     let best = 1;
     let bestSize = 0;
     for (let cols = 1; cols <= n; cols++) {
         const rows = Math.ceil(n / cols);
-        // A tile's text takes about a fifth of its height.
-        const size = Math.min(w / cols, (h / rows) * 0.8 * TILE_ASPECT);
+        const size = Math.min(w / cols - gap, (h / rows - gap - text) * TILE_ASPECT);
         if (size > bestSize) {
             bestSize = size;
             best = cols;
         }
     }
     grid.style.setProperty('--cols', String(best));
+    grid.style.setProperty('--tile-w', `${Math.max(120, Math.floor(bestSize))}px`);
     grid.style.setProperty('--rows', String(Math.ceil(n / best)));
 }
 
