@@ -37,6 +37,8 @@ find_package(glm REQUIRED)
 find_package(PkgConfig REQUIRED)
 # JPEG: the pipeline decodes MJPEG cameras, the server encodes its images.
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET GLOBAL libturbojpeg)
+# Network cameras: FFmpeg's demuxers and decoders, used directly.
+pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET GLOBAL libavformat libavcodec libavutil libswscale)
 
 # Warnings for our own targets only.
 add_library(vvr_warnings INTERFACE)

@@ -13,6 +13,10 @@ packages=(
     clang
     libfuzzer-14-dev
     libopencv-dev
+    libavformat-dev
+    libavcodec-dev
+    libavutil-dev
+    libswscale-dev
     nlohmann-json3-dev
     libspdlog-dev
     libcli11-dev
@@ -31,6 +35,12 @@ packages=(
     libsqlite3-dev
     libmosquitto-dev
     mosquitto
+    python3-gi
+    gir1.2-gst-rtsp-server-1.0
+    gstreamer1.0-plugins-base
+    gstreamer1.0-plugins-good
+    gstreamer1.0-plugins-ugly
+    gstreamer1.0-rtsp
     openssl
     chromium
 )

@@ -80,6 +80,15 @@ struct DevicesArgs {
 };
 int run_devices(const DevicesArgs& args);
 
+struct ProbeArgs {
+    std::string url;
+    std::string config_path;
+    std::optional<std::string> transport;  // tcp, udp (default: the config's)
+    std::optional<double> timeout_s;       // open timeout (default: the config's)
+    bool json = false;
+};
+int run_probe(const ProbeArgs& args);
+
 struct IllustrateArgs {
     std::string volume;  // synthetic:NAME or a raw file
     std::string out;

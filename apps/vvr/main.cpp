@@ -28,8 +28,8 @@ int main(int argc, char** argv) {
         "process", "Run the pipeline (flow, seeds, bricks) over an input and summarise the bricks");
     process_cmd
         ->add_option("input", process.input,
-                     "Video file, image sequence (dir/frame_%04d.png), synthetic:NAME[?k=v&...] "
-                     "or v4l2:/dev/videoN")
+                     "Video file, image sequence (dir/frame_%04d.png), synthetic:NAME[?k=v&...], "
+                     "v4l2:/dev/videoN or a network camera (rtsp://..., http://...)")
         ->required();
     process_cmd->add_option("--config", process.config_path, "JSON config (see config/vvr.json)");
     process_cmd->add_option("--out", process.out_dir,
@@ -165,6 +165,19 @@ int main(int argc, char** argv) {
                             "Devices to describe (default: every /dev/videoN that captures)");
     devices_cmd->add_flag("--json", devices.json, "Print the list as JSON on stdout");
 
+    ProbeArgs probe;
+    auto* probe_cmd = app.add_subcommand(
+        "probe", "Say what a network camera's stream offers (codec, size, rate) and exit");
+    probe_cmd->add_option("url", probe.url, "rtsp://, rtsps://, http:// or https:// URL")
+        ->required();
+    probe_cmd->add_option("--config", probe.config_path,
+                          "JSON config (its /input/network settings)");
+    probe_cmd->add_option("--transport", probe.transport, "RTSP transport")
+        ->check(CLI::IsMember({"tcp", "udp"}));
+    probe_cmd->add_option("--timeout", probe.timeout_s, "Open timeout, seconds")
+        ->check(CLI::Range(0.1, 600.0));
+    probe_cmd->add_flag("--json", probe.json, "Print what the stream offers as JSON");
+
     IllustrateArgs illustrate;
     auto* illustrate_cmd = app.add_subcommand(
         "illustrate",
@@ -267,6 +280,7 @@ int main(int argc, char** argv) {
         return run_render(render);
     }
     if (devices_cmd->parsed()) return run_devices(devices);
+    if (probe_cmd->parsed()) return run_probe(probe);
     if (illustrate_cmd->parsed()) return run_illustrate(illustrate);
     return 2;
 }

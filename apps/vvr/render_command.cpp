@@ -235,7 +235,7 @@ int run_render(const RenderArgs& args) {
     pipe.stop();
     if (Status s = pipe.status(); !s) return exit_code(s.error());
     if (ring->end_frame() == 0) {
-        spdlog::error("{}: no frames", args.input);
+        spdlog::error("{}: no frames", pipeline::display_input(args.input));
         return 1;
     }
 
@@ -248,13 +248,13 @@ int run_render(const RenderArgs& args) {
         spdlog::warn(
             "--to {}: {} frames of {} were dropped (the pipeline fell behind the "
             "camera); the volume ends at frame {}",
-            *to, dropped, args.input, ring->end_frame());
+            *to, dropped, pipeline::display_input(args.input), ring->end_frame());
         to = ring->end_frame();
     }
     if (to) {
         if (*to > ring->end_frame()) {
-            spdlog::error("--to {}: {} has only {} frames", *args.to, args.input,
-                          ring->end_frame());
+            spdlog::error("--to {}: {} has only {} frames", *args.to,
+                          pipeline::display_input(args.input), ring->end_frame());
             return 2;
         }
         window.end = *to;

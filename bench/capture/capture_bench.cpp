@@ -5,7 +5,19 @@
 // per frame. The fake's own work (rendering and encoding the frames, a
 // camera's job) runs on its thread and is not counted.
 //
+// Network cameras (pipeline/source/src/network_source.cpp) against GStreamer's
+// RTSP server on loopback (tests/common/rtsp_server.py; x264 at zero latency,
+// a keyframe a second): the latency from the frame's capture time (the
+// server's clock, from its RTCP sender reports) to a BGR frame in memory
+// (encoding, RTP over TCP, depacketising, H.264 decoding, conversion) where
+// the server's reports came, and from the arrival of the frame's last packet
+// (decoding and conversion) for the frames before; this process's CPU time per
+// frame; beside it, as the reference, OpenCV's FFmpeg
+// backend reading the same stream (cv::VideoCapture, CPU per frame only: it
+// gives no capture time).
+//
 //   capture/<format>/640x480/30fps
+//   capture/rtsp-h264/640x480/30fps, capture/rtsp-h264-opencv/640x480/30fps
 
 #include <benchmark/benchmark.h>
 
@@ -17,8 +29,12 @@
 #include <vector>
 
 #include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "fake_camera.hpp"
+#include "stream_servers.hpp"
+#include "vvr/pipeline/source/network.hpp"
+#include "vvr/pipeline/source/synthetic.hpp"
 #include "vvr/pipeline/source/v4l2.hpp"
 
 namespace {
@@ -73,6 +89,71 @@ void BM_capture(benchmark::State& state, const char* format) {
     state.counters["cpu_ms_per_frame"] = 1e3 * cpu_s / static_cast<double>(latency_ms.size());
 }
 
+// The RTSP server, started once for both readers: 640x480 frames of a synthetic scene at 30 fps.
+vvr::test::RtspServer& rtsp_server() {
+    static vvr::test::RtspServer server(
+        vvr::test::scene_frames("rotate?width=640&height=480&fps=30&seconds=4"),
+        30);  // stopped at exit
+    static const bool started = server.start();
+    if (!started) std::fprintf(stderr, "capture_bench: the RTSP server did not start\n");
+    return server;
+}
+
+void BM_rtsp(benchmark::State& state) {
+    vvr::config::InputSettings settings;
+    auto source = open_network_source(rtsp_server().url(), settings);
+    if (!source) {
+        state.SkipWithError(source.error().message.c_str());
+        return;
+    }
+    std::vector<double> latency_ms;  // from the camera's clock
+    std::vector<double> arrival_ms;  // from the packet's arrival
+    double cpu_s = 0.0;
+    for (auto _ : state) {
+        const double cpu0 = now_s(CLOCK_PROCESS_CPUTIME_ID);
+        auto frame = (*source)->next();
+        cpu_s += now_s(CLOCK_PROCESS_CPUTIME_ID) - cpu0;
+        if (!frame || !*frame) {
+            state.SkipWithError("no frame from the RTSP server");
+            return;
+        }
+        // Frames before the server's first sender report carry their arrival time.
+        const double ms = 1e3 * (now_s(CLOCK_REALTIME) - (**frame).timestamp_s);
+        ((**frame).camera_clock ? latency_ms : arrival_ms).push_back(ms);
+    }
+    const auto report = [&](std::vector<double>& v, const std::string& name) {
+        if (v.empty()) return;
+        std::sort(v.begin(), v.end());
+        state.counters[name + "_median"] = v[v.size() / 2];
+        state.counters[name + "_p90"] = v[v.size() * 9 / 10];
+    };
+    report(latency_ms, "latency_ms");
+    report(arrival_ms, "from_arrival_ms");
+    state.counters["camera_clock_frames"] = static_cast<double>(latency_ms.size());
+    state.counters["cpu_ms_per_frame"] = 1e3 * cpu_s / static_cast<double>(state.iterations());
+}
+
+void BM_rtsp_opencv(benchmark::State& state) {
+    ::setenv("OPENCV_FFMPEG_CAPTURE_OPTIONS", "rtsp_transport;tcp", 1);
+    cv::VideoCapture capture(rtsp_server().url(), cv::CAP_FFMPEG);
+    if (!capture.isOpened()) {
+        state.SkipWithError("OpenCV cannot open the RTSP stream");
+        return;
+    }
+    cv::Mat bgr;
+    double cpu_s = 0.0;
+    for (auto _ : state) {
+        const double cpu0 = now_s(CLOCK_PROCESS_CPUTIME_ID);
+        const bool ok = capture.read(bgr);
+        cpu_s += now_s(CLOCK_PROCESS_CPUTIME_ID) - cpu0;
+        if (!ok) {
+            state.SkipWithError("no frame from OpenCV");
+            return;
+        }
+    }
+    state.counters["cpu_ms_per_frame"] = 1e3 * cpu_s / static_cast<double>(state.iterations());
+}
+
 const int registered = [] {
     for (const char* format : {"YUYV", "MJPG"}) {
         benchmark::RegisterBenchmark((std::string("capture/") + format + "/640x480/30fps").c_str(),
@@ -81,6 +162,15 @@ const int registered = [] {
             ->Unit(benchmark::kMillisecond)
             ->UseRealTime();
     }
+    // 300 frames: the server's first sender report comes within a few seconds.
+    benchmark::RegisterBenchmark("capture/rtsp-h264/640x480/30fps", BM_rtsp)
+        ->Iterations(300)
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
+    benchmark::RegisterBenchmark("capture/rtsp-h264-opencv/640x480/30fps", BM_rtsp_opencv)
+        ->Iterations(300)
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
     return 0;
 }();
 

@@ -289,6 +289,17 @@ void read_input_fields(ObjectReader& r, InputSettings& out) {
     c.integer("buffers", out.capture.buffers, {2, 32});
     c.number("no_signal_s", out.capture.no_signal_s, {0.0, 3600.0, true, false});
     c.finish();
+    auto n = r.object("network");
+    n.choice("transport", out.network.transport,
+             {{"tcp", NetworkTransport::tcp}, {"udp", NetworkTransport::udp}});
+    n.number("open_timeout_s", out.network.open_timeout_s, {0.0, 600.0, true, false});
+    n.number("read_timeout_s", out.network.read_timeout_s, {0.0, 3600.0, true, false});
+    n.string("password_file", out.network.password_file);
+    n.string("hwaccel", out.network.hwaccel);
+    if (out.network.hwaccel.empty()) {
+        n.error("hwaccel", "expected auto, none or an FFmpeg device type (cuda, vaapi, ...)");
+    }
+    n.finish();
 }
 
 void read_input_settings(ObjectReader& r, InputSettings& out) {
@@ -358,6 +369,16 @@ Result<std::string> read_text_file(const std::string& path) {
     buffer << in.rdbuf();
     if (in.bad()) return input_error(path + ": read error");
     return buffer.str();
+}
+
+Result<std::string> read_password_file(const std::string& path, std::string_view key_path) {
+    auto text = read_text_file(path);
+    if (!text) return usage_error(std::string(key_path) + ": " + text.error().message);
+    std::string password = text->substr(0, text->find_first_of("\r\n"));
+    if (password.empty()) {
+        return usage_error(std::string(key_path) + ": " + path + " holds no password");
+    }
+    return password;
 }
 
 Status read_config_json(std::string_view text, std::string_view origin,

@@ -221,15 +221,7 @@ Status load_token_files(DaemonConfig& config) {
 
 Result<std::string> load_mqtt_password(const MqttSettings& mqtt) {
     if (mqtt.password_file.empty()) return std::string();
-    auto text = read_text_file(mqtt.password_file);
-    if (!text) return usage_error("/events/mqtt/password_file: " + text.error().message);
-    std::string password = *text;
-    while (!password.empty() && (password.back() == '\n' || password.back() == '\r'))
-        password.pop_back();
-    if (password.empty())
-        return usage_error("/events/mqtt/password_file: " + mqtt.password_file +
-                           " holds no password");
-    return password;
+    return read_password_file(mqtt.password_file, "/events/mqtt/password_file");
 }
 
 Status check_daemon_config(const DaemonConfig& config) {

@@ -102,10 +102,11 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
     std::vector<std::optional<pipeline::SourceInfo>> infos;
     for (std::size_t i = 0; i < config.sources.size(); ++i) {
         const auto& src = config.sources[i];
-        if (pipeline::is_device_input(src.input)) {
+        if (pipeline::is_live_input(src.input)) {
             // A camera is opened once, by its runner: opening it here too would
-            // stream it, close it and open it again.
-            if (Status s = pipeline::check_device_input(src.input); !s) {
+            // stream it, close it and open it again (and a network camera may
+            // take its open timeout to answer).
+            if (Status s = pipeline::check_live_input(src.input, src.input_settings); !s) {
                 return usage_error("/sources/" + std::to_string(i) +
                                    "/input: " + s.error().message);
             }

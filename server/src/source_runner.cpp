@@ -66,7 +66,7 @@ SourceRunner::SourceRunner(std::size_t index, config::SourceSettings source,
       control_(std::make_shared<pipeline::PlaybackControl>(
           source_.input_settings.pace == config::Pacing::realtime ? 1.0 : 0.0)) {
     status_.id = source_.id;
-    status_.input = source_.input;
+    status_.input = pipeline::display_input(source_.input);
     status_.speed = control_->speed();
 }
 
@@ -109,7 +109,7 @@ void SourceRunner::set_speed(double speed) {
 Status SourceRunner::seek(double position_s) {
     std::lock_guard lock(mu_);
     if (!status_.seekable || status_.fps <= 0.0 || !status_.duration_s) {
-        return usage_error("source " + source_.id + " (" + source_.input +
+        return usage_error("source " + source_.id + " (" + status_.input +
                            ") cannot seek: only files and synthetic scenes can");
     }
     const auto pass = static_cast<std::int64_t>(std::llround(*status_.duration_s * status_.fps));
@@ -175,7 +175,7 @@ void SourceRunner::set_state(SourceState state, std::string reason) {
             }
             break;
         case SourceState::ended:
-            spdlog::info("source {}: end of {}", source_.id, source_.input);
+            spdlog::info("source {}: end of {}", source_.id, status_.input);
             break;
         case SourceState::starting:
         case SourceState::streaming:
@@ -216,9 +216,9 @@ void SourceRunner::run() {
         try {
             s = run_stream(start, refill);
         } catch (const std::exception& e) {
-            s = runtime_error(source_.input + ": " + e.what());
+            s = runtime_error(status_.input + ": " + e.what());
         } catch (...) {
-            s = runtime_error(source_.input + ": unknown exception");
+            s = runtime_error(status_.input + ": unknown exception");
         }
         std::unique_lock lock(mu_);
         if (stop_) break;

@@ -84,6 +84,28 @@ TEST(Config, OutOfRangeNamesPointerRangeAndValue) {
               std::string::npos);
 }
 
+TEST(Config, NetworkCameraSettingsAreReadAndChecked) {
+    auto result = parse(R"({"input": {"network": {"transport": "udp", "open_timeout_s": 2,
+        "read_timeout_s": 8, "password_file": "/etc/vvr/cam.password", "hwaccel": "vaapi"}}})");
+    ASSERT_TRUE(result) << result.error().message;
+    const config::NetworkSettings& n = result->input.network;
+    EXPECT_EQ(n.transport, config::NetworkTransport::udp);
+    EXPECT_EQ(n.open_timeout_s, 2.0);
+    EXPECT_EQ(n.read_timeout_s, 8.0);
+    EXPECT_EQ(n.password_file, "/etc/vvr/cam.password");
+    EXPECT_EQ(n.hwaccel, "vaapi");
+    const std::string errors = errors_of(R"({"input": {"network": {"transport": "quic",
+        "open_timeout_s": 0, "hwaccel": "", "user": "x"}}})");
+    EXPECT_NE(errors.find("/input/network/transport: expected one of"), std::string::npos)
+        << errors;
+    EXPECT_NE(errors.find("/input/network/open_timeout_s: must be in (0, 600], got 0"),
+              std::string::npos)
+        << errors;
+    EXPECT_NE(errors.find("/input/network/hwaccel: expected auto, none"), std::string::npos)
+        << errors;
+    EXPECT_NE(errors.find("/input/network/user"), std::string::npos) << errors;
+}
+
 // Found by the config fuzzer: both threw out of the reader.
 TEST(Config, NumbersBeyondADoubleAndCutUtf8AreErrorsNotExceptions) {
     const std::string huge = errors_of(R"({"pipeline": {"brick_seconds": 1e400}})");

@@ -29,3 +29,5 @@ vvrd_test(e2e_vvrd_sources vvrd_sources_test.cpp)
 # Events over MQTT to a real broker on loopback (tests/common/mqtt_broker.hpp).
 vvrd_test(e2e_vvrd_mqtt vvrd_mqtt_test.cpp)
 target_link_libraries(e2e_vvrd_mqtt PRIVATE PkgConfig::MOSQUITTO)
+# Network cameras: GStreamer's RTSP server and another daemon's MJPEG stream on loopback.
+vvrd_test(e2e_vvrd_network vvrd_network_test.cpp)

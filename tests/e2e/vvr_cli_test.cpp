@@ -17,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "fake_camera.hpp"
+#include "stream_servers.hpp"
 #include "vvr/pipeline/source/synthetic.hpp"
 
 namespace {
@@ -207,6 +208,31 @@ TEST_F(VvrCli, DevicesListsFormatsSizesAndRates) {
     const CommandResult missing = run("devices /dev/video-fake7", fake_camera("devices=1"));
     EXPECT_EQ(missing.rc, 1);
     EXPECT_NE(missing.output.find("/dev/video-fake7: no such device"), std::string::npos);
+}
+
+TEST_F(VvrCli, ProbeSaysWhatANetworkCameraOffers) {
+    vvr::test::RtspServer camera(
+        vvr::test::scene_frames("rotate?width=352&height=288&fps=15&seconds=2"), 15);
+    ASSERT_TRUE(camera.start());
+    const CommandResult r = run("probe --json " + camera.url());
+    ASSERT_EQ(r.rc, 0) << r.output;
+    const auto probe = nlohmann::json::parse(r.output.substr(r.output.find('{')));
+    EXPECT_EQ(probe["url"], camera.url());
+    EXPECT_EQ(probe["codec"], "h264");
+    EXPECT_EQ(probe["width"], 352);
+    EXPECT_EQ(probe["height"], 288);
+    EXPECT_NEAR(probe["fps"].get<double>(), 15.0, 0.1);
+    const CommandResult text = run("probe " + camera.url());
+    ASSERT_EQ(text.rc, 0) << text.output;
+    EXPECT_NE(text.output.find("size     352x288"), std::string::npos) << text.output;
+    // Nobody there: exit 1, the URL named with its password masked.
+    const CommandResult refused = run("probe --timeout 2 rtsp://admin:pw1234@127.0.0.1:" +
+                                      std::to_string(vvr::test::free_port()) + "/live");
+    EXPECT_EQ(refused.rc, 1) << refused.output;
+    EXPECT_NE(refused.output.find("rtsp://admin:***@127.0.0.1:"), std::string::npos)
+        << refused.output;
+    EXPECT_EQ(refused.output.find("pw1234"), std::string::npos) << refused.output;
+    EXPECT_EQ(run("probe clip.mp4").rc, 2);
 }
 
 TEST_F(VvrCli, ProcessLeftBoxSeedsFollowTheStory) {

@@ -7,7 +7,7 @@ set(extra_libs_gaussian_mixture_test vvr::pipeline::source)   # scenes to compar
 set(extra_libs_event_scenes_test vvr::pipeline::source spdlog::spdlog)  # scenes with true events
 foreach(part source flow analysis volume illustration)
     set(VVR_TEST_LIBS vvr::pipeline::${part})
-    vvr_add_tests(pipeline DIR ${part} EXCLUDE v4l2_test)
+    vvr_add_tests(pipeline DIR ${part} EXCLUDE v4l2_test network_test)
 endforeach()
 
 # The camera tests run the production V4L2 code against the fake driver (tests/v4l2fake): the
@@ -16,3 +16,7 @@ add_executable(pipeline_v4l2_test source/v4l2_test.cpp)
 target_link_libraries(pipeline_v4l2_test PRIVATE GTest::gtest vvr::pipeline::volume fake_camera
                                                  vvr_warnings)
 gtest_discover_tests(pipeline_v4l2_test PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
+# Network cameras against real servers on loopback (GStreamer's RTSP server, an MJPEG server).
+set(VVR_TEST_LIBS vvr::pipeline::source)
+vvr_add_test(pipeline_network_test integration source/network_test.cpp)

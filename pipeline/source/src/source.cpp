@@ -2,6 +2,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "vvr/pipeline/source/network.hpp"
 #include "vvr/pipeline/source/synthetic.hpp"
 #include "vvr/pipeline/source/v4l2.hpp"
 
@@ -71,6 +72,19 @@ Status check_device_input(std::string_view input) {
     return {};
 }
 
+bool is_live_input(std::string_view input) {
+    return is_device_input(input) || is_network_input(input);
+}
+
+Status check_live_input(std::string_view input, const config::InputSettings& settings) {
+    if (is_network_input(input)) return check_network_input(input, settings.network);
+    return check_device_input(input);
+}
+
+std::string display_input(std::string_view input) {
+    return is_network_input(input) ? mask_url(input) : std::string(input);
+}
+
 bool source_stop_requested() { return t_source_stop != nullptr && t_source_stop->load(); }
 
 SourceStopScope::SourceStopScope(const std::atomic<bool>& stop) : previous_(t_source_stop) {
@@ -95,7 +109,9 @@ Result<std::unique_ptr<Source>> open_synthetic_source(std::string_view spec,
 Result<std::unique_ptr<Source>> open_source(std::string_view input,
                                             const config::InputSettings& settings) {
     if (input.empty())
-        return usage_error("input: empty; expected a file, synthetic:NAME or v4l2:DEVICE");
+        return usage_error(
+            "input: empty; expected a file, synthetic:NAME, v4l2:DEVICE or rtsp://... "
+            "(http://...)");
     if (input.starts_with(kSyntheticPrefix)) {
         return open_synthetic_source(input.substr(kSyntheticPrefix.size()), settings);
     }
@@ -103,6 +119,7 @@ Result<std::unique_ptr<Source>> open_source(std::string_view input,
         if (Status s = check_device_input(input); !s) return s.error();
         return open_v4l2_source(input.substr(kV4l2Prefix.size()), settings.capture);
     }
+    if (is_network_input(input)) return open_network_source(input, settings);
     return open_file_source(std::string(input), settings);
 }
 

@@ -203,7 +203,9 @@ void Pipeline::run_source() {
         }
         if (!next->has_value()) break;  // end of stream
         Frame frame = std::move(**next);
-        if (options_.pace == config::Pacing::realtime) {
+        // A live source comes at its own pace: its clock (a camera's) may
+        // jump, and waiting on it would only delay frames.
+        if (options_.pace == config::Pacing::realtime && !source_->info().live) {
             if (!first_timestamp) first_timestamp = frame.timestamp_s;
             const auto due =
                 start + std::chrono::duration_cast<Clock::duration>(

@@ -56,4 +56,9 @@ Result<nlohmann::json> parse_json_text(std::string_view text, std::string_view o
 // The whole file as a string; ErrorKind::input naming the file on failure.
 Result<std::string> read_text_file(const std::string& path);
 
+// A password kept in a file of its own (its first line; trailing newlines
+// dropped). Errors name `key_path`, the setting that names the file, and the
+// file, never the password (ErrorKind::usage).
+Result<std::string> read_password_file(const std::string& path, std::string_view key_path);
+
 }  // namespace vvr::config

@@ -77,13 +77,14 @@ struct SourceSettings {
 struct DaemonConfig {
     ServerSettings server;
     StreamSettings stream;
-    InputSettings input = {true, Pacing::realtime, 25.0, {}};  // live-like: loop files, real time
+    InputSettings input = {
+        true, Pacing::realtime, 25.0, {}, {}};  // live-like: loop files, real time
     PipelineSettings pipeline;
     RenderSettings render;
     EventSettings events;
     // Without a config: the synthetic left-box scene, looping, at real time.
     std::vector<SourceSettings> sources = {
-        {"left-box", "synthetic:left-box", {true, Pacing::realtime, 25.0, {}}}};
+        {"left-box", "synthetic:left-box", {true, Pacing::realtime, 25.0, {}, {}}}};
 
     bool operator==(const DaemonConfig&) const = default;
 };

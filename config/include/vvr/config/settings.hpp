@@ -196,11 +196,30 @@ struct CaptureSettings {
     bool operator==(const CaptureSettings&) const = default;
 };
 
+enum class NetworkTransport { tcp, udp };
+
+// Network cameras (rtsp://, rtsps://, http(s)://) read through FFmpeg.
+struct NetworkSettings {
+    NetworkTransport transport = NetworkTransport::tcp;  // RTSP's media transport
+    double open_timeout_s = 5.0;                         // connect, handshake and stream headers
+    double read_timeout_s = 5.0;  // no frame for this long: no signal, the stream is reopened
+    // The password for the URL's user, read at each open (never logged); the
+    // URL's own password when empty.
+    std::string password_file;
+    // FFmpeg hardware decoding: auto (the first device the decoder offers
+    // that opens), none, or a device type (cuda, vaapi, ...); software when
+    // none opens.
+    std::string hwaccel = "auto";
+
+    bool operator==(const NetworkSettings&) const = default;
+};
+
 struct InputSettings {
     bool loop = false;  // restart a file at its end
     Pacing pace = Pacing::fast;
     double fallback_fps = 25.0;  // when the container does not say
     CaptureSettings capture;
+    NetworkSettings network;
 
     bool operator==(const InputSettings&) const = default;
 };

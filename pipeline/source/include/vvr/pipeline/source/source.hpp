@@ -5,6 +5,7 @@
 //   PATH                              a video file or an image sequence (dir/frame_%04d.png)
 //   synthetic:NAME[?key=value&...]    a synthetic scene (synthetic.hpp)
 //   v4l2:/dev/videoN, v4l2:auto       a V4L2 camera (v4l2.hpp); auto: the first one that opens
+//   rtsp://, rtsps://, http(s)://     a network camera (network.hpp)
 
 #include <atomic>
 #include <cstdint>
@@ -80,6 +81,14 @@ Result<std::unique_ptr<Source>> open_source(std::string_view input,
 bool is_device_input(std::string_view input);
 // Its syntax alone, without opening it.
 Status check_device_input(std::string_view input);
+
+// Cameras, on a device or on the network: live, opened once by whoever
+// reads them (opening may take up to a timeout), reopened when they fail.
+bool is_live_input(std::string_view input);
+// Its syntax alone (a device path, a URL), without opening it.
+Status check_live_input(std::string_view input, const config::InputSettings& settings);
+// The input as it may be shown: a URL's password masked.
+std::string display_input(std::string_view input);
 
 // The pieces of open_source(), for tests and for callers that know the kind.
 Result<std::unique_ptr<Source>> open_file_source(const std::string& path,
