@@ -9,6 +9,7 @@
 #   volume        preprocessing, seeds, bricks and the threads that build them
 #                 (its headers show source and analysis; flow stays inside it)
 #   illustration  scalar volumes, curvature, the pyramid, hatching strokes
+#   record        a source's encoded packets into Matroska segments, with retention
 
 # vvr_pipeline_part(NAME [DEPENDS part...] [USES part...] [PUBLIC lib...] [PRIVATE lib...]): the
 # library vvr::pipeline::NAME from NAME/src/*.cpp, its public headers in
@@ -33,3 +34,4 @@ vvr_pipeline_part(flow PRIVATE Threads::Threads)  # Horn–Schunck's row threads
 vvr_pipeline_part(analysis)
 vvr_pipeline_part(volume DEPENDS source analysis USES flow PUBLIC Threads::Threads)
 vvr_pipeline_part(illustration)
+vvr_pipeline_part(record DEPENDS source PRIVATE PkgConfig::FFMPEG nlohmann_json::nlohmann_json)

@@ -20,3 +20,6 @@ gtest_discover_tests(pipeline_v4l2_test PROPERTIES LABELS unit DISCOVERY_TIMEOUT
 # Network cameras against real servers on loopback (GStreamer's RTSP server, an MJPEG server).
 set(VVR_TEST_LIBS vvr::pipeline::source)
 vvr_add_test(pipeline_network_test integration source/network_test.cpp)
+# Recording a network camera's packets (the RTSP server again).
+set(VVR_TEST_LIBS vvr::pipeline::record vvr::pipeline::source)
+vvr_add_test(pipeline_recorder_test integration record/recorder_test.cpp)

@@ -263,6 +263,7 @@ class Stream {
                 av_packet_unref(packet_.get());
                 continue;
             }
+            if (sink_) hand_on();
             const int sent = avcodec_send_packet(decoder_.get(), packet_.get());
             av_packet_unref(packet_.get());
             if (sent < 0 && sent != AVERROR(EAGAIN)) {
@@ -274,7 +275,34 @@ class Stream {
         }
     }
 
+    void set_packet_sink(PacketSink sink) {
+        sink_ = std::move(sink);
+        if (sink_ && !parameters_) {
+            AVCodecParameters* p = avcodec_parameters_alloc();
+            if (p && avcodec_parameters_copy(p, video()->codecpar) >= 0) {
+                parameters_.reset(p, [](AVCodecParameters* q) { avcodec_parameters_free(&q); });
+            } else {
+                avcodec_parameters_free(&p);
+            }
+        }
+    }
+
   private:
+    // The packet just read, referenced (not copied) for the sink.
+    void hand_on() {
+        if (!parameters_) return;
+        AVPacket* ref = av_packet_clone(packet_.get());
+        if (!ref) return;
+        EncodedPacket p;
+        p.packet.reset(ref, [](AVPacket* q) { av_packet_free(&q); });
+        p.parameters = parameters_;
+        p.time_base_num = video()->time_base.num;
+        p.time_base_den = video()->time_base.den;
+        p.arrival_unix_s = arrival_unix_s_;
+        p.keyframe = (ref->flags & AV_PKT_FLAG_KEY) != 0;
+        sink_(p);
+    }
+
     Stream(std::string name, const config::NetworkSettings& settings)
         : name_(std::move(name)),
           settings_(settings),
@@ -489,6 +517,8 @@ class Stream {
     AvFramePtr sw_frame_;
     SwsPtr sws_;
     double arrival_unix_s_ = 0.0;
+    PacketSink sink_;
+    std::shared_ptr<const AVCodecParameters> parameters_;
     bool warned_clock_ = false;
     bool told_clock_ = false;
 };
@@ -539,6 +569,11 @@ class NetworkSource final : public Source {
     }
 
     std::uint64_t corrupt_frames() const override { return corrupt_.load(); }
+
+    bool set_packet_sink(PacketSink sink) override {
+        stream_->set_packet_sink(std::move(sink));
+        return true;
+    }
 
   private:
     std::unique_ptr<Stream> stream_;

@@ -17,6 +17,7 @@
 #include "vvr/config/result.hpp"
 #include "vvr/config/settings.hpp"
 #include "vvr/pipeline/source/frame.hpp"
+#include "vvr/pipeline/source/packets.hpp"
 
 namespace vvr::pipeline {
 
@@ -54,6 +55,12 @@ class Source {
     // image from a camera). Thread-safe: the pipeline's stats read it while
     // the source thread calls next().
     virtual std::uint64_t corrupt_frames() const { return 0; }
+
+    // Hands each encoded packet of the video, as it arrives, to `sink` (on
+    // the thread that calls next()), for recording without re-encoding. False
+    // for sources that have none to give (scenes, files read through OpenCV,
+    // V4L2 cameras).
+    virtual bool set_packet_sink(PacketSink /*sink*/) { return false; }
 };
 
 // True on a thread that reads a source once whoever runs the thread asks it
