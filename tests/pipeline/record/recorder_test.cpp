@@ -86,7 +86,7 @@ TEST_F(RecorderTest, SegmentsAreTheStreamRemuxedAndIndexed) {
         std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
     int frames = 0;
     {
-        auto recorder = Recorder::start({dir_, 1.0, 24.0, 0, 512});
+        auto recorder = Recorder::start({dir_, 0.9, 24.0, 0, 512});
         ASSERT_TRUE(recorder) << recorder.error().message;
         frames = record(**recorder, 3.5);
         const RecorderStats st = (*recorder)->stats();
@@ -94,7 +94,7 @@ TEST_F(RecorderTest, SegmentsAreTheStreamRemuxedAndIndexed) {
         EXPECT_EQ(st.packets_dropped, 0u);
     }
     const auto segments = list_segments(dir_);
-    // Keyframes each second, segments of at least 1 s: three or four of them.
+    // A keyframe each second, segments from the first keyframe 0.9 s on: one a second.
     ASSERT_GE(segments.size(), 2u);
     ASSERT_LE(segments.size(), 4u);
     int played = 0;
@@ -119,7 +119,7 @@ TEST_F(RecorderTest, SegmentsAreTheStreamRemuxedAndIndexed) {
 TEST_F(RecorderTest, TheOldestSegmentsGoFirstWhenOverTheSizeOrAge) {
     {
         // Each 1 s segment of this stream is some tens of KB: 60 KB keeps one or two.
-        auto recorder = Recorder::start({dir_, 1.0, 24.0, 60000, 512});
+        auto recorder = Recorder::start({dir_, 0.9, 24.0, 60000, 512});
         ASSERT_TRUE(recorder) << recorder.error().message;
         record(**recorder, 4.5);
         EXPECT_GE((*recorder)->stats().deleted, 1u);
@@ -136,7 +136,7 @@ TEST_F(RecorderTest, TheOldestSegmentsGoFirstWhenOverTheSizeOrAge) {
 
     // Age: a new recorder with a retention of a few milliseconds keeps only its newest.
     {
-        auto recorder = Recorder::start({dir_, 1.0, 1e-6, 0, 512});
+        auto recorder = Recorder::start({dir_, 0.9, 1e-6, 0, 512});
         ASSERT_TRUE(recorder) << recorder.error().message;
         record(**recorder, 2.5);
     }
