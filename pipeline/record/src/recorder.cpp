@@ -155,6 +155,11 @@ struct Recorder::State {
 
     void fail(const std::string& reason) {
         std::lock_guard lock(mu);
+        stop_locked(reason);
+    }
+
+    // Recording stops once, with its first reason; mu held.
+    void stop_locked(const std::string& reason) {
         if (!stats.recording) return;
         stats.recording = false;
         stats.reason = reason;
@@ -373,12 +378,9 @@ void Recorder::push(const EncodedPacket& packet) {
         }
         if (state_->queue.size() >= static_cast<std::size_t>(state_->options.queue)) {
             // The disk does not keep up: stop rather than write a segment with holes.
-            state_->stats.recording = false;
-            state_->stats.reason = "the disk does not keep up (" +
-                                   std::to_string(state_->options.queue) + " packets waiting)";
+            state_->stop_locked("the disk does not keep up (" +
+                                std::to_string(state_->options.queue) + " packets waiting)");
             ++state_->stats.packets_dropped;
-            spdlog::error("recording {}: {}; recording stopped", state_->options.dir.string(),
-                          state_->stats.reason);
             return;
         }
         state_->queue.push_back(packet);

@@ -225,7 +225,7 @@ class Stream {
         double capture_unix_s = 0.0;
         bool camera_clock = false;
     };
-    Result<std::optional<Decoded>> next(std::uint64_t& corrupt) {
+    Result<std::optional<Decoded>> next(std::atomic<std::uint64_t>& corrupt) {
         const auto no_frame_since = Clock::now();
         for (;;) {
             const int got = avcodec_receive_frame(decoder_.get(), frame_.get());
@@ -553,9 +553,7 @@ class NetworkSource final : public Source {
     const SourceInfo& info() const override { return info_; }
 
     Result<std::optional<Frame>> next() override {
-        std::uint64_t corrupt = corrupt_.load();
-        auto decoded = stream_->next(corrupt);
-        corrupt_.store(corrupt);
+        auto decoded = stream_->next(corrupt_);
         if (!decoded) return decoded.error();
         if (!*decoded) return std::optional<Frame>{};
         Frame frame;

@@ -75,6 +75,16 @@ void expect_scene(Source& source, const std::vector<cv::Mat>& scene, int n, doub
     EXPECT_GE(in_order, n * 8 / 10) << "frames out of the scene's order";
 }
 
+// Reads until the stream ends or fails, or `limit` passes: the last result.
+Result<std::optional<Frame>> read_to_end(Source& source, std::chrono::seconds limit = 10s) {
+    const auto t0 = Steady::now();
+    Result<std::optional<Frame>> frame = std::optional<Frame>{};
+    do {
+        frame = source.next();
+    } while (frame && frame->has_value() && Steady::now() - t0 < limit);
+    return frame;
+}
+
 TEST(NetworkInput, UrlsAreRecognisedAndTheirPasswordsMasked) {
     EXPECT_TRUE(is_network_input("rtsp://cam/live"));
     EXPECT_TRUE(is_network_input("RTSPS://cam/live"));
@@ -161,7 +171,8 @@ TEST(NetworkCamera, ProbeSaysWhatTheStreamOffers) {
 
 TEST(NetworkCamera, AWrongPasswordIsAClearErrorThatNeverShowsIt) {
     const auto scene = scene_frames();
-    RtspServer server(scene, 25, "viewer", "right-one");
+    // A password that must be percent-encoded in the URL.
+    RtspServer server(scene, 25, "viewer", "r@ight one:%/");
     ASSERT_TRUE(server.start());
     const std::string file = ::testing::TempDir() + "/vvr_camera.password";
     auto settings = quick();
@@ -183,7 +194,7 @@ TEST(NetworkCamera, AWrongPasswordIsAClearErrorThatNeverShowsIt) {
         << in_url.error().message;
     EXPECT_EQ(in_url.error().message.find("wrong-one"), std::string::npos);
 
-    std::ofstream(file) << "right-one\n";
+    std::ofstream(file) << "r@ight one:%/\n";
     auto admitted = open_network_source(server.url("viewer"), settings);
     ASSERT_TRUE(admitted) << admitted.error().message;
     EXPECT_EQ((*admitted)->info().name, server.url("viewer"));
@@ -221,10 +232,7 @@ TEST(NetworkCamera, AStoppedServerEndsTheStreamWithItsReason) {
     for (int i = 0; i < 5; ++i) ASSERT_TRUE((*source)->next());
     server.stop();
     const auto t0 = Steady::now();
-    Result<std::optional<Frame>> frame = std::optional<Frame>{};
-    do {
-        frame = (*source)->next();
-    } while (frame && frame->has_value() && Steady::now() - t0 < 10s);
+    const auto frame = read_to_end(**source);
     ASSERT_FALSE(frame) << "frames went on after the server stopped";
     EXPECT_NE(frame.error().message.find(server.url()), std::string::npos) << frame.error().message;
     EXPECT_LT(Steady::now() - t0, 4s);
@@ -256,10 +264,7 @@ TEST(NetworkCamera, AFrozenServerIsNoSignalAfterTheReadTimeout) {
     ASSERT_TRUE((*source)->next());
     server.freeze();  // the connection stays open; nothing comes
     const auto t0 = Steady::now();
-    Result<std::optional<Frame>> frame = std::optional<Frame>{};
-    do {
-        frame = (*source)->next();
-    } while (frame && frame->has_value() && Steady::now() - t0 < 10s);
+    const auto frame = read_to_end(**source);
     const auto took = Steady::now() - t0;
     ASSERT_FALSE(frame);
     EXPECT_EQ(frame.error().kind, ErrorKind::no_signal) << frame.error().message;
@@ -284,10 +289,7 @@ TEST(NetworkCamera, AStopRequestEndsAWaitForFrames) {
     });
     SourceStopScope scope(stop);
     const auto t0 = Steady::now();
-    Result<std::optional<Frame>> frame = std::optional<Frame>{};
-    do {
-        frame = (*source)->next();
-    } while (frame && frame->has_value());
+    const auto frame = read_to_end(**source, 60s);
     stopper.join();
     ASSERT_TRUE(frame) << frame.error().message;  // a clean end, not an error
     EXPECT_LT(Steady::now() - t0, 3s);
