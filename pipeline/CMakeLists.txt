@@ -3,7 +3,7 @@
 # no network. One library per concern; a part sees the headers of the parts it depends on and
 # no others, so a wrong-way include fails to compile.
 #
-#   source        files, synthetic scenes, V4L2 and network cameras, playback control
+#   source        files, synthetic scenes, V4L2 and network cameras, recordings, playback control
 #   flow          optical flow: Horn–Schunck, hs-pyramid, the OpenCV references, .flo files
 #   analysis      per-frame fields of what is in the scene: the object field
 #   volume        preprocessing, seeds, bricks and the threads that build them
@@ -29,9 +29,9 @@ function(vvr_pipeline_part name)
         PRIVATE ${arg_USES} vvr_warnings spdlog::spdlog ${arg_PRIVATE})
 endfunction()
 
-vvr_pipeline_part(source PRIVATE PkgConfig::TURBOJPEG PkgConfig::FFMPEG)
+vvr_pipeline_part(source PRIVATE PkgConfig::TURBOJPEG PkgConfig::FFMPEG nlohmann_json::nlohmann_json)
 vvr_pipeline_part(flow PRIVATE Threads::Threads)  # Horn–Schunck's row threads
 vvr_pipeline_part(analysis)
 vvr_pipeline_part(volume DEPENDS source analysis USES flow PUBLIC Threads::Threads)
 vvr_pipeline_part(illustration)
-vvr_pipeline_part(record DEPENDS source PRIVATE PkgConfig::FFMPEG nlohmann_json::nlohmann_json)
+vvr_pipeline_part(record DEPENDS source PRIVATE PkgConfig::FFMPEG)

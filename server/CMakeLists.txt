@@ -26,6 +26,6 @@ add_library(vvr_server STATIC ${VVR_SERVER_SOURCES} ${web_embedded})
 add_library(vvr::server ALIAS vvr_server)
 target_include_directories(vvr_server PUBLIC include PRIVATE src ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(vvr_server
-    PUBLIC vvr::render vvr::pipeline::volume vvr::pipeline::source vvr::config nlohmann_json::nlohmann_json ${OpenCV_LIBS}
+    PUBLIC vvr::render vvr::pipeline::volume vvr::pipeline::source vvr::pipeline::record vvr::config nlohmann_json::nlohmann_json ${OpenCV_LIBS}
     PRIVATE vvr_warnings PkgConfig::TURBOJPEG PkgConfig::LWS PkgConfig::SQLITE3 PkgConfig::MOSQUITTO
             spdlog::spdlog)

@@ -173,6 +173,9 @@ int run_process(const ProcessArgs& args) {
     std::map<std::string, std::size_t> event_index;  // guarded by events_mu
     std::map<std::string, cv::Mat> thumbnails;       // guarded by events_mu
     options.events = config->events;
+    // Event ids (and their thumbnails' file names) carry the input's short name.
+    options.source_id = pipeline::input_id(args.input);
+    if (options.source_id.empty()) options.source_id = "input";
     options.on_event = [&](const pipeline::EventUpdate& u) {
         std::lock_guard lock(events_mu);
         const auto [it, added] = event_index.emplace(u.event.id, events.size());

@@ -13,6 +13,7 @@
 #include "../common/logging.hpp"
 
 #include "vvr/config/daemon.hpp"
+#include "vvr/pipeline/source/source.hpp"
 #include "vvr/render/gl/egl_context.hpp"
 #include "vvr/server/daemon.hpp"
 #include "vvr/version.hpp"
@@ -32,11 +33,7 @@ vvr::config::SourceSettings parse_source_flag(const std::string& flag, std::size
         return s;
     }
     s.input = flag;
-    std::string id =
-        flag.starts_with("synthetic:")
-            ? flag.substr(
-                  10, flag.find('?') == std::string::npos ? std::string::npos : flag.find('?') - 10)
-            : std::filesystem::path(flag).stem().string();
+    std::string id = vvr::pipeline::input_id(flag);
     if (!vvr::config::valid_source_id(id)) id = "source" + std::to_string(n + 1);
     s.id = id;
     return s;

@@ -146,6 +146,21 @@ void read_mqtt(ObjectReader r, MqttSettings& out) {
     r.finish();
 }
 
+void read_recordings(ObjectReader r, RecordingsSettings& out) {
+    r.string("dir", out.dir);
+    r.number("budget_gb", out.budget_gb, {0.001, 1e6});
+    r.integer("queue", out.queue, {16, 65536});
+    r.finish();
+}
+
+void read_record(ObjectReader r, RecordSettings& out) {
+    r.boolean("enabled", out.enabled);
+    r.number("segment_s", out.segment_s, {1.0, 3600.0});
+    r.number("retain_hours", out.retain_hours, {0.0, 87600.0, true, false});
+    r.number("retain_gb", out.retain_gb, {0.0, 1e6});
+    r.finish();
+}
+
 void read_events(ObjectReader r, EventSettings& out) {
     read_event_rule_fields(r, out.rules);
     read_event_store(r.object("store"), out.store);
@@ -162,6 +177,7 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, std::string_view
         read_stream(root.object("stream"), config.stream);
         read_common_sections(root, config.input, config.pipeline, config.render);
         read_events(root.object("events"), config.events);
+        read_recordings(root.object("recordings"), config.recordings);
         std::vector<SourceSettings> sources;
         const bool given = root.objects("sources", 1, kMaxSources, [&](ObjectReader& r) {
             SourceSettings s;
@@ -177,6 +193,7 @@ Result<DaemonConfig> parse_daemon_config(std::string_view text, std::string_view
             if (s.input.empty())
                 r.error("input", "must name a file, synthetic:NAME or v4l2:DEVICE");
             read_input_fields(r, s.input_settings);
+            read_record(r.object("record"), s.record);
             sources.push_back(std::move(s));
         });
         if (given) config.sources = std::move(sources);

@@ -229,10 +229,17 @@ std::vector<TimeLabel> time_labels(const BrickRing& ring, const VolumeRenderer& 
     for (const std::int64_t f : label_frames(window, ring.settings().frames_per_brick)) {
         const pipeline::Frame* frame = resident_frame(ring, f);
         if (!frame) continue;
-        labels.push_back({clock == LabelClock::wall
-                              ? format_wall_clock(unix_ms_of(frame->ingest), now)
-                              : format_media_time(frame->timestamp_s),
-                          0.0f, 0.0f, f});
+        // A frame stamped with a wall time (a camera's clock, a recording's)
+        // is labelled with it, in either clock.
+        std::string text;
+        if (frame->camera_clock) {
+            text = format_wall_clock(std::llround(frame->timestamp_s * 1000.0), now);
+        } else if (clock == LabelClock::wall) {
+            text = format_wall_clock(unix_ms_of(frame->ingest), now);
+        } else {
+            text = format_media_time(frame->timestamp_s);
+        }
+        labels.push_back({std::move(text), 0.0f, 0.0f, f});
     }
     return place_labels(std::move(labels), window, renderer.geometry(), renderer.camera(), image,
                         LabelLayout::for_image(image));

@@ -6,6 +6,9 @@
 #include <cmath>
 
 #include "vvr/pipeline/analysis/background_model.hpp"
+#include "vvr/pipeline/record/clip.hpp"
+#include "vvr/pipeline/source/network.hpp"
+#include "vvr/pipeline/source/recording.hpp"
 #include "vvr/pipeline/source/source.hpp"
 #include "vvr/pipeline/volume/brick.hpp"
 #include "vvr/pipeline/volume/preprocess.hpp"
@@ -123,6 +126,7 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
     }
     std::unique_ptr<Daemon> d(new Daemon(config));
     Daemon* self = d.get();
+    if (Status s = d->start_recorders(); !s) return s.error();
     // The event store opens first: a folder it cannot use stops the start.
     auto password = config::load_mqtt_password(config.events.mqtt);
     if (!password) return password.error();
@@ -148,6 +152,10 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
         d->runners_.back()->set_events(
             config.events.rules, [hub](const pipeline::EventUpdate& u) { hub->publish(u); },
             [hub, id](const pipeline::TrackCounts& c) { hub->set_track_counts(id, c); });
+        if (pipeline::Recorder* recorder = d->recorders_[i].get()) {
+            d->runners_.back()->set_packet_sink(
+                [recorder](const pipeline::EncodedPacket& p) { recorder->push(p); });
+        }
     }
     auto http = HttpServer::start(config.server, *d);
     if (!http) return http.error();
@@ -177,6 +185,9 @@ void Daemon::stop() {
     if (http_) http_->stop();
     spdlog::debug("server stopped in {:.0f} ms", ms(t));
     t = Clock::now();
+    recorders_.clear();  // each closes its open segment
+    spdlog::debug("recordings closed in {:.0f} ms", ms(t));
+    t = Clock::now();
     events_.reset();  // writes what is queued, says offline to MQTT
     spdlog::debug("events stopped in {:.0f} ms", ms(t));
 }
@@ -188,6 +199,122 @@ std::string Daemon::url() const {
            std::to_string(port()) + "/";
 }
 
+Status Daemon::start_recorders() {
+    const config::RecordingsSettings& settings = config_.recordings;
+    recordings_dir_ = settings.dir.empty()
+                          ? std::filesystem::path(default_event_dir()) / "recordings"
+                          : std::filesystem::path(settings.dir);
+    recording_budget_ = std::make_shared<pipeline::RecordingBudget>(
+        static_cast<std::uint64_t>(settings.budget_gb * 1e9));
+    for (std::size_t i = 0; i < config_.sources.size(); ++i) {
+        const auto& src = config_.sources[i];
+        recorders_.emplace_back();
+        if (!src.record.enabled) continue;
+        const std::string at = "/sources/" + std::to_string(i) + "/record/enabled";
+        if (!pipeline::is_network_input(src.input)) {
+            return usage_error(at + ": " + pipeline::display_input(src.input) +
+                               " gives no encoded video to record; network cameras (rtsp://, "
+                               "rtsps://, http(s)://) are recorded");
+        }
+        pipeline::RecordOptions options;
+        options.dir = recordings_dir_ / src.id;
+        options.segment_s = src.record.segment_s;
+        options.retain_hours = src.record.retain_hours;
+        options.retain_bytes = static_cast<std::uint64_t>(src.record.retain_gb * 1e9);
+        options.queue = settings.queue;
+        options.budget = recording_budget_;
+        auto recorder = pipeline::Recorder::start(std::move(options));
+        if (!recorder) return usage_error("/recordings/dir: " + recorder.error().message);
+        recorders_.back() = std::move(recorder).value();
+        spdlog::info("source {}: recording into {}", src.id, (recordings_dir_ / src.id).string());
+    }
+    return {};
+}
+
+std::vector<pipeline::Segment> Daemon::segments_of(std::size_t source) const {
+    if (const auto& r = recorders_.at(source)) return r->segments();
+    std::error_code ec;
+    const auto dir = recordings_dir_ / ids_.at(source);
+    if (!std::filesystem::is_directory(dir, ec)) return {};
+    return pipeline::list_segments(dir);
+}
+
+std::optional<RecordingStatus> Daemon::recording_status(std::size_t source) const {
+    const auto& recorder = recorders_.at(source);
+    if (!recorder) return std::nullopt;
+    const pipeline::RecorderStats stats = recorder->stats();
+    RecordingStatus r;
+    const SourceState state = runners_.at(source)->status().state;
+    r.state = !stats.recording                  ? "stopped"
+              : state == SourceState::streaming ? "recording"
+                                                : "waiting";
+    r.reason = stats.reason;
+    const auto segments = recorder->segments();
+    r.segments = segments.size();
+    for (const auto& s : segments) r.disk_bytes += s.bytes;
+    if (!segments.empty()) {
+        r.from_unix_ms = segments.front().start_unix_ms;
+        r.to_unix_ms = segments.back().end_unix_ms;
+    }
+    r.bytes_written = stats.bytes_written;
+    r.segments_deleted = stats.deleted;
+    r.packets_dropped = stats.packets_dropped;
+    return r;
+}
+
+std::string Daemon::api_recordings(std::optional<std::size_t> source) const {
+    const auto one = [this](std::size_t i) {
+        nlohmann::json segments = nlohmann::json::array();
+        for (const auto& s : segments_of(i)) {
+            segments.push_back({{"file", s.file},
+                                {"from", pipeline::format_wall_time(s.start_unix_ms)},
+                                {"to", pipeline::format_wall_time(s.end_unix_ms)},
+                                {"from_ms", s.start_unix_ms},
+                                {"to_ms", s.end_unix_ms},
+                                {"bytes", s.bytes},
+                                {"packets", s.packets},
+                                {"writing", s.writing}});
+        }
+        const auto status = recording_status(i);
+        return nlohmann::json{
+            {"source", ids_.at(i)},
+            {"recording", status ? recording_json(*status) : nlohmann::json(nullptr)},
+            {"segments", std::move(segments)}};
+    };
+    if (source) return one(*source).dump(2) + "\n";
+    nlohmann::json sources = nlohmann::json::array();
+    for (std::size_t i = 0; i < ids_.size(); ++i) {
+        nlohmann::json j = one(i);
+        if (j["recording"].is_null() && j["segments"].empty()) continue;
+        sources.push_back(std::move(j));
+    }
+    return nlohmann::json{{"sources", std::move(sources)}}.dump(2) + "\n";
+}
+
+namespace {
+
+class ClipBody final : public BodyStream {
+  public:
+    explicit ClipBody(std::unique_ptr<pipeline::ClipReader> reader) : reader_(std::move(reader)) {}
+    Result<bool> read(std::string& out, std::size_t want) override {
+        return reader_->read(out, want);
+    }
+
+  private:
+    std::unique_ptr<pipeline::ClipReader> reader_;
+};
+
+}  // namespace
+
+Result<ClipResponse> Daemon::open_clip(std::size_t source, std::int64_t from, std::int64_t to) {
+    const auto dir = recordings_dir_ / ids_.at(source);
+    auto reader = pipeline::ClipReader::open(dir, segments_of(source), from, to);
+    if (!reader) return reader.error();
+    std::string name = pipeline::segment_file_name(from);
+    return ClipResponse{std::make_unique<ClipBody>(std::move(reader).value()),
+                        ids_.at(source) + "-" + name};
+}
+
 DaemonSnapshot Daemon::snapshot() const {
     DaemonSnapshot d;
     d.version = kVersion;
@@ -197,13 +324,15 @@ DaemonSnapshot Daemon::snapshot() const {
         d.sources.push_back(source_snapshot(i));
     }
     if (http_) d.server = http_->counters();
+    if (recording_budget_) d.recordings_budget_bytes = recording_budget_->bytes();
     return d;
 }
 
 // The runner's state, unless the source cannot be shown (its GPU ring or
 // its renders fail): then that is its error.
 SourceSnapshot Daemon::source_snapshot(std::size_t source) const {
-    SourceSnapshot s{runners_.at(source)->status(), render_->stats(source)};
+    SourceSnapshot s{runners_.at(source)->status(), render_->stats(source),
+                     recording_status(source)};
     if (!s.render.error.empty() && s.source.state != SourceState::error) {
         s.source.state = SourceState::error;
         s.source.reason = s.render.error;

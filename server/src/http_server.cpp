@@ -18,6 +18,7 @@
 #include <spdlog/spdlog.h>
 #include <nlohmann/json.hpp>
 
+#include "vvr/pipeline/source/recording.hpp"
 #include "web_assets.hpp"
 
 namespace vvr::server {
@@ -27,6 +28,7 @@ constexpr std::size_t kChunk = 64 * 1024;  // HTTP body bytes per write
 constexpr std::size_t kMaxOutbox = 64;     // queued text replies per WebSocket
 constexpr lws_usec_t kStatusPeriod = LWS_USEC_PER_SEC;
 constexpr char kBoundary[] = "vvrframe";
+constexpr std::int64_t kMaxClipMs = 24 * 3600 * 1000;
 
 // A buffer with the LWS_PRE bytes libwebsockets writes frame headers into.
 struct Framed {
@@ -91,7 +93,7 @@ struct WsSession {
 };
 
 struct HttpSession {
-    enum class Kind { response, mjpeg, snapshot } kind = Kind::response;
+    enum class Kind { response, mjpeg, snapshot, streamed } kind = Kind::response;
     // A response: status line and headers sent, body pending.
     std::string body;
     std::string_view body_view;  // into body, or into an embedded file
@@ -103,6 +105,9 @@ struct HttpSession {
     std::uint64_t sent_seq = 0;
     bool timed_out = false;  // a snapshot that waited too long: 503
     bool counted = false;    // counted as a stream client
+    // A body made as it is sent (a clip), its length not known in advance.
+    std::unique_ptr<BodyStream> streamed;
+    std::string streamed_id;  // for the log
 };
 
 std::string header(lws* wsi, lws_token_indexes token) {
@@ -312,6 +317,9 @@ struct HttpServer::Impl {
                                 "text/plain; version=0.0.4; charset=utf-8");
         }
         if (path == "/api/events") return respond_events(wsi, s);
+        if (path == "/api/recordings") return respond_recordings(wsi, s);
+        if (path.starts_with("/api/recordings/") && path.ends_with("/clip.mkv"))
+            return start_clip(wsi, s, path, access);
         if (path.starts_with("/api/events/") && path.ends_with("/thumbnail.jpg"))
             return respond_thumbnail(wsi, s, path);
         if (path == "/api/masks.jpg" || path == "/api/snapshot.jpg" || path == "/stream.mjpg") {
@@ -396,6 +404,117 @@ struct HttpServer::Impl {
                                 page.error().message + "\n");
         }
         return respond_text(wsi, s, HTTP_STATUS_OK, std::move(page).value(), "application/json");
+    }
+
+    int bad_request(lws* wsi, HttpSession& s, unsigned status, const std::string& why) {
+        count([](ServerCounters& c) { ++c.rejected; });
+        return respond_text(wsi, s, status, why + "\n");
+    }
+
+    // GET /api/recordings[?source=ID]
+    int respond_recordings(lws* wsi, HttpSession& s) {
+        bool given = false;
+        const auto source = source_index(wsi, &given);
+        if (!source) return bad_request(wsi, s, HTTP_STATUS_NOT_FOUND, unknown_source_message(wsi));
+        return respond_text(wsi, s, HTTP_STATUS_OK,
+                            backend.api_recordings(given ? source : std::nullopt),
+                            "application/json");
+    }
+
+    // GET /api/recordings/ID/clip.mkv?from=TIME&to=TIME: an export, for operators.
+    int start_clip(lws* wsi, HttpSession& s, std::string_view path, const Access& access) {
+        constexpr std::string_view head = "/api/recordings/";
+        constexpr std::string_view tail = "/clip.mkv";
+        const std::string id(path.substr(head.size(), path.size() - head.size() - tail.size()));
+        const auto& ids = backend.source_ids();
+        const auto it = std::find(ids.begin(), ids.end(), id);
+        if (it == ids.end()) {
+            return bad_request(wsi, s, HTTP_STATUS_NOT_FOUND,
+                               "no source \"" + id.substr(0, 64) + "\"");
+        }
+        if (access.role != Role::operator_) {
+            return bad_request(wsi, s, HTTP_STATUS_FORBIDDEN,
+                               "exporting recordings is for operators: this token (" +
+                                   access.token_name + ") is a viewer's");
+        }
+        std::int64_t range[2] = {0, 0};
+        const char* names[2] = {"from", "to"};
+        for (int i = 0; i < 2; ++i) {
+            const auto text = url_arg(wsi, (std::string(names[i]) + "=").c_str());
+            const auto t = text ? pipeline::parse_wall_time(*text) : std::nullopt;
+            if (!t) {
+                return bad_request(
+                    wsi, s, HTTP_STATUS_BAD_REQUEST,
+                    std::string(names[i]) + ": " +
+                        (text ? "\"" + text->substr(0, 64) + "\" is not a time" : "missing") +
+                        "; give 2026-12-24T23:56:57Z (ISO 8601) or Unix milliseconds");
+            }
+            range[i] = *t;
+        }
+        if (range[1] <= range[0])
+            return bad_request(wsi, s, HTTP_STATUS_BAD_REQUEST, "to: not after from");
+        if (range[1] - range[0] > kMaxClipMs) {
+            return bad_request(wsi, s, HTTP_STATUS_BAD_REQUEST,
+                               "to: a clip is at most 24 hours; export a longer time in parts");
+        }
+        if (clients() >= settings.max_clients) return too_many_clients(wsi, s);
+        const auto index = static_cast<std::size_t>(it - ids.begin());
+        auto clip = backend.open_clip(index, range[0], range[1]);
+        if (!clip) {
+            const bool none = clip.error().kind == ErrorKind::usage;
+            return bad_request(wsi, s,
+                               none ? HTTP_STATUS_NOT_FOUND : HTTP_STATUS_INTERNAL_SERVER_ERROR,
+                               "source " + id + ": " + clip.error().message);
+        }
+        unsigned char buf[LWS_PRE + 1024];
+        unsigned char* start = buf + LWS_PRE;
+        unsigned char* p = start;
+        unsigned char* end = buf + sizeof buf - 1;
+        const std::string disposition = "attachment; filename=\"" + clip->file_name + "\"";
+        const auto add = [&](const char* name, const std::string& value) {
+            return lws_add_http_header_by_name(
+                wsi, reinterpret_cast<const unsigned char*>(name),
+                reinterpret_cast<const unsigned char*>(value.c_str()),
+                static_cast<int>(value.size()), &p, end);
+        };
+        if (lws_add_http_common_headers(wsi, HTTP_STATUS_OK, "video/x-matroska",
+                                        LWS_ILLEGAL_HTTP_CONTENT_LEN, &p, end) ||
+            add("cache-control:", "no-store") || add("content-disposition:", disposition) ||
+            lws_finalize_write_http_header(wsi, start, &p, end))
+            return 1;
+        spdlog::info("clip of {} from {} to {} for {}", id, pipeline::format_wall_time(range[0]),
+                     pipeline::format_wall_time(range[1]),
+                     access.token_name.empty() ? "a client" : access.token_name);
+        s.kind = HttpSession::Kind::streamed;
+        s.streamed = std::move(clip->body);
+        s.streamed_id = id;
+        s.counted = false;
+        stream_sessions.insert(&s);
+        lws_set_timeout(wsi, NO_PENDING_TIMEOUT, 0);
+        lws_callback_on_writable(wsi);
+        return 0;
+    }
+
+    // The next piece of a streamed body; the connection closes after the last.
+    int write_streamed(lws* wsi, HttpSession& s) {
+        std::string chunk;
+        auto more = s.streamed->read(chunk, kChunk);
+        if (!more) {
+            spdlog::warn("clip of {}: {}; connection closed", s.streamed_id, more.error().message);
+            return -1;
+        }
+        s.buffer.resize(LWS_PRE + chunk.size());
+        std::memcpy(s.buffer.data() + LWS_PRE, chunk.data(), chunk.size());
+        if (!chunk.empty() && lws_write(wsi, s.buffer.data() + LWS_PRE, chunk.size(),
+                                        *more ? LWS_WRITE_HTTP : LWS_WRITE_HTTP_FINAL) !=
+                                  static_cast<int>(chunk.size()))
+            return -1;
+        count([&](ServerCounters& c) { c.bytes_sent += chunk.size(); });
+        if (*more) {
+            lws_callback_on_writable(wsi);
+            return 0;
+        }
+        return -1;  // the end of a body without a length
     }
 
     // GET /api/events/ID/thumbnail.jpg
@@ -762,6 +881,8 @@ int http_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, s
                     return impl->write_body(wsi, s);
                 case HttpSession::Kind::mjpeg:
                     return impl->write_mjpeg(wsi, s);
+                case HttpSession::Kind::streamed:
+                    return impl->write_streamed(wsi, s);
                 case HttpSession::Kind::snapshot: {
                     auto img = impl->backend.latest(s.source);
                     const bool fresh = img && img->seq > s.after_seq && !img->preview;

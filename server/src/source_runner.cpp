@@ -80,6 +80,10 @@ void SourceRunner::set_events(config::EventRuleSettings rules,
     on_track_counts_ = std::move(on_track_counts);
 }
 
+void SourceRunner::set_packet_sink(pipeline::PacketSink sink) { packet_sink_ = std::move(sink); }
+
+bool SourceRunner::gives_packets() const { return gives_packets_.load(); }
+
 void SourceRunner::start() {
     thread_ = std::thread([this] { run(); });
 }
@@ -243,6 +247,7 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
     auto opened = pipeline::open_source(source_.input, source_.input_settings);
     if (!opened) return opened.error();
     std::unique_ptr<pipeline::Source> source = std::move(opened).value();
+    if (packet_sink_ && !source->set_packet_sink(packet_sink_)) gives_packets_ = false;
     const pipeline::SourceInfo info = source->info();
     if (info.seekable) {
         // The object field compares with the input's own first frame, also

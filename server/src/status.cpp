@@ -78,6 +78,23 @@ nlohmann::json source_json(const SourceSnapshot& snap) {
                                {"position_s", s.position_s}};
     playback["duration_s"] = s.duration_s ? nlohmann::json(*s.duration_s) : nlohmann::json(nullptr);
     j["playback"] = playback;
+    if (snap.recording) j["recording"] = recording_json(*snap.recording);
+    return j;
+}
+
+nlohmann::json recording_json(const RecordingStatus& r) {
+    const auto time = [](const std::optional<std::int64_t>& t) {
+        return t ? nlohmann::json(*t) : nlohmann::json(nullptr);
+    };
+    nlohmann::json j = {{"state", r.state},
+                        {"segments", r.segments},
+                        {"disk_bytes", r.disk_bytes},
+                        {"from_ms", time(r.from_unix_ms)},
+                        {"to_ms", time(r.to_unix_ms)},
+                        {"bytes_written", r.bytes_written},
+                        {"segments_deleted", r.segments_deleted},
+                        {"packets_dropped", r.packets_dropped}};
+    if (!r.reason.empty()) j["reason"] = r.reason;
     return j;
 }
 
@@ -103,6 +120,7 @@ nlohmann::json status_json(const DaemonSnapshot& d) {
               {"rejected_role", c.rejected_role},
               {"rate_limited", c.rate_limited},
               {"snapshots_unavailable", c.snapshots_unavailable}}},
+            {"recordings", {{"budget_bytes", d.recordings_budget_bytes}}},
             {"sources", sources}};
 }
 
@@ -150,6 +168,35 @@ std::string prometheus_text(const DaemonSnapshot& d) {
                [](const S& s) { return s.render.render_ms / 1000.0; });
     per_source(out, d, "vvr_watchers", "gauge", "Clients watching the source.",
                [](const S& s) -> Value { return static_cast<std::uint64_t>(s.render.watchers); });
+    // Recordings: every source has a sample, 0 where it does not record.
+    const auto rec = [](auto field) {
+        return [field](const S& s) -> Value {
+            return s.recording ? field(*s.recording) : std::uint64_t{0};
+        };
+    };
+    per_source(out, d, "vvr_recording_active", "gauge",
+               "1 while the source's stream is being recorded.",
+               rec([](const RecordingStatus& r) { return std::uint64_t{r.state == "recording"}; }));
+    per_source(out, d, "vvr_recording_stopped", "gauge",
+               "1 when recording stopped on a failure (the disk full or too slow; see the status).",
+               rec([](const RecordingStatus& r) { return std::uint64_t{r.state == "stopped"}; }));
+    per_source(out, d, "vvr_recording_disk_bytes", "gauge",
+               "Bytes of the source's recorded segments on disk.",
+               rec([](const RecordingStatus& r) { return r.disk_bytes; }));
+    per_source(out, d, "vvr_recording_segments", "gauge", "The source's segments on disk.",
+               rec([](const RecordingStatus& r) { return r.segments; }));
+    per_source(out, d, "vvr_recording_written_bytes_total", "counter",
+               "Bytes of segments the source's recording closed.",
+               rec([](const RecordingStatus& r) { return r.bytes_written; }));
+    per_source(out, d, "vvr_recording_segments_deleted_total", "counter",
+               "Segments deleted by retention (age, the source's size, the daemon's budget).",
+               rec([](const RecordingStatus& r) { return r.segments_deleted; }));
+    per_source(out, d, "vvr_recording_packets_dropped_total", "counter",
+               "Packets not recorded because recording had stopped.",
+               rec([](const RecordingStatus& r) { return r.packets_dropped; }));
+    single(out, "vvr_recording_budget_bytes", "gauge",
+           "What all sources' recordings together may take (/recordings/budget_gb).",
+           Value{d.recordings_budget_bytes});
     const ServerCounters& c = d.server;
     single(out, "vvr_http_requests_total", "counter", "HTTP requests served.",
            Value{c.http_requests});

@@ -31,3 +31,7 @@ vvrd_test(e2e_vvrd_mqtt vvrd_mqtt_test.cpp)
 target_link_libraries(e2e_vvrd_mqtt PRIVATE PkgConfig::MOSQUITTO)
 # Network cameras: GStreamer's RTSP server and another daemon's MJPEG stream on loopback.
 vvrd_test(e2e_vvrd_network vvrd_network_test.cpp)
+# Recordings: an RTSP camera recorded, listed, exported, and cut by SIGKILL.
+vvrd_test(e2e_vvrd_recordings vvrd_recordings_test.cpp)
+target_compile_definitions(e2e_vvrd_recordings PRIVATE VVR_EXE="$<TARGET_FILE:vvr>")
+add_dependencies(e2e_vvrd_recordings vvr)

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <mutex>
 #include <thread>
+#include <utility>
 
 extern "C" {
 #include <libavcodec/avcodec.h>
@@ -18,122 +19,57 @@ extern "C" {
 }
 
 #include <spdlog/spdlog.h>
-#include <nlohmann/json.hpp>
 
 namespace vvr::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
 
-constexpr const char* kIndex = "index.jsonl";
-
-std::string av_error(int code) {
-    char text[AV_ERROR_MAX_STRING_SIZE] = {};
-    av_strerror(code, text, sizeof text);
-    return text;
-}
-
 double unix_now() {
     return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
         .count();
 }
 
-// 20261224T235657.123Z.mkv: sorts as it was recorded.
-std::string segment_name(std::int64_t unix_ms) {
-    const std::time_t t = static_cast<std::time_t>(unix_ms / 1000);
-    std::tm tm{};
-    gmtime_r(&t, &tm);
-    char text[64];
-    std::snprintf(text, sizeof text, "%04d%02d%02dT%02d%02d%02d.%03dZ.mkv", tm.tm_year + 1900,
-                  tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec,
-                  static_cast<int>(unix_ms % 1000));
-    return text;
+// Index lines: one per closed segment, appended as it closes; replaced whole
+// (through a temporary file and a rename) when segments are deleted.
+void append_index(const fs::path& dir, const Segment& s) {
+    std::ofstream index(dir / kIndexFile, std::ios::app);
+    index << index_line(s) << '\n';
+    index.flush();
 }
 
-// The start time a segment's name says; std::nullopt for other names.
-std::optional<std::int64_t> start_of(const std::string& name) {
-    std::tm tm{};
-    int ms = 0;
-    char z = 0;
-    if (name.size() != 24 || !name.ends_with("Z.mkv") ||
-        std::sscanf(name.c_str(), "%4d%2d%2dT%2d%2d%2d.%3d%c", &tm.tm_year, &tm.tm_mon, &tm.tm_mday,
-                    &tm.tm_hour, &tm.tm_min, &tm.tm_sec, &ms, &z) != 8 ||
-        z != 'Z') {
-        return std::nullopt;
+void rewrite_index(const fs::path& dir, const std::vector<Segment>& segments) {
+    const fs::path temp = dir / (std::string(kIndexFile) + ".tmp");
+    {
+        std::ofstream index(temp, std::ios::trunc);
+        for (const Segment& s : segments) index << index_line(s) << '\n';
     }
-    tm.tm_year -= 1900;
-    tm.tm_mon -= 1;
-    return static_cast<std::int64_t>(timegm(&tm)) * 1000 + ms;
-}
-
-nlohmann::json to_json(const Segment& s) {
-    return {{"file", s.file},
-            {"start_unix_ms", s.start_unix_ms},
-            {"end_unix_ms", s.end_unix_ms},
-            {"bytes", s.bytes},
-            {"packets", s.packets}};
-}
-
-// The end of a segment the index does not know (cut short by a crash): its
-// last packet that reads.
-Segment scan_segment(const fs::path& path, std::int64_t start_ms) {
-    Segment s;
-    s.file = path.filename().string();
-    s.start_unix_ms = start_ms;
-    s.end_unix_ms = start_ms;
     std::error_code ec;
-    s.bytes = fs::file_size(path, ec);
-    AVFormatContext* in = nullptr;
-    if (avformat_open_input(&in, path.c_str(), nullptr, nullptr) < 0) return s;
-    AVPacket* pkt = av_packet_alloc();
-    while (pkt && av_read_frame(in, pkt) >= 0) {
-        const std::int64_t ts = pkt->pts != AV_NOPTS_VALUE ? pkt->pts : pkt->dts;
-        if (ts != AV_NOPTS_VALUE) {
-            const AVRational tb = in->streams[pkt->stream_index]->time_base;
-            s.end_unix_ms =
-                std::max(s.end_unix_ms, start_ms + av_rescale_q(ts + pkt->duration, tb, {1, 1000}));
-        }
-        ++s.packets;
-        av_packet_unref(pkt);
-    }
-    av_packet_free(&pkt);
-    avformat_close_input(&in);
-    return s;
+    fs::rename(temp, dir / kIndexFile, ec);
+}
+
+std::uint64_t total_bytes(const std::vector<Segment>& segments) {
+    std::uint64_t total = 0;
+    for (const Segment& s : segments) total += s.bytes;
+    return total;
 }
 
 }  // namespace
 
-std::vector<Segment> list_segments(const fs::path& dir) {
-    std::vector<Segment> out;
-    std::ifstream index(dir / kIndex);
-    for (std::string line; std::getline(index, line);) {
-        try {
-            const auto j = nlohmann::json::parse(line);
-            Segment s;
-            s.file = j.at("file").get<std::string>();
-            s.start_unix_ms = j.at("start_unix_ms").get<std::int64_t>();
-            s.end_unix_ms = j.at("end_unix_ms").get<std::int64_t>();
-            s.bytes = j.at("bytes").get<std::uint64_t>();
-            s.packets = j.at("packets").get<std::uint64_t>();
-            if (start_of(s.file) && fs::exists(dir / s.file)) out.push_back(std::move(s));
-        } catch (const nlohmann::json::exception&) {
-            // A line cut short by a crash: the segment is found again below.
-        }
-    }
-    std::error_code ec;
-    for (const auto& entry : fs::directory_iterator(dir, ec)) {
-        const std::string name = entry.path().filename().string();
-        const auto start = start_of(name);
-        if (!start ||
-            std::any_of(out.begin(), out.end(), [&](const Segment& s) { return s.file == name; })) {
-            continue;
-        }
-        out.push_back(scan_segment(entry.path(), *start));
-    }
-    std::sort(out.begin(), out.end(),
-              [](const Segment& a, const Segment& b) { return a.file < b.file; });
-    return out;
+struct RecordingBudget::Shared {
+    std::uint64_t bytes = 0;
+    std::mutex mu;
+    std::vector<Recorder::State*> members;  // guarded by mu
+
+    // Oldest first across the members while together over the budget.
+    void enforce();
+};
+
+RecordingBudget::RecordingBudget(std::uint64_t bytes) : shared_(std::make_unique<Shared>()) {
+    shared_->bytes = bytes;
 }
+RecordingBudget::~RecordingBudget() = default;
+std::uint64_t RecordingBudget::bytes() const { return shared_->bytes; }
 
 struct Recorder::State {
     RecordOptions options;
@@ -144,11 +80,16 @@ struct Recorder::State {
     RecorderStats stats;
     std::thread writer;
 
+    // What the folder holds, read by stats and the budget: the closed
+    // segments, oldest first, and the open one. The index file is written
+    // under it too. Taken after a budget's mutex, never before.
+    mutable std::mutex segments_mu;
+    std::vector<Segment> segments;  // guarded by segments_mu
+    Segment current;                // guarded by segments_mu (written by the writer only)
+
     // The writer thread's own.
-    std::vector<Segment> segments;  // closed, oldest first
     AVFormatContext* out = nullptr;
     AVStream* stream = nullptr;
-    Segment current;
     const AVCodecParameters* parameters = nullptr;  // of the open segment
     std::int64_t first_ts = AV_NOPTS_VALUE;         // the segment's first timestamp, input units
     std::int64_t last_dts = AV_NOPTS_VALUE;         // in the segment's time base
@@ -186,10 +127,15 @@ struct Recorder::State {
         close_segment();
     }
 
+    std::int64_t current_start_ms() const {
+        std::lock_guard lock(segments_mu);
+        return current.start_unix_ms;
+    }
+
     void write(const EncodedPacket& p) {
+        const std::int64_t start_ms = current_start_ms();
         const double elapsed_s =
-            static_cast<double>(static_cast<std::int64_t>(p.arrival_unix_s * 1000.0) -
-                                current.start_unix_ms) /
+            static_cast<double>(static_cast<std::int64_t>(p.arrival_unix_s * 1000.0) - start_ms) /
             1000.0;
         const bool new_stream = out && p.parameters.get() != parameters;
         if (!out || new_stream || (p.keyframe && elapsed_s >= options.segment_s)) {
@@ -207,7 +153,7 @@ struct Recorder::State {
         if (ts == AV_NOPTS_VALUE) {
             // No timestamp from the stream: its arrival, in the input's units.
             const auto since_ms =
-                static_cast<std::int64_t>(p.arrival_unix_s * 1000.0) - current.start_unix_ms;
+                static_cast<std::int64_t>(p.arrival_unix_s * 1000.0) - current_start_ms();
             ts = (first_ts == AV_NOPTS_VALUE ? 0 : first_ts) +
                  av_rescale_q(since_ms, {1, 1000}, {p.time_base_num, p.time_base_den});
         }
@@ -223,28 +169,33 @@ struct Recorder::State {
         pkt->duration = av_rescale_q(pkt->duration, in_tb, stream->time_base);
         pkt->stream_index = 0;
         pkt->pos = -1;
-        const std::int64_t end_ms =
-            current.start_unix_ms +
-            av_rescale_q(pkt->pts + pkt->duration, stream->time_base, {1, 1000});
+        const std::int64_t end_ms = current_start_ms() + av_rescale_q(pkt->pts + pkt->duration,
+                                                                      stream->time_base, {1, 1000});
         const int rc = av_write_frame(out, pkt);
         av_packet_free(&pkt);
         if (rc < 0) {
-            const std::string file = current.file;
+            const std::string file = segment_file_name(current_start_ms());
             close_segment();
-            return fail((options.dir / file).string() + ": write failed: " + av_error(rc));
+            return fail((options.dir / file).string() + ": write failed: " + ffmpeg_error(rc));
         }
-        ++current.packets;
-        current.end_unix_ms = std::max(current.end_unix_ms, end_ms);
+        const std::int64_t at = avio_tell(out->pb);
+        {
+            std::lock_guard lock(segments_mu);
+            ++current.packets;
+            current.end_unix_ms = std::max(current.end_unix_ms, end_ms);
+            if (at > 0) current.bytes = static_cast<std::uint64_t>(at);
+        }
         std::lock_guard lock(mu);
         ++stats.packets_written;
     }
 
     bool open_segment(const EncodedPacket& p) {
-        current = {};
-        current.start_unix_ms = static_cast<std::int64_t>(p.arrival_unix_s * 1000.0);
-        current.end_unix_ms = current.start_unix_ms;
-        current.file = segment_name(current.start_unix_ms);
-        const std::string path = (options.dir / current.file).string();
+        Segment s;
+        s.start_unix_ms = static_cast<std::int64_t>(p.arrival_unix_s * 1000.0);
+        s.end_unix_ms = s.start_unix_ms;
+        s.file = segment_file_name(s.start_unix_ms);
+        s.writing = true;
+        const std::string path = (options.dir / s.file).string();
         if (avformat_alloc_output_context2(&out, nullptr, "matroska", path.c_str()) < 0 || !out) {
             fail(path + ": cannot make a Matroska file");
             return false;
@@ -257,7 +208,7 @@ struct Recorder::State {
         stream->codecpar->codec_tag = 0;
         stream->time_base = {1, 1000};
         if (int rc = avio_open(&out->pb, path.c_str(), AVIO_FLAG_WRITE); rc < 0) {
-            close_failed(path + ": cannot open: " + av_error(rc));
+            close_failed(path + ": cannot open: " + ffmpeg_error(rc));
             return false;
         }
         // Every packet to the file at once, in clusters of at most a second:
@@ -269,8 +220,12 @@ struct Recorder::State {
         const int rc = avformat_write_header(out, &opts);
         av_dict_free(&opts);
         if (rc < 0) {
-            close_failed(path + ": cannot write the header: " + av_error(rc));
+            close_failed(path + ": cannot write the header: " + ffmpeg_error(rc));
             return false;
+        }
+        {
+            std::lock_guard lock(segments_mu);
+            current = std::move(s);
         }
         parameters = p.parameters.get();
         first_ts = AV_NOPTS_VALUE;
@@ -294,53 +249,76 @@ struct Recorder::State {
         avformat_free_context(out);
         out = nullptr;
         parameters = nullptr;
-        std::error_code ec;
-        current.bytes = fs::file_size(options.dir / current.file, ec);
-        if (current.packets == 0) {
-            fs::remove(options.dir / current.file, ec);
-            return;
-        }
-        std::ofstream index(options.dir / kIndex, std::ios::app);
-        index << to_json(current).dump() << '\n';
-        index.flush();
-        segments.push_back(current);
         {
-            std::lock_guard lock(mu);
+            std::lock_guard lock(segments_mu);
+            Segment closed = std::exchange(current, Segment{});
+            closed.writing = false;
+            std::error_code ec;
+            closed.bytes = fs::file_size(options.dir / closed.file, ec);
+            if (closed.packets == 0) {
+                fs::remove(options.dir / closed.file, ec);
+                return;
+            }
+            append_index(options.dir, closed);
+            segments.push_back(closed);
+            retain_locked();
+            std::lock_guard stats_lock(mu);
             ++stats.segments;
-            stats.bytes_written += current.bytes;
+            stats.bytes_written += closed.bytes;
         }
-        retain();
+        if (options.budget) options.budget->shared().enforce();
     }
 
-    // Oldest first while too old or, together, too large (the newest kept).
-    void retain() {
+    // Oldest first while too old or, together, too large (the newest kept);
+    // segments_mu held.
+    void retain_locked() {
         const auto now_ms = static_cast<std::int64_t>(unix_now() * 1000.0);
         const auto max_age_ms = static_cast<std::int64_t>(options.retain_hours * 3600e3);
-        std::uint64_t total = 0;
-        for (const Segment& s : segments) total += s.bytes;
+        std::uint64_t total = total_bytes(segments);
         std::size_t drop = 0;
         while (drop + 1 < segments.size() &&
                (now_ms - segments[drop].end_unix_ms > max_age_ms ||
                 (options.retain_bytes > 0 && total > options.retain_bytes))) {
-            std::error_code ec;
-            fs::remove(options.dir / segments[drop].file, ec);
             total -= segments[drop].bytes;
             ++drop;
         }
-        if (drop == 0) return;
-        segments.erase(segments.begin(), segments.begin() + static_cast<std::ptrdiff_t>(drop));
-        // The index without them, replaced whole.
-        const fs::path temp = options.dir / (std::string(kIndex) + ".tmp");
-        {
-            std::ofstream index(temp, std::ios::trunc);
-            for (const Segment& s : segments) index << to_json(s).dump() << '\n';
+        delete_oldest_locked(drop);
+    }
+
+    // Deletes the `n` oldest closed segments and their index lines; segments_mu held.
+    void delete_oldest_locked(std::size_t n) {
+        if (n == 0) return;
+        for (std::size_t i = 0; i < n; ++i) {
+            std::error_code ec;
+            fs::remove(options.dir / segments[i].file, ec);
         }
-        std::error_code ec;
-        fs::rename(temp, options.dir / kIndex, ec);
+        segments.erase(segments.begin(), segments.begin() + static_cast<std::ptrdiff_t>(n));
+        rewrite_index(options.dir, segments);
         std::lock_guard lock(mu);
-        stats.deleted += drop;
+        stats.deleted += n;
     }
 };
+
+void RecordingBudget::Shared::enforce() {
+    std::lock_guard lock(mu);
+    for (;;) {
+        std::uint64_t total = 0;
+        Recorder::State* oldest = nullptr;
+        std::string oldest_file;
+        for (Recorder::State* m : members) {
+            std::lock_guard segments_lock(m->segments_mu);
+            total += total_bytes(m->segments) + m->current.bytes;
+            // Each member keeps its newest closed segment.
+            if (m->segments.size() >= 2 && (!oldest || m->segments.front().file < oldest_file)) {
+                oldest = m;
+                oldest_file = m->segments.front().file;
+            }
+        }
+        if (total <= bytes || !oldest) return;
+        std::lock_guard segments_lock(oldest->segments_mu);
+        oldest->delete_oldest_locked(1);
+    }
+}
 
 Recorder::Recorder(std::unique_ptr<State> state) : state_(std::move(state)) {}
 
@@ -354,8 +332,16 @@ Result<std::unique_ptr<Recorder>> Recorder::start(RecordOptions options) {
     auto state = std::make_unique<State>();
     state->options = std::move(options);
     state->stats.recording = true;
+    // What the folder holds, segments a crash left out of the index included:
+    // the index is written anew with them.
     state->segments = list_segments(state->options.dir);
+    rewrite_index(state->options.dir, state->segments);
     State* s = state.get();
+    if (s->options.budget) {
+        RecordingBudget::Shared& b = s->options.budget->shared();
+        std::lock_guard lock(b.mu);
+        b.members.push_back(s);
+    }
     state->writer = std::thread([s] { s->run(); });
     return std::unique_ptr<Recorder>(new Recorder(std::move(state)));
 }
@@ -367,6 +353,11 @@ Recorder::~Recorder() {
     }
     state_->wake.notify_all();
     state_->writer.join();
+    if (state_->options.budget) {
+        RecordingBudget::Shared& b = state_->options.budget->shared();
+        std::lock_guard lock(b.mu);
+        std::erase(b.members, state_.get());
+    }
 }
 
 void Recorder::push(const EncodedPacket& packet) {
@@ -391,6 +382,13 @@ void Recorder::push(const EncodedPacket& packet) {
 RecorderStats Recorder::stats() const {
     std::lock_guard lock(state_->mu);
     return state_->stats;
+}
+
+std::vector<Segment> Recorder::segments() const {
+    std::lock_guard lock(state_->segments_mu);
+    std::vector<Segment> out = state_->segments;
+    if (state_->current.writing) out.push_back(state_->current);
+    return out;
 }
 
 }  // namespace vvr::pipeline

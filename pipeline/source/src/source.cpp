@@ -1,8 +1,12 @@
 #include "vvr/pipeline/source/source.hpp"
 
+#include <cctype>
+#include <filesystem>
+
 #include <opencv2/imgproc.hpp>
 
 #include "vvr/pipeline/source/network.hpp"
+#include "vvr/pipeline/source/recording.hpp"
 #include "vvr/pipeline/source/synthetic.hpp"
 #include "vvr/pipeline/source/v4l2.hpp"
 
@@ -106,12 +110,35 @@ Result<std::unique_ptr<Source>> open_synthetic_source(std::string_view spec,
     return source;
 }
 
+std::string input_id(std::string_view input) {
+    std::string id;
+    if (input.starts_with(kSyntheticPrefix)) {
+        id = std::string(
+            input.substr(kSyntheticPrefix.size(), input.find('?') == std::string_view::npos
+                                                      ? std::string_view::npos
+                                                      : input.find('?') - kSyntheticPrefix.size()));
+    } else if (auto recording = is_recording_input(input) ? parse_recording_input(input)
+                                                          : Result<RecordingInput>(usage_error(""));
+               recording) {
+        id = recording->source;
+    } else {
+        std::string_view path = input.substr(0, input.find_first_of("?#"));
+        while (!path.empty() && path.back() == '/') path.remove_suffix(1);
+        id = std::filesystem::path(std::string(path)).stem().string();
+    }
+    for (char& c : id) {
+        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-') c = '-';
+    }
+    if (id.size() > 32) id.resize(32);
+    return id;
+}
+
 Result<std::unique_ptr<Source>> open_source(std::string_view input,
                                             const config::InputSettings& settings) {
     if (input.empty())
         return usage_error(
-            "input: empty; expected a file, synthetic:NAME, v4l2:DEVICE or rtsp://... "
-            "(http://...)");
+            "input: empty; expected a file, synthetic:NAME, v4l2:DEVICE, rtsp://... "
+            "(http://...) or recordings:DIR?source=ID");
     if (input.starts_with(kSyntheticPrefix)) {
         return open_synthetic_source(input.substr(kSyntheticPrefix.size()), settings);
     }
@@ -120,6 +147,11 @@ Result<std::unique_ptr<Source>> open_source(std::string_view input,
         return open_v4l2_source(input.substr(kV4l2Prefix.size()), settings.capture);
     }
     if (is_network_input(input)) return open_network_source(input, settings);
+    if (is_recording_input(input)) {
+        auto recording = parse_recording_input(input);
+        if (!recording) return recording.error();
+        return open_recording_source(*recording, settings);
+    }
     return open_file_source(std::string(input), settings);
 }
 

@@ -11,6 +11,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "stream_servers.hpp"
+#include "vvr/pipeline/record/clip.hpp"
 #include "vvr/pipeline/record/recorder.hpp"
 #include "vvr/pipeline/source/network.hpp"
 
@@ -34,12 +35,16 @@ class RecorderTest : public ::testing::Test {
     void TearDown() override { fs::remove_all(dir_); }
 
     // Reads the camera for `seconds`, each packet into `recorder`; the frames read.
-    int record(Recorder& recorder, double seconds) {
+    int record(Recorder& recorder, double seconds) { return record({&recorder}, seconds); }
+
+    int record(const std::vector<Recorder*>& recorders, double seconds) {
         config::InputSettings settings;
         auto source = open_network_source(server_->url(), settings);
         EXPECT_TRUE(source) << source.error().message;
         if (!source) return 0;
-        EXPECT_TRUE((*source)->set_packet_sink([&](const EncodedPacket& p) { recorder.push(p); }));
+        EXPECT_TRUE((*source)->set_packet_sink([&](const EncodedPacket& p) {
+            for (Recorder* r : recorders) r->push(p);
+        }));
         const auto end = std::chrono::steady_clock::now() +
                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                              std::chrono::duration<double>(seconds));
@@ -61,19 +66,30 @@ class RecorderTest : public ::testing::Test {
         cv::Mat f;
         while (in.read(f)) {
             ++frames;
-            cv::Mat grey;
-            cv::cvtColor(f, grey, cv::COLOR_BGR2GRAY);
-            double best = 1e9;
-            for (const cv::Mat& s : scene_) {
-                cv::Mat sg;
-                cv::cvtColor(s, sg, cv::COLOR_BGR2GRAY);
-                cv::Mat d;
-                cv::absdiff(sg, grey, d);
-                best = std::min(best, cv::mean(d)[0]);
-            }
-            alike += best < 8.0;
+            alike += like_the_scene(f);
         }
         return {frames, alike};
+    }
+
+    bool like_the_scene(const cv::Mat& frame) const {
+        cv::Mat grey;
+        cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
+        double best = 1e9;
+        for (const cv::Mat& s : scene_) {
+            cv::Mat sg;
+            cv::cvtColor(s, sg, cv::COLOR_BGR2GRAY);
+            cv::Mat d;
+            cv::absdiff(sg, grey, d);
+            best = std::min(best, cv::mean(d)[0]);
+        }
+        return best < 8.0;
+    }
+
+    static std::uint64_t bytes_in(const fs::path& dir) {
+        std::uint64_t total = 0;
+        for (const auto& e : fs::directory_iterator(dir))
+            if (e.path().extension() == ".mkv") total += fs::file_size(e.path());
+        return total;
     }
 
     fs::path dir_;
@@ -86,7 +102,7 @@ TEST_F(RecorderTest, SegmentsAreTheStreamRemuxedAndIndexed) {
         std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
     int frames = 0;
     {
-        auto recorder = Recorder::start({dir_, 0.9, 24.0, 0, 512});
+        auto recorder = Recorder::start({dir_, 0.9, 24.0, 0, 512, {}});
         ASSERT_TRUE(recorder) << recorder.error().message;
         frames = record(**recorder, 3.5);
         const RecorderStats st = (*recorder)->stats();
@@ -119,7 +135,7 @@ TEST_F(RecorderTest, SegmentsAreTheStreamRemuxedAndIndexed) {
 TEST_F(RecorderTest, TheOldestSegmentsGoFirstWhenOverTheSizeOrAge) {
     {
         // Each 1 s segment of this stream is some tens of KB: 60 KB keeps one or two.
-        auto recorder = Recorder::start({dir_, 0.9, 24.0, 60000, 512});
+        auto recorder = Recorder::start({dir_, 0.9, 24.0, 60000, 512, {}});
         ASSERT_TRUE(recorder) << recorder.error().message;
         record(**recorder, 4.5);
         EXPECT_GE((*recorder)->stats().deleted, 1u);
@@ -136,7 +152,7 @@ TEST_F(RecorderTest, TheOldestSegmentsGoFirstWhenOverTheSizeOrAge) {
 
     // Age: a new recorder with a retention of a few milliseconds keeps only its newest.
     {
-        auto recorder = Recorder::start({dir_, 0.9, 1e-6, 0, 512});
+        auto recorder = Recorder::start({dir_, 0.9, 1e-6, 0, 512, {}});
         ASSERT_TRUE(recorder) << recorder.error().message;
         record(**recorder, 2.5);
     }
@@ -146,7 +162,7 @@ TEST_F(RecorderTest, TheOldestSegmentsGoFirstWhenOverTheSizeOrAge) {
 
 TEST_F(RecorderTest, ASegmentCutShortStillReadsUpToTheCut) {
     {
-        auto recorder = Recorder::start({dir_, 60.0, 24.0, 0, 512});
+        auto recorder = Recorder::start({dir_, 60.0, 24.0, 0, 512, {}});
         ASSERT_TRUE(recorder) << recorder.error().message;
         record(**recorder, 3.0);
     }
@@ -168,11 +184,131 @@ TEST_F(RecorderTest, ASegmentCutShortStillReadsUpToTheCut) {
     ASSERT_EQ(segments.size(), 1u);
     EXPECT_GT(segments[0].end_unix_ms - segments[0].start_unix_ms, 1000);
     EXPECT_EQ(segments[0].packets, static_cast<std::uint64_t>(cut));
+    // A recorder started on the folder puts it back into the index.
+    { ASSERT_TRUE(Recorder::start({dir_, 60.0, 24.0, 0, 512, {}})); }
+    std::ifstream index(dir_ / "index.jsonl");
+    const std::string lines((std::istreambuf_iterator<char>(index)), {});
+    EXPECT_NE(lines.find(segments[0].file), std::string::npos) << lines;
+}
+
+TEST_F(RecorderTest, ABudgetSharedByTwoRecordersDeletesTheOldestOfBoth) {
+    auto budget = std::make_shared<RecordingBudget>(100000);
+    std::uint64_t deleted = 0;
+    {
+        auto a = Recorder::start({dir_ / "a", 0.9, 24.0, 0, 512, budget});
+        auto b = Recorder::start({dir_ / "b", 0.9, 24.0, 0, 512, budget});
+        ASSERT_TRUE(a && b);
+        record({a->get(), b->get()}, 5.5);
+        deleted = (*a)->stats().deleted + (*b)->stats().deleted;
+    }
+    std::uint64_t newest = 0;
+    for (const char* d : {"a", "b"})
+        newest = std::max(newest, list_segments(dir_ / d).back().bytes);
+    // Each 1 s segment is some tens of KB: five seconds twice is well over 100 KB.
+    EXPECT_GE(deleted, 2u);
+    const std::uint64_t total = bytes_in(dir_ / "a") + bytes_in(dir_ / "b");
+    EXPECT_LE(total, 100000u + 2 * newest) << "over the budget by more than the newest of each";
+    EXPECT_GE(list_segments(dir_ / "a").size(), 1u);
+    EXPECT_GE(list_segments(dir_ / "b").size(), 1u);
+    // The oldest went first, whichever recorder wrote it: what is left of
+    // each is the same stretch of time.
+    const auto a = list_segments(dir_ / "a");
+    const auto b = list_segments(dir_ / "b");
+    EXPECT_LE(std::abs(a.front().start_unix_ms - b.front().start_unix_ms), 1500);
+}
+
+TEST_F(RecorderTest, AClipStartsAtTheKeyframeBeforeItsRangeAndPlaysAsTheScene) {
+    {
+        auto recorder = Recorder::start({dir_, 0.9, 24.0, 0, 512, {}});
+        ASSERT_TRUE(recorder) << recorder.error().message;
+        record(**recorder, 4.5);
+    }
+    const auto segments = list_segments(dir_);
+    ASSERT_GE(segments.size(), 3u);
+    const std::int64_t from = segments[0].start_unix_ms + 1300;
+    const std::int64_t to = from + 1500;
+    auto clip = ClipReader::open(dir_, segments, from, to);
+    ASSERT_TRUE(clip) << clip.error().message;
+    std::string bytes;
+    int reads = 0;
+    for (;;) {
+        auto more = (*clip)->read(bytes, 4096);
+        ASSERT_TRUE(more) << more.error().message;
+        ++reads;
+        if (!*more) break;
+    }
+    EXPECT_GT(reads, 3) << "the clip is made as it is read";
+    std::ofstream(dir_ / "clip.mkv", std::ios::binary) << bytes;
+    const auto [frames, alike] = play(dir_ / "clip.mkv");
+    // 1.5 s, and up to a second before it back to a keyframe, at 25 fps.
+    EXPECT_GE(frames, 37 - 2);
+    EXPECT_LE(frames, 63 + 2);
+    EXPECT_EQ(alike, frames);
+    EXPECT_LE((*clip)->start_unix_ms(), from);
+    EXPECT_GT((*clip)->start_unix_ms(), from - 1100);
+
+    const auto none = ClipReader::open(dir_, segments, 1000, 2000);
+    ASSERT_FALSE(none);
+    EXPECT_EQ(none.error().kind, ErrorKind::usage);
+    EXPECT_NE(none.error().message.find("no recording between 1970-01-01T00:00:01.000Z"),
+              std::string::npos)
+        << none.error().message;
+}
+
+TEST_F(RecorderTest, ARecordingReadsBackAsASourceWithItsWallTimes) {
+    {
+        auto recorder = Recorder::start({dir_ / "cam", 0.9, 24.0, 0, 512, {}});
+        ASSERT_TRUE(recorder) << recorder.error().message;
+        record(**recorder, 4.5);
+    }
+    const auto segments = list_segments(dir_ / "cam");
+    ASSERT_GE(segments.size(), 3u);
+    const std::int64_t from = segments[0].start_unix_ms + 500;
+    const std::int64_t to = from + 2000;
+    const std::string input = "recordings:" + dir_.string() +
+                              "?source=cam&from=" + format_wall_time(from) +
+                              "&to=" + std::to_string(to);
+    auto source = open_source(input, config::InputSettings{});
+    ASSERT_TRUE(source) << source.error().message;
+    EXPECT_EQ((*source)->info().width, 320);
+    EXPECT_EQ((*source)->info().height, 240);
+    EXPECT_FALSE((*source)->info().live);
+    int frames = 0;
+    double last = 0.0;
+    for (;;) {
+        auto f = (*source)->next();
+        ASSERT_TRUE(f) << f.error().message;
+        if (!f->has_value()) break;
+        const Frame& frame = **f;
+        EXPECT_TRUE(frame.camera_clock);
+        EXPECT_GE(frame.timestamp_s * 1000.0, static_cast<double>(from) - 1.0);
+        EXPECT_LE(frame.timestamp_s * 1000.0, static_cast<double>(to) + 1.0);
+        EXPECT_GT(frame.timestamp_s, last) << "frame " << frame.seq;
+        EXPECT_TRUE(like_the_scene(frame.colour)) << "frame " << frame.seq;
+        last = frame.timestamp_s;
+        ++frames;
+    }
+    // Two seconds at 25 fps, across segment boundaries.
+    EXPECT_GE(frames, 50 - 3);
+    EXPECT_LE(frames, 50 + 2);
+
+    const auto before =
+        open_source("recordings:" + dir_.string() +
+                        "?source=cam&from=2000-01-01T00:00:00Z&to=2000-01-02T00:00:00Z",
+                    config::InputSettings{});
+    ASSERT_FALSE(before);
+    EXPECT_NE(before.error().message.find("no recording between 2000-01-01T00:00:00.000Z"),
+              std::string::npos)
+        << before.error().message;
+    const auto other = open_source("recordings:" + dir_.string() + "?source=door", {});
+    ASSERT_FALSE(other);
+    EXPECT_NE(other.error().message.find("no recording of source door"), std::string::npos)
+        << other.error().message;
 }
 
 TEST_F(RecorderTest, AFolderThatCannotBeUsedIsAnErrorNamingIt) {
     std::ofstream(dir_.string() + ".file") << "not a folder";
-    auto recorder = Recorder::start({dir_.string() + ".file/cam", 60.0, 24.0, 0, 512});
+    auto recorder = Recorder::start({dir_.string() + ".file/cam", 60.0, 24.0, 0, 512, {}});
     ASSERT_FALSE(recorder);
     EXPECT_NE(recorder.error().message.find(dir_.string() + ".file/cam"), std::string::npos)
         << recorder.error().message;

@@ -66,10 +66,30 @@ struct StreamSettings {
     bool operator==(const StreamSettings&) const = default;
 };
 
+// A source's continuous recording (/sources/N/record; README "Recordings").
+struct RecordSettings {
+    bool enabled = false;
+    double segment_s = 60.0;     // a new segment at the first keyframe after this long
+    double retain_hours = 24.0;  // older segments are deleted
+    double retain_gb = 0.0;      // ... and the oldest while larger; 0: /recordings/budget_gb only
+
+    bool operator==(const RecordSettings&) const = default;
+};
+
+// Where recordings go, and how much all of them may take (/recordings).
+struct RecordingsSettings {
+    std::string dir;           // a folder per source; empty: $XDG_STATE_HOME/vvr/recordings
+    double budget_gb = 100.0;  // all sources together: the oldest segment goes first when over
+    int queue = 512;           // packets per source waiting for the disk before recording stops
+
+    bool operator==(const RecordingsSettings&) const = default;
+};
+
 struct SourceSettings {
     std::string id;     // [A-Za-z0-9_-]{1,32}, unique; names the source in URLs and metrics
     std::string input;  // as for vvr: a file, synthetic:NAME, v4l2:/dev/videoN
     InputSettings input_settings;  // /input, overridden by the source's loop, pace, fallback_fps
+    RecordSettings record;
 
     bool operator==(const SourceSettings&) const = default;
 };
@@ -82,9 +102,10 @@ struct DaemonConfig {
     PipelineSettings pipeline;
     RenderSettings render;
     EventSettings events;
+    RecordingsSettings recordings;
     // Without a config: the synthetic left-box scene, looping, at real time.
     std::vector<SourceSettings> sources = {
-        {"left-box", "synthetic:left-box", {true, Pacing::realtime, 25.0, {}, {}}}};
+        {"left-box", "synthetic:left-box", {true, Pacing::realtime, 25.0, {}, {}}, {}}};
 
     bool operator==(const DaemonConfig&) const = default;
 };

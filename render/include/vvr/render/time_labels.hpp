@@ -40,7 +40,9 @@ namespace vvr::render {
 
 // Media time (files, scenes: the frame's timestamp_s) or wall-clock time (live
 // sources: when the frame entered the pipeline; a camera's own timestamps run
-// on the driver's monotonic clock, not the wall clock).
+// on the driver's monotonic clock, not the wall clock). Either way a frame
+// whose timestamp_s is a wall time (camera_clock: a network camera's clock, a
+// recording) is labelled with that time.
 enum class LabelClock { media, wall };
 
 // Where a label's text is drawn from its anchor.

@@ -6,6 +6,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
@@ -13,6 +14,7 @@
 
 #include "vvr/config/daemon.hpp"
 #include "vvr/config/result.hpp"
+#include "vvr/pipeline/record/recorder.hpp"
 #include "vvr/pipeline/source/source.hpp"
 #include "vvr/render/gl/egl_context.hpp"
 #include "vvr/server/event_hub.hpp"
@@ -68,12 +70,18 @@ class Daemon final : public StreamBackend {
     std::uint64_t event_seq() const override;
     std::vector<std::string> event_messages(std::size_t source,
                                             std::uint64_t& after) const override;
+    std::string api_recordings(std::optional<std::size_t> source) const override;
+    Result<ClipResponse> open_clip(std::size_t source, std::int64_t from, std::int64_t to) override;
 
     // The events' store and publisher (any thread).
     EventHub& events() { return *events_; }
 
   private:
+    Status start_recorders();
     SourceSnapshot source_snapshot(std::size_t source) const;
+    std::optional<RecordingStatus> recording_status(std::size_t source) const;
+    // A source's segments: its recorder's, or what its folder holds.
+    std::vector<pipeline::Segment> segments_of(std::size_t source) const;
     explicit Daemon(const config::DaemonConfig& config);
 
     config::DaemonConfig config_;
@@ -82,6 +90,12 @@ class Daemon final : public StreamBackend {
     std::unique_ptr<RenderService> render_;
     std::unique_ptr<EventHub> events_;  // before the runners, which feed it
     std::vector<std::unique_ptr<SourceRunner>> runners_;
+    // Recordings (README "Recordings"): a folder per source under the
+    // recordings' folder; a recorder per recorded source (null for the
+    // others), fed by its runner, so stopped after the runners.
+    std::filesystem::path recordings_dir_;
+    std::shared_ptr<pipeline::RecordingBudget> recording_budget_;
+    std::vector<std::unique_ptr<pipeline::Recorder>> recorders_;
     std::unique_ptr<HttpServer> http_;
     std::atomic<HttpServer*> notify_{nullptr};
     bool stopped_ = false;

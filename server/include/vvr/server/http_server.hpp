@@ -27,6 +27,21 @@ struct lws_context;
 
 namespace vvr::server {
 
+// A response body made as the client takes it (a recording's clip), of a
+// length not known in advance: the connection closes after its end.
+class BodyStream {
+  public:
+    virtual ~BodyStream() = default;
+    // Appends about `want` more bytes to `out`; false once the body is whole.
+    virtual Result<bool> read(std::string& out, std::size_t want) = 0;
+};
+
+// A recording's clip as the server answers GET /api/recordings/ID/clip.mkv.
+struct ClipResponse {
+    std::unique_ptr<BodyStream> body;
+    std::string file_name;  // for Content-Disposition
+};
+
 // What the server asks of the daemon. Called on the service thread.
 class StreamBackend {
   public:
@@ -64,6 +79,17 @@ class StreamBackend {
     // An event's thumbnail (JPEG), none when it has none.
     virtual std::optional<std::vector<std::uint8_t>> event_thumbnail(const std::string&) const {
         return std::nullopt;
+    }
+    // GET /api/recordings (README "Recordings"): a source's segments, or
+    // every recorded source's without one (nullopt).
+    virtual std::string api_recordings(std::optional<std::size_t> /*source*/) const {
+        return R"({"sources":[]})";
+    }
+    // A clip of a source's recording over [from, to] (Unix ms); an error of
+    // kind usage when nothing is recorded then (404).
+    virtual Result<ClipResponse> open_clip(std::size_t /*source*/, std::int64_t /*from*/,
+                                           std::int64_t /*to*/) {
+        return usage_error("no recordings");
     }
     // The WebSocket's event messages (event_hub.hpp): the newest number, and
     // those of a source after `after` (which moves on to the newest).

@@ -77,6 +77,12 @@ class SourceRunner {
                     std::function<void(const pipeline::EventUpdate&)> on_event,
                     std::function<void(const pipeline::TrackCounts&)> on_track_counts);
 
+    // Where its encoded packets go (before start()): each stream of the
+    // source hands them on, if it has any (network cameras).
+    void set_packet_sink(pipeline::PacketSink sink);
+    // False once a stream said it has no encoded packets to give.
+    bool gives_packets() const;
+
     void start();
     void stop();
 
@@ -109,6 +115,8 @@ class SourceRunner {
     config::EventRuleSettings event_rules_;
     std::function<void(const pipeline::EventUpdate&)> on_event_;
     std::function<void(const pipeline::TrackCounts&)> on_track_counts_;
+    pipeline::PacketSink packet_sink_;
+    std::atomic<bool> gives_packets_{true};
     std::shared_ptr<pipeline::PlaybackControl> control_;
     pipeline::FramePtr reference_;  // the first frame of the input, for the object field
 

@@ -11,7 +11,8 @@
 // segment adds a line to DIR/index.jsonl ({"file", "start_unix_ms",
 // "end_unix_ms", "bytes", "packets"}); the oldest segments are deleted first
 // while the source's segments are older than retain_hours or larger than
-// retain_bytes together.
+// retain_bytes together, or while every recorder of a RecordingBudget
+// together is over its size.
 //
 // push() never blocks: packets wait in a bounded queue for the writer
 // thread; when it is full (the disk is too slow) or a write fails (the disk
@@ -27,24 +28,37 @@
 
 #include "vvr/config/result.hpp"
 #include "vvr/pipeline/source/packets.hpp"
+#include "vvr/pipeline/source/recording.hpp"
 
 namespace vvr::pipeline {
+
+// A size limit for several recorders together (a daemon's recordings of all
+// its sources): after any of them closes a segment, the oldest segment of
+// them all is deleted while they are over it, each recorder keeping its
+// newest. Shared by the recorders it is given to; outlives them.
+class RecordingBudget {
+  public:
+    explicit RecordingBudget(std::uint64_t bytes);
+    ~RecordingBudget();
+    RecordingBudget(const RecordingBudget&) = delete;
+    RecordingBudget& operator=(const RecordingBudget&) = delete;
+
+    std::uint64_t bytes() const;
+
+    struct Shared;  // recorder.cpp's
+    Shared& shared() { return *shared_; }
+
+  private:
+    std::unique_ptr<Shared> shared_;
+};
 
 struct RecordOptions {
     std::filesystem::path dir;  // the source's own folder
     double segment_s = 60.0;
     double retain_hours = 24.0;
-    std::uint64_t retain_bytes = 0;  // 0: no limit by size
-    int queue = 512;                 // packets waiting for the writer
-};
-
-// One segment as the index and the folder know it.
-struct Segment {
-    std::string file;  // name in the folder
-    std::int64_t start_unix_ms = 0;
-    std::int64_t end_unix_ms = 0;
-    std::uint64_t bytes = 0;
-    std::uint64_t packets = 0;
+    std::uint64_t retain_bytes = 0;           // 0: no limit by size
+    int queue = 512;                          // packets waiting for the writer
+    std::shared_ptr<RecordingBudget> budget;  // optional: a limit shared with other recorders
 };
 
 struct RecorderStats {
@@ -67,16 +81,14 @@ class Recorder {
 
     void push(const EncodedPacket& packet);
     RecorderStats stats() const;
+    // The source's segments, oldest first, the one being written last.
+    std::vector<Segment> segments() const;
+
+    struct State;  // recorder.cpp's
 
   private:
-    struct State;
     explicit Recorder(std::unique_ptr<State> state);
     std::unique_ptr<State> state_;
 };
-
-// The segments of a source's folder, oldest first: those of its index, and
-// any segment the index does not list (one that was being written at a
-// crash), with its end read from the file.
-std::vector<Segment> list_segments(const std::filesystem::path& dir);
 
 }  // namespace vvr::pipeline

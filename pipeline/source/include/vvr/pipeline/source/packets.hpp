@@ -6,6 +6,7 @@
 
 #include <functional>
 #include <memory>
+#include <string>
 
 extern "C" {
 struct AVCodecParameters;
@@ -28,5 +29,8 @@ struct EncodedPacket {
 
 // Called on the source's thread for each packet of the video stream; must not block.
 using PacketSink = std::function<void(const EncodedPacket&)>;
+
+// FFmpeg's text for one of its error codes (AVERROR).
+std::string ffmpeg_error(int code);
 
 }  // namespace vvr::pipeline

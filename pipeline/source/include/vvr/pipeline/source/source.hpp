@@ -6,6 +6,7 @@
 //   synthetic:NAME[?key=value&...]    a synthetic scene (synthetic.hpp)
 //   v4l2:/dev/videoN, v4l2:auto       a V4L2 camera (v4l2.hpp); auto: the first one that opens
 //   rtsp://, rtsps://, http(s)://     a network camera (network.hpp)
+//   recordings:DIR?source=ID&from=&to=  a source's recording (recording.hpp)
 
 #include <atomic>
 #include <cstdint>
@@ -96,6 +97,12 @@ bool is_live_input(std::string_view input);
 Status check_live_input(std::string_view input, const config::InputSettings& settings);
 // The input as it may be shown: a URL's password masked.
 std::string display_input(std::string_view input);
+
+// A short name for an input that may go into ids and file names
+// ([A-Za-z0-9_-]{1,32}): a scene's name, a recording's source, a file's,
+// device's or URL path's last stem, other characters made '-'; empty when
+// nothing is left.
+std::string input_id(std::string_view input);
 
 // The pieces of open_source(), for tests and for callers that know the kind.
 Result<std::unique_ptr<Source>> open_file_source(const std::string& path,

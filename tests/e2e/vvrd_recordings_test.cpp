@@ -1,0 +1,269 @@
+// Recordings in the daemon: an RTSP camera (GStreamer's RTSP server on
+// loopback) recorded into segments, listed by GET /api/recordings, exported
+// as a clip that plays as the scene, and a segment cut by SIGKILL that is
+// still listed and exported after a restart.
+
+#include <gtest/gtest.h>
+
+#include "stream_servers.hpp"
+#include "vvr/pipeline/source/recording.hpp"
+#include "vvrd_fixture.hpp"
+
+namespace vvr::test::vvrd {
+namespace {
+
+std::vector<cv::Mat> scene_frames() {
+    return test::scene_frames("rotate?width=320&height=240&fps=25&seconds=4");
+}
+
+// vvr with `args`: its exit code and output.
+std::pair<int, std::string> run_vvr(const std::string& args) {
+    const std::string command = std::string(VVR_EXE) + " " + args + " 2>&1";
+    FILE* pipe = ::popen(command.c_str(), "r");
+    if (!pipe) return {-1, "cannot run " + command};
+    std::string output;
+    char buffer[4096];
+    while (std::size_t n = std::fread(buffer, 1, sizeof buffer, pipe)) output.append(buffer, n);
+    const int status = ::pclose(pipe);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, output};
+}
+
+const std::vector<std::string> kOperator = {"Authorization: Bearer op-secret-rec"};
+const std::vector<std::string> kViewer = {"Authorization: Bearer viewer-secret-rec"};
+
+class VvrdRecordings : public Vvrd {
+  protected:
+    void SetUp() override {
+        Vvrd::SetUp();
+        camera_ = std::make_unique<RtspServer>(scene_frames());
+        ASSERT_TRUE(camera_->start());
+    }
+
+    json config(double segment_s) {
+        return {
+            {"server",
+             {{"port", 0},
+              {"token", "op-secret-rec"},
+              {"tokens",
+               json::array(
+                   {{{"name", "desk"}, {"token", "viewer-secret-rec"}, {"role", "viewer"}}})}}},
+            {"sources", json::array({{{"id", "cam"},
+                                      {"input", camera_->url()},
+                                      {"record", {{"enabled", true}, {"segment_s", segment_s}}}}})},
+            {"recordings", {{"dir", path("rec")}}},
+            {"pipeline", {{"brick_seconds", 1.0}}},
+            {"render", {{"width", 320}, {"height", 240}, {"bricks", 3}}}};
+    }
+
+    // Starts vvrd on `cfg`; its port (0 when it did not start).
+    int start_daemon(const json& cfg, const std::string& log) {
+        std::ofstream(path("rec.json")) << cfg;
+        daemon_ = std::make_unique<DaemonProcess>(
+            VVRD_EXE, std::vector<std::string>{"--config", path("rec.json")},
+            std::vector<std::string>{}, path(log));
+        const auto address = daemon_->wait_for_url();
+        return address ? DaemonProcess::port_of(*address) : 0;
+    }
+
+    json status(int port) {
+        const auto r = http_get(port, "/api/status", kOperator);
+        const json j = json::parse(r.body, nullptr, false);
+        return j.is_discarded() ? json::object() : j["sources"][0];
+    }
+
+    // Waits until the recording has `closed` closed segments; its status then.
+    json wait_for_segments(int port, std::size_t closed, std::chrono::milliseconds limit) {
+        json last;
+        const auto deadline = vvr::test::Clock::now() + limit;
+        while (vvr::test::Clock::now() < deadline) {
+            last = status(port);
+            if (last.contains("recording") &&
+                last["recording"]["segments"].get<std::size_t>() >= closed + 1)
+                return last;
+            std::this_thread::sleep_for(200ms);
+        }
+        return last;
+    }
+
+    // The frames of an exported clip, and how many look like a scene frame.
+    std::pair<int, int> play(const std::string& bytes) {
+        const std::string file = path("clip.mkv");
+        std::ofstream(file, std::ios::binary) << bytes;
+        cv::VideoCapture in(file, cv::CAP_FFMPEG);
+        const auto scene = scene_frames();
+        int frames = 0;
+        int alike = 0;
+        cv::Mat f;
+        while (in.read(f)) {
+            ++frames;
+            double best = 1e9;
+            for (const cv::Mat& s : scene) {
+                cv::Mat d;
+                cv::absdiff(s, f, d);
+                best = std::min(best, cv::mean(d)[0]);
+            }
+            alike += best < 8.0;
+        }
+        return {frames, alike};
+    }
+
+    std::unique_ptr<RtspServer> camera_;
+};
+
+TEST_F(VvrdRecordings, ACameraIsRecordedListedAndExported) {
+    const int port = start_daemon(config(1.0), "vvrd.log");
+    ASSERT_GT(port, 0) << daemon_->log();
+    const json st = wait_for_segments(port, 3, scaled(30s));
+    ASSERT_TRUE(st.contains("recording")) << st.dump();
+    const json& rec = st["recording"];
+    EXPECT_EQ(rec["state"], "recording") << st.dump();
+    EXPECT_GT(rec["disk_bytes"].get<std::uint64_t>(), 0u);
+    EXPECT_EQ(rec["packets_dropped"], 0);
+
+    const auto listed = http_get(port, "/api/recordings?source=cam", kViewer);
+    ASSERT_EQ(listed.status, 200) << listed.body;
+    const json list = json::parse(listed.body);
+    EXPECT_EQ(list["source"], "cam");
+    const json& segments = list["segments"];
+    ASSERT_GE(segments.size(), 4u) << list.dump();
+    for (std::size_t i = 0; i < segments.size(); ++i) {
+        const json& s = segments[i];
+        EXPECT_EQ(s["writing"], i + 1 == segments.size()) << s.dump();
+        EXPECT_TRUE(fs::exists(path("rec") + "/cam/" + s["file"].get<std::string>())) << s.dump();
+        EXPECT_GE(s["to_ms"].get<std::int64_t>(), s["from_ms"].get<std::int64_t>()) << s.dump();
+        if (i > 0) {
+            EXPECT_GE(s["from_ms"].get<std::int64_t>(),
+                      segments[i - 1]["to_ms"].get<std::int64_t>() - 100)
+                << "segments follow each other";
+        }
+    }
+    // Without a source: every recorded source.
+    const json all = json::parse(http_get(port, "/api/recordings", kViewer).body);
+    ASSERT_EQ(all["sources"].size(), 1u) << all.dump();
+    EXPECT_EQ(all["sources"][0]["source"], "cam");
+
+    // Two seconds across the closed segments, from half a second into the first.
+    const std::int64_t from = segments[0]["from_ms"].get<std::int64_t>() + 500;
+    const std::int64_t to = from + 2000;
+    const std::string target =
+        "/api/recordings/cam/clip.mkv?from=" + std::to_string(from) + "&to=" + std::to_string(to);
+    const auto clip = http_get(port, target, kOperator);
+    ASSERT_EQ(clip.status, 200) << clip.body.substr(0, 200);
+    EXPECT_EQ(clip.header("content-type"), "video/x-matroska");
+    EXPECT_NE(clip.header("content-disposition").find("cam-"), std::string::npos);
+    const auto [frames, alike] = play(clip.body);
+    // From the keyframe at or before `from` (a keyframe a second): 2 to 3 s at 25 fps.
+    EXPECT_GE(frames, 2 * 25 - 3);
+    EXPECT_LE(frames, 3 * 25 + 3);
+    EXPECT_EQ(alike, frames) << "frames unlike the scene";
+
+    // The same range in ISO 8601 is the same clip.
+    const std::string iso =
+        "/api/recordings/cam/clip.mkv?from=" + pipeline::format_wall_time(from) +
+        "&to=" + pipeline::format_wall_time(to);
+    EXPECT_EQ(http_get(port, iso, kOperator).body.size(), clip.body.size()) << iso;
+
+    // Exports are the operator's; bad ranges and unknown sources say what is wrong.
+    const auto viewer = http_get(port, target, kViewer);
+    EXPECT_EQ(viewer.status, 403) << viewer.body;
+    EXPECT_NE(viewer.body.find("operators"), std::string::npos) << viewer.body;
+    const auto no_from = http_get(port, "/api/recordings/cam/clip.mkv?to=1", kOperator);
+    EXPECT_EQ(no_from.status, 400);
+    EXPECT_EQ(no_from.body.rfind("from: missing", 0), 0u) << no_from.body;
+    const auto bad_to =
+        http_get(port, "/api/recordings/cam/clip.mkv?from=1&to=yesterday", kOperator);
+    EXPECT_EQ(bad_to.status, 400);
+    EXPECT_NE(bad_to.body.find("\"yesterday\" is not a time"), std::string::npos) << bad_to.body;
+    const auto before = http_get(
+        port, "/api/recordings/cam/clip.mkv?from=2000-01-01T00:00:00Z&to=2000-01-01T01:00:00Z",
+        kOperator);
+    EXPECT_EQ(before.status, 404);
+    EXPECT_NE(before.body.find("no recording between"), std::string::npos) << before.body;
+    EXPECT_EQ(http_get(port, "/api/recordings/nope/clip.mkv?from=1&to=2", kOperator).status, 404);
+    EXPECT_EQ(http_get(port, "/api/recordings?source=nope", kOperator).status, 404);
+
+    const std::string metrics = http_get(port, "/metrics", kOperator).body;
+    EXPECT_NE(metrics.find("vvr_recording_active{source=\"cam\"} 1"), std::string::npos);
+    EXPECT_NE(metrics.find("vvr_recording_disk_bytes{source=\"cam\"} "), std::string::npos);
+    EXPECT_NE(metrics.find("vvr_recording_budget_bytes 100000000000"), std::string::npos);
+}
+
+TEST_F(VvrdRecordings, ASegmentCutBySigkillIsListedAndExportedAfterARestart) {
+    // One long segment, being written when the daemon is killed.
+    int port = start_daemon(config(60.0), "first.log");
+    ASSERT_GT(port, 0) << daemon_->log();
+    json st;
+    const auto deadline = vvr::test::Clock::now() + scaled(30s);
+    while (vvr::test::Clock::now() < deadline) {
+        st = status(port);
+        if (st.contains("recording") && st["recording"]["from_ms"].is_number() &&
+            st["recording"]["to_ms"].get<std::int64_t>() -
+                    st["recording"]["from_ms"].get<std::int64_t>() >=
+                3000)
+            break;
+        std::this_thread::sleep_for(200ms);
+    }
+    ASSERT_TRUE(st.contains("recording")) << st.dump();
+    const std::int64_t from = st["recording"]["from_ms"];
+    ASSERT_GE(st["recording"]["to_ms"].get<std::int64_t>() - from, 3000) << st.dump();
+    ASSERT_TRUE(daemon_->stop(SIGKILL, 5s));
+
+    // Restarted, the daemon lists the cut segment (not in the index) and a new one.
+    port = start_daemon(config(60.0), "second.log");
+    ASSERT_GT(port, 0) << daemon_->log();
+    const json list = json::parse(http_get(port, "/api/recordings?source=cam", kOperator).body);
+    ASSERT_GE(list["segments"].size(), 1u) << list.dump();
+    const json& cut = list["segments"][0];
+    EXPECT_EQ(cut["from_ms"], from) << list.dump();
+    EXPECT_FALSE(cut["writing"].get<bool>()) << list.dump();
+    // Clusters are at most a second long: all but the last second is there.
+    EXPECT_GE(cut["to_ms"].get<std::int64_t>() - from, 3000 - 1000) << list.dump();
+    std::ifstream index(path("rec") + "/cam/index.jsonl");
+    const std::string lines((std::istreambuf_iterator<char>(index)), {});
+    EXPECT_NE(lines.find(cut["file"].get<std::string>()), std::string::npos)
+        << "the restart wrote the cut segment into the index: " << lines;
+
+    const auto clip = http_get(port,
+                               "/api/recordings/cam/clip.mkv?from=" + std::to_string(from) +
+                                   "&to=" + std::to_string(cut["to_ms"].get<std::int64_t>()),
+                               kOperator);
+    ASSERT_EQ(clip.status, 200) << clip.body.substr(0, 200);
+    const auto [frames, alike] = play(clip.body);
+    EXPECT_GE(frames, 2 * 25 - 3);
+    EXPECT_EQ(alike, frames);
+
+    // The same time as an input of vvr: each frame of it, rendered with its wall time.
+    daemon_.reset();
+    const std::string input = "'recordings:" + path("rec") +
+                              "?source=cam&from=" + std::to_string(from) +
+                              "&to=" + cut["to"].get<std::string>() + "'";
+    const auto [rc, output] =
+        run_vvr("process " + input + " --no-progress --out " + path("processed"));
+    ASSERT_EQ(rc, 0) << output;
+    std::ifstream summary_file(path("processed") + "/summary.json");
+    const json summary = json::parse(summary_file, nullptr, false);
+    ASSERT_FALSE(summary.is_discarded()) << output;
+    EXPECT_NEAR(summary["frames"].get<int>(), frames, 3) << summary.dump();
+    EXPECT_EQ(summary["width"], 320);
+    EXPECT_EQ(summary["dropped"], 0);
+    const auto rendered = run_vvr("render " + input + " --out " + path("recorded.png"));
+    ASSERT_EQ(rendered.first, 0) << rendered.second;
+    EXPECT_FALSE(cv::imread(path("recorded.png")).empty());
+}
+
+TEST_F(VvrdRecordings, RecordingASourceWithoutEncodedVideoIsAConfigError) {
+    json cfg = config(60.0);
+    cfg["sources"][0]["input"] = "synthetic:left-box";
+    std::ofstream(path("rec.json")) << cfg;
+    DaemonProcess d(VVRD_EXE, std::vector<std::string>{"--config", path("rec.json")},
+                    std::vector<std::string>{}, path("bad.log"));
+    const auto code = d.wait(scaled(20s));
+    ASSERT_TRUE(code);
+    EXPECT_EQ(*code, 2);
+    EXPECT_NE(d.log().find("/sources/0/record/enabled: synthetic:left-box gives no encoded video"),
+              std::string::npos)
+        << d.log();
+}
+
+}  // namespace
+}  // namespace vvr::test::vvrd
