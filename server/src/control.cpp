@@ -88,14 +88,22 @@ PlaybackChange read_playback(const nlohmann::json& msg, ObjectReader& r) {
     using Action = PlaybackChange::Action;
     PlaybackChange p;
     if (!msg.contains("action"))
-        r.error("action", "missing: expected pause, resume, seek or speed");
+        r.error("action", "missing: expected pause, resume, seek, speed, review or live");
     r.choice("action", p.action,
              {{"pause", Action::pause},
               {"resume", Action::resume},
               {"seek", Action::seek},
-              {"speed", Action::speed}});
+              {"speed", Action::speed},
+              {"review", Action::review},
+              {"live", Action::live}});
     r.number("position_s", p.position_s, {0.0, 1e9});
     r.number("speed", p.speed, {0.0, 16.0});
+    double time_ms = 0.0;
+    r.number("time_ms", time_ms, {0.0, 1e14});
+    p.time_ms = static_cast<std::int64_t>(time_ms);
+    if (p.action == Action::review && !msg.contains("time_ms")) {
+        r.error("time_ms", "missing: review needs a wall time in Unix milliseconds");
+    }
     if (p.action == Action::seek && !msg.contains("position_s")) {
         r.error("position_s", "missing: seek needs a position in seconds");
     }

@@ -74,9 +74,12 @@ Status check_gpu_memory(const config::DaemonConfig& config,
                                std::to_string(gl.max_array_texture_layers) +
                                "; raise /render/span_interval_s or lower /render/bricks");
         }
-        total += bytes;
-        per_source +=
-            (per_source.empty() ? "" : ", ") + src.id + " " + std::to_string(bytes >> 20) + " MB";
+        // A recorded source has a second ring for its review.
+        const std::uint64_t rings = src.record.enabled ? 2 : 1;
+        total += rings * bytes;
+        per_source += (per_source.empty() ? "" : ", ") + src.id + " " +
+                      std::to_string((rings * bytes) >> 20) + " MB" +
+                      (rings > 1 ? " (with its review)" : "");
     }
     const std::uint64_t budget = static_cast<std::uint64_t>(config.server.memory_budget_mb) << 20;
     if (total > budget) {
@@ -134,11 +137,16 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
     if (!events) return events.error();
     d->events_ = std::move(events).value();
     spdlog::info("events: {}", d->events_->store().path());
-    auto render = RenderService::start(d->ids_, config.render, config.stream, egl,
-                                       [self](std::size_t source) {
-                                           if (HttpServer* h = self->notify_.load())
-                                               h->notify_image(source);
-                                       });
+    // The render service's slots: the sources, then a review of each recorded one.
+    std::vector<std::string> slots = d->ids_;
+    for (std::size_t i = 0; i < config.sources.size(); ++i) {
+        if (d->recorders_[i]) slots.push_back(d->ids_[i] + "~review");
+    }
+    d->slots_ = slots.size();
+    auto render =
+        RenderService::start(slots, config.render, config.stream, egl, [self](std::size_t source) {
+            if (HttpServer* h = self->notify_.load()) h->notify_image(source);
+        });
     if (!render) return render.error();
     d->render_ = std::move(render).value();
     spdlog::info("renderer: {}", d->render_->renderer());
@@ -156,6 +164,19 @@ Result<std::unique_ptr<Daemon>> Daemon::start(const config::DaemonConfig& config
             d->runners_.back()->set_packet_sink(
                 [recorder](const pipeline::EncodedPacket& p) { recorder->push(p); });
         }
+    }
+    // A review runner per recorded source, in the slots after the sources.
+    d->review_slots_.assign(config.sources.size(), 0);
+    for (std::size_t i = 0; i < config.sources.size(); ++i) {
+        if (!d->recorders_[i]) continue;
+        const std::size_t slot = d->runners_.size();
+        config::SourceSettings review = config.sources[i];
+        review.input = "recordings:" + d->recordings_dir_.string() + "?source=" + review.id;
+        d->runners_.push_back(std::make_unique<SourceRunner>(
+            slot, review, config.pipeline, config.stream, config.render, *d->render_));
+        d->runners_.back()->set_review(d->recordings_dir_.string());
+        d->render_->keep_off_wall(slot);
+        d->review_slots_[i] = slot;
     }
     auto http = HttpServer::start(config.server, *d);
     if (!http) return http.error();
@@ -239,6 +260,18 @@ std::vector<pipeline::Segment> Daemon::segments_of(std::size_t source) const {
     return pipeline::list_segments(dir);
 }
 
+std::size_t Daemon::home_of(std::size_t slot) const {
+    for (std::size_t i = 0; i < review_slots_.size(); ++i) {
+        if (review_slots_[i] == slot) return i;
+    }
+    return slot;
+}
+
+std::optional<std::size_t> Daemon::review_slot(std::size_t source) const {
+    if (source >= review_slots_.size() || review_slots_[source] == 0) return std::nullopt;
+    return review_slots_[source];
+}
+
 std::optional<RecordingStatus> Daemon::recording_status(std::size_t source) const {
     const auto& recorder = recorders_.at(source);
     if (!recorder) return std::nullopt;
@@ -320,7 +353,7 @@ DaemonSnapshot Daemon::snapshot() const {
     d.version = kVersion;
     d.uptime_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started_).count();
     d.renderer = render_->renderer();
-    for (std::size_t i = 0; i < runners_.size(); ++i) {
+    for (std::size_t i = 0; i < ids_.size(); ++i) {
         d.sources.push_back(source_snapshot(i));
     }
     if (http_) d.server = http_->counters();
@@ -332,7 +365,7 @@ DaemonSnapshot Daemon::snapshot() const {
 // its renders fail): then that is its error.
 SourceSnapshot Daemon::source_snapshot(std::size_t source) const {
     SourceSnapshot s{runners_.at(source)->status(), render_->stats(source),
-                     recording_status(source)};
+                     recording_status(home_of(source))};
     if (!s.render.error.empty() && s.source.state != SourceState::error) {
         s.source.state = SourceState::error;
         s.source.reason = s.render.error;
@@ -357,6 +390,17 @@ std::string Daemon::control(std::size_t source, const ControlMessage& message) {
     const auto& p = std::get<PlaybackChange>(message.change);
     SourceRunner& runner = *runners_.at(source);
     using Action = PlaybackChange::Action;
+    if (p.action == Action::live) {
+        // The connection watches the live ring again (the server switched it).
+        nlohmann::json reply = nlohmann::json::parse(ack_reply(message.id, "playback"));
+        reply["status"] = source_json(source_snapshot(source));
+        return reply.dump();
+    }
+    if (p.action == Action::review && !runner.is_review()) {
+        return error_reply({message.id, "/action",
+                            "source " + runner.id() +
+                                " is not recorded: a review needs /sources/N/record/enabled"});
+    }
     if (!runner.status().seekable) {
         return error_reply({message.id, "/action",
                             "source " + runner.id() +
@@ -377,6 +421,13 @@ std::string Daemon::control(std::size_t source, const ControlMessage& message) {
             if (Status s = runner.seek(p.position_s); !s) {
                 return error_reply({message.id, "/position_s", s.error().message});
             }
+            break;
+        case Action::review:
+            if (Status s = runner.review(p.time_ms); !s) {
+                return error_reply({message.id, "/time_ms", s.error().message});
+            }
+            break;
+        case Action::live:
             break;
     }
     nlohmann::json reply = nlohmann::json::parse(ack_reply(message.id, "playback"));
@@ -409,7 +460,7 @@ StreamImagePtr Daemon::latest_tile(std::size_t source) const {
 
 std::string Daemon::wall_hello() const {
     nlohmann::json sources = nlohmann::json::array();
-    for (std::size_t i = 0; i < runners_.size(); ++i) {
+    for (std::size_t i = 0; i < ids_.size(); ++i) {
         nlohmann::json s = source_json(source_snapshot(i));
         s["events"] = events_->summary(ids_[i]);
         sources.push_back(std::move(s));
@@ -451,7 +502,7 @@ std::optional<std::vector<std::uint8_t>> Daemon::mask_view(std::size_t source) c
 
 std::string Daemon::api_sources() const {
     nlohmann::json out = nlohmann::json::array();
-    for (std::size_t i = 0; i < runners_.size(); ++i) {
+    for (std::size_t i = 0; i < ids_.size(); ++i) {
         const SourceStatus s = runners_[i]->status();
         out.push_back(
             {{"id", s.id},

@@ -80,7 +80,8 @@ struct WsSession {
     int tile_parts_sent = 0;
     Role role = Role::none;
     std::optional<TokenBucket> bucket;  // control messages
-    std::size_t source = 0;
+    std::size_t home = 0;               // the source of /ws?source=ID
+    std::size_t source = 0;             // the slot it watches: home, or home's review
     bool valid_source = true;
     std::uint64_t sent_seq = 0;
     std::uint64_t event_seq = 0;               // the newest event message sent or skipped
@@ -157,9 +158,9 @@ struct HttpServer::Impl {
         : settings(s),
           policy(AccessPolicy::from(s, !s.tls_cert.empty())),
           backend(b),
-          framed(b.source_ids().size()),
-          framed_tiles(b.source_ids().size()),
-          new_image(b.source_ids().size(), false) {}
+          framed(b.slot_count()),
+          framed_tiles(b.slot_count()),
+          new_image(b.slot_count(), false) {}
 
     // WebSockets, MJPEG streams and snapshots waiting for their image.
     int clients() const { return static_cast<int>(ws_sessions.size() + stream_sessions.size()); }
@@ -493,6 +494,37 @@ struct HttpServer::Impl {
         lws_set_timeout(wsi, NO_PENDING_TIMEOUT, 0);
         lws_callback_on_writable(wsi);
         return 0;
+    }
+
+    // A control message; review and live move the connection between its
+    // source's live ring and its review's (README "Recordings").
+    void control(WsSession& ws, const ControlMessage& message) {
+        const auto* p = std::get_if<PlaybackChange>(&message.change);
+        using Action = PlaybackChange::Action;
+        if (!p || (p->action != Action::review && p->action != Action::live)) {
+            queue_text(ws, backend.control(ws.source, message));
+            return;
+        }
+        std::size_t target = ws.home;
+        if (p->action == Action::review) {
+            const auto review = backend.review_slot(ws.home);
+            if (!review) {
+                // The backend says why (not recorded).
+                queue_text(ws, backend.control(ws.home, message));
+                return;
+            }
+            target = *review;
+        }
+        const std::string reply = backend.control(target, message);
+        const auto j = nlohmann::json::parse(reply, nullptr, false);
+        if (!j.is_discarded() && j.value("type", "") == "ack" && target != ws.source) {
+            backend.watch(ws.source, -1);
+            ws.source = target;
+            backend.watch(ws.source, +1);
+            ws.sent_seq = 0;  // the new ring's newest image goes out next (after any half sent)
+            lws_callback_on_writable(ws.wsi);
+        }
+        queue_text(ws, reply);
     }
 
     // The next piece of a streamed body; the connection closes after the last.
@@ -839,7 +871,7 @@ struct HttpServer::Impl {
                 // The service thread serves every client: a failure in one
                 // message's handling is that message's error reply.
                 try {
-                    queue_text(ws, backend.control(ws.source, std::get<ControlMessage>(parsed)));
+                    control(ws, std::get<ControlMessage>(parsed));
                 } catch (const std::exception& e) {
                     spdlog::error("control message: {}", e.what());
                     queue_text(ws, error_reply({std::get<ControlMessage>(parsed).id, "/",
@@ -983,7 +1015,7 @@ int ws_callback(lws* wsi, lws_callback_reasons reason, void* user, void* in, std
                     *ws, error_reply({nullptr, "/source", impl->unknown_source_message(wsi)}));
                 return 0;
             }
-            ws->source = *source;
+            ws->home = ws->source = *source;
             impl->backend.watch(ws->source, +1);
             impl->queue_text(*ws, impl->backend.hello(ws->source));
             ws->event_seq = impl->backend.event_seq();  // history is GET /api/events

@@ -152,8 +152,9 @@ struct RenderService::Slot {
     std::uint64_t tile_view_version = 0;
     Clock::time_point tile_last{};
     RateMeter tiles;
+    bool on_wall = true;  // false: a review's slot, which the wall does not show
     bool tile_stale() const {
-        return ring_version != 0 &&
+        return on_wall && ring_version != 0 &&
                (ring_version != tile_ring_version || view_version != tile_view_version);
     }
 };
@@ -304,6 +305,11 @@ void RenderService::request_image(std::size_t source) {
     std::lock_guard lock(mu_);
     ++slots_.at(source)->requests;
     wake_.notify_all();
+}
+
+void RenderService::keep_off_wall(std::size_t source) {
+    std::lock_guard lock(mu_);
+    slots_.at(source)->on_wall = false;
 }
 
 void RenderService::watch_tiles(int delta) {

@@ -84,6 +84,21 @@ void SourceRunner::set_packet_sink(pipeline::PacketSink sink) { packet_sink_ = s
 
 bool SourceRunner::gives_packets() const { return gives_packets_.load(); }
 
+void SourceRunner::set_review(std::string recordings_dir) {
+    review_dir_ = std::move(recordings_dir);
+    status_.seekable = true;  // pause, resume and speed as for a file
+    status_.review = true;
+}
+
+Status SourceRunner::review(std::int64_t unix_ms) {
+    if (!is_review()) return usage_error("source " + source_.id + " is not a review");
+    std::lock_guard lock(mu_);
+    review_at_ = unix_ms;
+    control_->cancel();  // ends the running review's stream; run() starts the next
+    wake_.notify_all();
+    return {};
+}
+
 void SourceRunner::start() {
     thread_ = std::thread([this] { run(); });
 }
@@ -112,6 +127,10 @@ void SourceRunner::set_speed(double speed) {
 
 Status SourceRunner::seek(double position_s) {
     std::lock_guard lock(mu_);
+    if (is_review()) {
+        return usage_error("source " + source_.id +
+                           ": a review seeks by time: {\"action\": \"review\", \"time_ms\": T}");
+    }
     if (!status_.seekable || status_.fps <= 0.0 || !status_.duration_s) {
         return usage_error("source " + source_.id + " (" + status_.input +
                            ") cannot seek: only files and synthetic scenes can");
@@ -154,7 +173,7 @@ void SourceRunner::describe_locked(const pipeline::SourceInfo& info) {
     status_.width = info.width;
     status_.height = info.height;
     status_.fps = info.fps;
-    status_.seekable = info.seekable;
+    status_.seekable = info.seekable || is_review();
     status_.duration_s.reset();
     if (info.pass_frames && info.fps > 0.0) {
         status_.duration_s = static_cast<double>(*info.pass_frames) / info.fps;
@@ -190,7 +209,8 @@ void SourceRunner::set_state(SourceState state, std::string reason) {
 
 bool SourceRunner::wait_or_stop(std::chrono::milliseconds delay) {
     std::unique_lock lock(mu_);
-    wake_.wait_for(lock, delay, [this] { return stop_ || seek_frame_.has_value(); });
+    wake_.wait_for(lock, delay,
+                   [this] { return stop_ || seek_frame_.has_value() || review_at_.has_value(); });
     return !stop_;
 }
 
@@ -198,9 +218,24 @@ void SourceRunner::run() {
     auto retry = kFirstRetry;
     std::int64_t start = 0;
     std::int64_t refill = 0;
+    std::string input = source_.input;
+    std::optional<double> refill_until_s;
     for (;;) {
         {
-            std::lock_guard lock(mu_);
+            std::unique_lock lock(mu_);
+            if (is_review()) {
+                // Idle until a time is asked for; then the recording from the
+                // window's first frame, read at once up to that time.
+                wake_.wait(lock, [this] { return stop_ || review_at_.has_value(); });
+                if (stop_) break;
+                const auto window_ms = static_cast<std::int64_t>(
+                    std::llround(ring_bricks_ * pipeline_.brick_seconds * 1000.0));
+                input = "recordings:" + review_dir_ + "?source=" + source_.id +
+                        "&from=" + std::to_string(*review_at_ - window_ms);
+                refill_until_s = static_cast<double>(*review_at_) / 1000.0;
+                review_at_.reset();
+                control_->rearm();
+            }
             if (stop_) break;
             if (seek_frame_) {
                 // The window that ends at the seek position (the position
@@ -218,7 +253,7 @@ void SourceRunner::run() {
         // one of its buffers) ends its stream, not the daemon.
         Status s;
         try {
-            s = run_stream(start, refill);
+            s = run_stream(input, start, refill, refill_until_s);
         } catch (const std::exception& e) {
             s = runtime_error(status_.input + ": " + e.what());
         } catch (...) {
@@ -226,9 +261,15 @@ void SourceRunner::run() {
         }
         std::unique_lock lock(mu_);
         if (stop_) break;
-        if (seek_frame_) continue;
+        if (seek_frame_ || review_at_) continue;
         start = 0;
         refill = 0;
+        if (!s && is_review()) {
+            // Nothing recorded then, or a segment that does not read: said,
+            // and the review waits for the next time asked for.
+            set_state(failure_state(s.error().kind), s.error().message);
+            continue;
+        }
         if (!s) {
             set_state(failure_state(s.error().kind), s.error().message);
             spdlog::debug("source {}: retrying in {} ms", source_.id, retry.count());
@@ -239,12 +280,14 @@ void SourceRunner::run() {
         }
         retry = kFirstRetry;
         set_state(SourceState::ended);
-        wake_.wait(lock, [this] { return stop_ || seek_frame_.has_value(); });
+        wake_.wait(lock,
+                   [this] { return stop_ || seek_frame_.has_value() || review_at_.has_value(); });
     }
 }
 
-Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill) {
-    auto opened = pipeline::open_source(source_.input, source_.input_settings);
+Status SourceRunner::run_stream(const std::string& input, std::int64_t start_position,
+                                std::int64_t refill, std::optional<double> refill_until_s) {
+    auto opened = pipeline::open_source(input, source_.input_settings);
     if (!opened) return opened.error();
     std::unique_ptr<pipeline::Source> source = std::move(opened).value();
     if (packet_sink_ && !source->set_packet_sink(packet_sink_)) gives_packets_ = false;
@@ -260,12 +303,16 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
         }
         if (Status s = source->seek(start_position); !s) return s;
         source = std::make_unique<pipeline::PlaybackSource>(std::move(source), control_, refill);
+    } else if (refill_until_s) {
+        source =
+            pipeline::PlaybackSource::refilled_until(std::move(source), control_, *refill_until_s);
     }
     pipeline::PipelineOptions options;
     options.pipeline = pipeline_;
     // Files and scenes are paced by the playback control, without loss;
     // cameras keep the newest frames.
-    options.pace = info.seekable ? config::Pacing::fast : source_.input_settings.pace;
+    options.pace =
+        info.seekable || is_review() ? config::Pacing::fast : source_.input_settings.pace;
     options.live_edge_hz = stream_.live_edge_hz;
     options.span_interval_s = span_interval_s_;
     options.reference = reference_;
@@ -274,10 +321,10 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
     if (on_event_ || on_track_counts_) {
         options.events = event_rules_;
         // Each change goes on (the daemon's hub) and marks the source's images.
-        const cv::Size input(info.width, info.height);
-        options.on_event = [this, input](const pipeline::EventUpdate& u) {
+        const cv::Size frame_size(info.width, info.height);
+        options.on_event = [this, frame_size](const pipeline::EventUpdate& u) {
             if (on_event_) on_event_(u);
-            render_.note_event(index_, u.event, input);
+            render_.note_event(index_, u.event, frame_size);
         };
         options.on_track_counts = on_track_counts_;
     } else {
@@ -328,6 +375,8 @@ Status SourceRunner::run_stream(std::int64_t start_position, std::int64_t refill
                          static_cast<double>(stats.frames_in - frames_counted));
         frames_counted = stats.frames_in;
         status_.last_frame_unix_ms = unix_ms_of(newest.ingest);
+        if (is_review() && newest.camera_clock)
+            status_.review_unix_ms = std::llround(newest.timestamp_s * 1000.0);
         newest_ = *brick;
         if (!(*brick)->growing) ++status_.bricks;
         if (!logged_failure_.empty()) {

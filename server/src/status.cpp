@@ -77,6 +77,11 @@ nlohmann::json source_json(const SourceSnapshot& snap) {
                                {"speed", s.speed},
                                {"position_s", s.position_s}};
     playback["duration_s"] = s.duration_s ? nlohmann::json(*s.duration_s) : nlohmann::json(nullptr);
+    if (s.review) {
+        // The connection watches its source's review: the recorded time shown.
+        playback["review"] = {{"time_ms", s.review_unix_ms ? nlohmann::json(*s.review_unix_ms)
+                                                           : nlohmann::json(nullptr)}};
+    }
     j["playback"] = playback;
     if (snap.recording) j["recording"] = recording_json(*snap.recording);
     return j;

@@ -85,6 +85,20 @@ class VvrdRecordings : public Vvrd {
         return last;
     }
 
+    // Status messages until one's review satisfies `done`; the last review seen.
+    json wait_for_review(WsClient& ws, const std::function<bool(const json&)>& done) {
+        json last;
+        const auto deadline = vvr::test::Clock::now() + scaled(20s);
+        while (vvr::test::Clock::now() < deadline) {
+            const auto st = next_of_type(ws, "status", scaled(5s));
+            if (!st) break;
+            if (!(*st)["playback"].contains("review")) continue;
+            last = (*st)["playback"]["review"];
+            if (done(last)) break;
+        }
+        return last;
+    }
+
     // The frames of an exported clip, and how many look like a scene frame.
     std::pair<int, int> play(const std::string& bytes) {
         const std::string file = path("clip.mkv");
@@ -249,6 +263,59 @@ TEST_F(VvrdRecordings, ASegmentCutBySigkillIsListedAndExportedAfterARestart) {
     const auto rendered = run_vvr("render " + input + " --out " + path("recorded.png"));
     ASSERT_EQ(rendered.first, 0) << rendered.second;
     EXPECT_FALSE(cv::imread(path("recorded.png")).empty());
+}
+
+TEST_F(VvrdRecordings, AReviewShowsThePastInItsOwnRingWhileLiveGoesOn) {
+    const int port = start_daemon(config(1.0), "vvrd.log");
+    ASSERT_GT(port, 0) << daemon_->log();
+    // Six seconds recorded: a review three seconds back is clear of live.
+    const json st = wait_for_segments(port, 6, scaled(40s));
+    ASSERT_TRUE(st.contains("recording")) << st.dump();
+    const std::int64_t recorded_from = st["recording"]["from_ms"];
+    auto live = WsClient::connect(port, "/ws?source=cam", "vvr.v1", kOperator);
+    auto reviewer = WsClient::connect(port, "/ws?source=cam", "vvr.v1", kOperator);
+    ASSERT_TRUE(live && reviewer);
+    ASSERT_TRUE(next_image(*live, scaled(20s)));
+
+    // The window that ends 3 s into the recording (3 bricks of 1 s: its first frame on).
+    const std::int64_t at = recorded_from + 3000;
+    reviewer->send_text(
+        json{{"type", "playback"}, {"action", "review"}, {"time_ms", at}, {"id", 1}}.dump());
+    const auto ack = next_of_type(*reviewer, "ack", scaled(20s));
+    ASSERT_TRUE(ack);
+    EXPECT_EQ((*ack)["id"], 1) << ack->dump();
+    ASSERT_TRUE((*ack)["status"]["playback"].contains("review")) << ack->dump();
+    EXPECT_EQ((*ack)["status"]["recording"]["state"], "recording") << ack->dump();
+    const auto past = next_image_where(*reviewer, [&](const json& m) {
+        return m["media_time_s"].get<double>() * 1000.0 >= static_cast<double>(at) - 100.0;
+    });
+    ASSERT_TRUE(past) << "the review reaches the time asked for";
+    const double shown_ms = past->meta["media_time_s"].get<double>() * 1000.0;
+    EXPECT_LT(shown_ms, static_cast<double>(at) + 2500.0) << "the past, not the live edge";
+    const json reviewing =
+        wait_for_review(*reviewer, [](const json& r) { return r["time_ms"].is_number(); });
+    EXPECT_GE(reviewing["time_ms"].get<std::int64_t>(), at - 100) << reviewing.dump();
+
+    // Meanwhile the other connection watches live: its newest frame is now's.
+    const auto now_live = next_image_where(*live, [&](const json& m) {
+        return m["media_time_s"].get<double>() * 1000.0 > shown_ms + 2500.0;
+    });
+    ASSERT_TRUE(now_live) << "live images go on beside the review";
+
+    // Pause holds the review; live brings the reviewer back to the live ring.
+    reviewer->send_text(R"({"type":"playback","action":"pause","id":2})");
+    const auto paused = next_of_type(*reviewer, "ack", scaled(20s));
+    ASSERT_TRUE(paused);
+    EXPECT_TRUE((*paused)["status"]["playback"]["paused"].get<bool>()) << paused->dump();
+    reviewer->send_text(R"({"type":"playback","action":"live","id":3})");
+    const auto back = next_of_type(*reviewer, "ack", scaled(20s));
+    ASSERT_TRUE(back);
+    EXPECT_FALSE((*back)["status"]["playback"].contains("review")) << back->dump();
+    EXPECT_TRUE(next_image_where(*reviewer, [&](const json& m) {
+        return m["media_time_s"].get<double>() * 1000.0 > shown_ms + 2500.0;
+    })) << "live again";
+    // The live source was never paused by the review's pause.
+    EXPECT_FALSE(status(port)["playback"]["paused"].get<bool>());
 }
 
 TEST_F(VvrdRecordings, RecordingASourceWithoutEncodedVideoIsAConfigError) {

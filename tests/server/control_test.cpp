@@ -145,6 +145,13 @@ TEST(Control, Playback) {
     const auto fast = std::get<PlaybackChange>(
         message_of(R"({"type":"playback","action":"speed","speed":0})").change);
     EXPECT_DOUBLE_EQ(fast.speed, 0.0);
+    const auto review = std::get<PlaybackChange>(
+        message_of(R"({"type":"playback","action":"review","time_ms":1798156617123})").change);
+    EXPECT_EQ(review.action, Action::review);
+    EXPECT_EQ(review.time_ms, 1798156617123);
+    EXPECT_EQ(std::get<PlaybackChange>(message_of(R"({"type":"playback","action":"live"})").change)
+                  .action,
+              Action::live);
 }
 
 TEST(Control, ErrorsNameTheField) {
@@ -164,6 +171,9 @@ TEST(Control, ErrorsNameTheField) {
     EXPECT_EQ(error_of(R"({"type":"playback"})").field, "/action");
     EXPECT_EQ(error_of(R"({"type":"playback","action":"speed","speed":20})").field, "/speed");
     EXPECT_EQ(error_of(R"({"type":"playback","action":"speed","speed":0.01})").field, "/speed");
+    EXPECT_EQ(error_of(R"({"type":"playback","action":"review"})").field, "/time_ms");
+    EXPECT_EQ(error_of(R"({"type":"playback","action":"review","time_ms":-5})").field, "/time_ms");
+    EXPECT_EQ(error_of(R"({"type":"playback","action":"rewind"})").field, "/action");
     EXPECT_EQ(error_of(R"({"type":"view","id":{}})").field, "/id");
     const auto e = error_of(R"({"type":"view","azimuth":500,"id":"a"})");
     EXPECT_EQ(e.id, "a") << "the id comes back with the error";

@@ -192,6 +192,18 @@ class Stream {
         }
     }
 
+    // A file: the next frame is at the keyframe at or before `media_s` (its
+    // stream's time), where its index allows; false where it does not (the
+    // file is read on from where it was).
+    bool seek_before(double media_s) {
+        const AVStream* v = video();
+        const std::int64_t start = v->start_time != AV_NOPTS_VALUE ? v->start_time : 0;
+        const std::int64_t ts = start + static_cast<std::int64_t>(media_s / av_q2d(v->time_base));
+        if (av_seek_frame(format_.get(), video_, ts, AVSEEK_FLAG_BACKWARD) < 0) return false;
+        avcodec_flush_buffers(decoder_.get());
+        return true;
+    }
+
     void set_packet_sink(PacketSink sink) {
         sink_ = std::move(sink);
         if (sink_ && !parameters_) {

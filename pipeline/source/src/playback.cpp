@@ -93,12 +93,22 @@ PlaybackSource::PlaybackSource(std::unique_ptr<Source> inner,
                                std::shared_ptr<PlaybackControl> control, std::int64_t refill_frames)
     : inner_(std::move(inner)), control_(std::move(control)), refill_left_(refill_frames) {}
 
+std::unique_ptr<PlaybackSource> PlaybackSource::refilled_until(
+    std::unique_ptr<Source> inner, std::shared_ptr<PlaybackControl> control,
+    double refill_until_s) {
+    auto source = std::make_unique<PlaybackSource>(std::move(inner), std::move(control), 0);
+    source->refill_until_s_ = refill_until_s;
+    return source;
+}
+
 Result<std::optional<Frame>> PlaybackSource::next() {
     if (control_->cancelled()) return std::optional<Frame>{};  // also in a refill
     auto frame = inner_->next();
     if (!frame || !frame->has_value()) return frame;
     if (refill_left_ > 0) {
         --refill_left_;
+    } else if (refill_until_s_ && (*frame)->timestamp_s <= *refill_until_s_) {
+        // Part of the refill.
     } else if (!lead_sent_) {
         // The refill's last frame (the position) is due now, paused or not;
         // this frame lets the pipeline finish it.

@@ -358,6 +358,10 @@ class RecordingSource final : public Source {
             }
             stream_ = std::move(stream).value();
             start_ms_ = s.start_unix_ms;
+            // Into a segment by its cues rather than by decoding up to `from`
+            // (a segment cut by a crash has none: it is decoded).
+            if (from_ms_ > start_ms_ + 1000)
+                stream_->seek_before(static_cast<double>(from_ms_ - start_ms_) / 1000.0);
             return {};
         }
         return {};

@@ -10,10 +10,12 @@
 //    "span":..., "glyphs":bool, "glyph_scale":s, "streamline_steps":n, "streamline_dt":dt,
 //    "trace_texture":bool, "seeds":"all|first:N|random:N", "vt":v, "animate":bool,
 //    "illustration":"none|toon|silhouette|toon+silhouette|hatching|hatching+surface", "iso":v}
-//   {"type":"playback", "action":"pause|resume|seek|speed", "position_s":t, "speed":s}
+//   {"type":"playback", "action":"pause|resume|seek|speed|review|live", "position_s":t,
+//    "speed":s, "time_ms":unix_ms}
 //
 // An optional "id" (number or string) is echoed in the reply.
 
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -56,9 +58,12 @@ struct RenderChange {
 };
 
 struct PlaybackChange {
-    enum class Action { pause, resume, seek, speed } action = Action::pause;
-    double position_s = 0.0;  // seek
-    double speed = 1.0;       // speed; 0: as fast as the pipeline allows
+    // review: a recorded live source's past from time_ms on, in a ring of its
+    // own (the connection watches it until live); live: back to the live ring.
+    enum class Action { pause, resume, seek, speed, review, live } action = Action::pause;
+    double position_s = 0.0;   // seek
+    double speed = 1.0;        // speed; 0: as fast as the pipeline allows
+    std::int64_t time_ms = 0;  // review: Unix milliseconds
 };
 
 struct ControlMessage {

@@ -50,6 +50,8 @@ class Daemon final : public StreamBackend {
 
     // StreamBackend (the server's thread).
     const std::vector<std::string>& source_ids() const override { return ids_; }
+    std::size_t slot_count() const override { return slots_; }
+    std::optional<std::size_t> review_slot(std::size_t source) const override;
     StreamImagePtr latest(std::size_t source) const override;
     bool image_current(std::size_t source) const override;
     void request_image(std::size_t source) override;
@@ -78,6 +80,8 @@ class Daemon final : public StreamBackend {
 
   private:
     Status start_recorders();
+    // The source a slot shows: itself, or the source a review slot reviews.
+    std::size_t home_of(std::size_t slot) const;
     SourceSnapshot source_snapshot(std::size_t source) const;
     std::optional<RecordingStatus> recording_status(std::size_t source) const;
     // A source's segments: its recorder's, or what its folder holds.
@@ -96,6 +100,10 @@ class Daemon final : public StreamBackend {
     std::filesystem::path recordings_dir_;
     std::shared_ptr<pipeline::RecordingBudget> recording_budget_;
     std::vector<std::unique_ptr<pipeline::Recorder>> recorders_;
+    // Slots (render service, runners_): the sources, then one review per
+    // recorded source; review_slots_[source] is its slot (0: none).
+    std::size_t slots_ = 0;
+    std::vector<std::size_t> review_slots_;
     std::unique_ptr<HttpServer> http_;
     std::atomic<HttpServer*> notify_{nullptr};
     bool stopped_ = false;

@@ -48,6 +48,12 @@ class StreamBackend {
     virtual ~StreamBackend() = default;
 
     virtual const std::vector<std::string>& source_ids() const = 0;
+    // Slots are what images, watching and control address: the sources
+    // (0..n-1), then a review ring for each recorded source (review_slot).
+    virtual std::size_t slot_count() const { return source_ids().size(); }
+    virtual std::optional<std::size_t> review_slot(std::size_t /*source*/) const {
+        return std::nullopt;
+    }
     virtual StreamImagePtr latest(std::size_t source) const = 0;
     virtual bool image_current(std::size_t source) const = 0;
     virtual void request_image(std::size_t source) = 0;

@@ -127,6 +127,8 @@ class RenderService {
     void request_image(std::size_t source);  // renders once even if nobody watches
     // A wall opened (+1) or closed (-1): every source's tile is watched.
     void watch_tiles(int delta);
+    // A slot the wall never shows (a review): no tiles are rendered for it.
+    void keep_off_wall(std::size_t source);
     StreamImagePtr latest(std::size_t source) const;
     // The newest wall tile (its horseshoe and newest frame), none before the first.
     StreamImagePtr latest_tile(std::size_t source) const;

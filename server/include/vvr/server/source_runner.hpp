@@ -47,6 +47,9 @@ struct SourceStatus {
     std::uint64_t corrupt = 0;                 // skipped by the source as unusable (camera)
     std::uint64_t bricks = 0;                  // completed
     std::optional<double> last_frame_unix_ms;  // ingest time of the newest frame
+    // A review (set_review): the recorded wall time of its newest frame.
+    bool review = false;
+    std::optional<std::int64_t> review_unix_ms;
     // Replay (files and scenes).
     bool seekable = false;
     std::optional<double> duration_s;  // of one pass
@@ -83,6 +86,15 @@ class SourceRunner {
     // False once a stream said it has no encoded packets to give.
     bool gives_packets() const;
 
+    // Makes this runner a source's review (before start()): idle until
+    // review() asks for a time, then the recording of source id() in
+    // `recordings_dir` replays into this runner's own ring from there.
+    void set_review(std::string recordings_dir);
+    bool is_review() const { return !review_dir_.empty(); }
+    // The window that ends at `unix_ms` at once, then play on (paced, paused,
+    // at a speed as the playback control says). Error unless a review.
+    Status review(std::int64_t unix_ms);
+
     void start();
     void stop();
 
@@ -100,7 +112,8 @@ class SourceRunner {
     void run();
     // One pipeline over the source; returns when it ends, fails, or a seek or
     // stop interrupts it.
-    Status run_stream(std::int64_t start_position, std::int64_t refill);
+    Status run_stream(const std::string& input, std::int64_t start_position, std::int64_t refill,
+                      std::optional<double> refill_until_s);
     bool wait_or_stop(std::chrono::milliseconds delay);
     void set_state(SourceState state, std::string reason = {});
     void describe_locked(const pipeline::SourceInfo& info);
@@ -124,6 +137,8 @@ class SourceRunner {
     std::condition_variable wake_;
     bool stop_ = false;                           // guarded by mu_
     std::optional<std::int64_t> seek_frame_;      // guarded by mu_
+    std::string review_dir_;                      // set before start(): a review
+    std::optional<std::int64_t> review_at_;       // guarded by mu_: a review asked for
     SourceStatus status_;                         // guarded by mu_
     pipeline::BrickPtr newest_;                   // guarded by mu_
     std::string logged_failure_;                  // guarded by mu_: until a stream delivers again

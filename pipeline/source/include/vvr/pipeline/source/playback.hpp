@@ -69,6 +69,11 @@ class PlaybackSource final : public Source {
   public:
     PlaybackSource(std::unique_ptr<Source> inner, std::shared_ptr<PlaybackControl> control,
                    std::int64_t refill_frames = 0);
+    // A refill up to a time instead of a count: the frames stamped at or
+    // before `refill_until_s` (a recording's review position).
+    static std::unique_ptr<PlaybackSource> refilled_until(std::unique_ptr<Source> inner,
+                                                          std::shared_ptr<PlaybackControl> control,
+                                                          double refill_until_s);
 
     const SourceInfo& info() const override { return inner_->info(); }
     Result<std::optional<Frame>> next() override;
@@ -78,6 +83,7 @@ class PlaybackSource final : public Source {
     std::unique_ptr<Source> inner_;
     std::shared_ptr<PlaybackControl> control_;
     std::int64_t refill_left_;
+    std::optional<double> refill_until_s_;
     bool lead_sent_ = false;          // the frame after the refill went out
     std::optional<double> previous_;  // media time of the frame that went out last
     PlaybackControl::Clock clock_;
