@@ -15,3 +15,10 @@ add_test(NAME browser_wall
                  ${CMAKE_CURRENT_BINARY_DIR}/artifacts $<TARGET_FILE:v4l2fake>)
 set_tests_properties(browser_wall PROPERTIES LABELS browser TIMEOUT 300 RUN_SERIAL TRUE
                      ENVIRONMENT NODE_PATH=${CMAKE_CURRENT_SOURCE_DIR}/node_modules)
+
+# A recorded camera's review: GStreamer's RTSP server recorded, reviewed, back to live.
+add_test(NAME browser_review
+         COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/review.test.mjs $<TARGET_FILE:vvrd>
+                 ${CMAKE_CURRENT_BINARY_DIR}/artifacts $<TARGET_FILE:v4l2fake>)
+set_tests_properties(browser_review PROPERTIES LABELS browser TIMEOUT 300 RUN_SERIAL TRUE
+                     ENVIRONMENT NODE_PATH=${CMAKE_CURRENT_SOURCE_DIR}/node_modules)

@@ -6,7 +6,8 @@
 Serves rtsp://127.0.0.1:PORT/scene: the PNG images FRAMES/0000.png, 0001.png, ...
 in a loop at FPS, encoded as H.264 (x264, zero latency, a keyframe a second)
 and paced by the server's clock like a camera. Each client gets its own
-stream from the first image. With --user and --password, only that user may
+stream from the first image. FRAMES "pattern:NAME" serves GStreamer's moving
+test picture NAME (ball, smpte, ...) at 320x240 instead. With --user and --password, only that user may
 play (RTSP basic authentication). Prints "ready" once it listens; runs until
 SIGTERM or SIGINT.
 
@@ -35,15 +36,24 @@ def main():
     parser.add_argument("--password")
     args = parser.parse_args()
 
-    count = len([f for f in os.listdir(args.frames) if f.endswith(".png")])
-    if count == 0:
-        sys.exit(f"rtsp_server: no PNG images in {args.frames}")
     Gst.init(None)
-    location = os.path.join(args.frames, "%04d.png")
+    if args.frames.startswith("pattern:"):
+        # GStreamer's own moving test picture (ball, smpte, ...) at 320x240.
+        source = (
+            f"videotestsrc is-live=true pattern={args.frames[len('pattern:'):]} ! "
+            f"video/x-raw,width=320,height=240,framerate={args.fps}/1 ! videoconvert ! "
+        )
+    else:
+        count = len([f for f in os.listdir(args.frames) if f.endswith(".png")])
+        if count == 0:
+            sys.exit(f"rtsp_server: no PNG images in {args.frames}")
+        location = os.path.join(args.frames, "%04d.png")
+        source = (
+            f'multifilesrc location="{location}" index=0 stop-index={count - 1} loop=true '
+            f"caps=image/png,framerate={args.fps}/1 ! pngdec ! videoconvert ! "
+        )
     launch = (
-        f'( multifilesrc location="{location}" index=0 stop-index={count - 1} loop=true '
-        f"caps=image/png,framerate={args.fps}/1 ! pngdec ! videoconvert ! "
-        "video/x-raw,format=I420 ! "
+        f"( {source}video/x-raw,format=I420 ! "
         f"x264enc tune=zerolatency speed-preset=ultrafast key-int-max={args.fps} ! "
         "rtph264pay name=pay0 pt=96 config-interval=1 )"
     )

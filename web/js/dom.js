@@ -29,6 +29,8 @@ export const el = {
     timePos: $('time-pos'),
     timeDur: $('time-dur'),
     speed: $('speed'),
+    speedField: $('speed-field'),
+    live: $('live'),
     layout: $('layout'),
     field: $('field'),
     tf: $('tf'),

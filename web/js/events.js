@@ -2,6 +2,7 @@
 // change as the WebSocket tells it, the newest listed; a click on one (here,
 // on a strip or on the image) seeks a replay to just after it.
 import { send } from './protocol.js';
+import { replayMode, review } from './replay.js';
 import { hooks, state, withToken } from './state.js';
 import { mmss, round } from './util.js';
 
@@ -88,8 +89,12 @@ export function chooseEvent(e) {
         if (node.dataset.id === e.id) node.classList.add('highlight');
     }
     const status = hooks.lastStatus;
-    if (status && status.playback && status.playback.seekable) {
-        // The window then ends just after the event.
+    const mode = replayMode(status);
+    const wall = typeof e.wall_start === 'string' ? Date.parse(e.wall_start) : NaN;
+    if ((mode === 'recorded' || mode === 'review') && Number.isFinite(wall)) {
+        // A recorded camera reviews its past: the window then ends just after the event.
+        review(wall + 1000);
+    } else if (mode === 'file') {
         send({ type: 'playback', action: 'seek', position_s: round(e.start_s + 1, 2) });
     }
 }

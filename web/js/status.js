@@ -83,7 +83,11 @@ export function updateSourceState() {
         badge.hidden = true;
         return;
     }
-    const look = SOURCE_STATES[s] || { text: s, cls: 'alert' };
+    let look = SOURCE_STATES[s] || { text: s, cls: 'alert' };
+    // The past of a recorded camera, not what it sees now.
+    if (state.status.playback && state.status.playback.review && ['streaming', 'paused', 'ended', 'starting'].includes(s)) {
+        look = { text: s === 'streaming' ? 'review' : 'review · ' + look.text, cls: 'paused' };
+    }
     badge.hidden = false;
     badge.className = 'badge ' + look.cls;
     setText(badge, look.text);

@@ -46,7 +46,7 @@ function onStatus(status, authoritative = false) {
     el.body.dataset.sourceState = status.state || '';
     updateSourceState();
     setText(el.drops, status.dropped === undefined ? '–' : String(status.dropped));
-    updateReplay(status.playback, authoritative);
+    updateReplay(status, authoritative);
     updateOverlay();
 }
 
