@@ -10,8 +10,11 @@ target_link_libraries(vvr_bench PRIVATE
 
 # vvrd_bench VVRD [SECONDS]: the daemon end to end (latency, images/s, CPU with 1 and 20 clients).
 add_executable(vvrd_bench service/vvrd_bench.cpp)
-target_include_directories(vvrd_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/e2e)
-target_link_libraries(vvrd_bench PRIVATE nlohmann_json::nlohmann_json Threads::Threads vvr_warnings)
+target_include_directories(vvrd_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/e2e
+                                              ${PROJECT_SOURCE_DIR}/tests/common)
+target_compile_definitions(vvrd_bench PRIVATE VVR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(vvrd_bench PRIVATE vvr::pipeline::source nlohmann_json::nlohmann_json
+                                         Threads::Threads vvr_warnings)
 add_dependencies(vvrd_bench vvrd)
 
 # vvrd_capacity VVRD: memory per source, and how many sources run in real time (watched or not).

@@ -6,7 +6,10 @@
 // image's arrival at a local client (live-edge images and brick-completion
 // images apart), images per second per client, and the daemon's CPU use
 // (from /proc, user + system) — so the cost of 20 clients compares with 1 in
-// the same run.
+// the same run. Then the same with one client of an RTSP camera (GStreamer's
+// RTSP server on loopback, H.264 at 640x480 and 25 fps): the latency from the
+// camera's own capture clock (its RTCP sender reports) to the image, beside
+// the synthetic scene's (whose frames are captured as they enter).
 
 #include <unistd.h>
 
@@ -24,6 +27,7 @@
 #include "daemon_process.hpp"
 #include "net_client.hpp"
 #include "process_stats.hpp"
+#include "stream_servers.hpp"
 
 namespace {
 
@@ -131,5 +135,31 @@ int main(int argc, char** argv) {
     std::printf("CPU with 20 clients / with 1: %.2f\n",
                 one.cpu_percent > 0 ? twenty.cpu_percent / one.cpu_percent : 0.0);
     daemon.stop(SIGTERM, 3000ms);
+
+    // An RTSP camera: the same daemon defaults, the camera's clock as capture time.
+    vvr::test::RtspServer camera(
+        vvr::test::scene_frames("left-box?width=640&height=480&fps=25&seconds=10"), 25);
+    if (!camera.start()) {
+        std::fprintf(stderr, "the RTSP server did not start\n");
+        return 1;
+    }
+    const std::string config = "/tmp/vvrd_bench_rtsp.json";
+    std::ofstream(config) << nlohmann::json{
+        {"server", {{"port", 0}}},
+        {"sources", nlohmann::json::array({{{"id", "cam"}, {"input", camera.url()}}})}};
+    vvr::test::DaemonProcess rtsp(argv[1], {"--config", config, "--log-level", "warn"}, {},
+                                  "/tmp/vvrd_bench_rtsp.log");
+    const auto rtsp_url = rtsp.wait_for_url();
+    if (!rtsp_url) {
+        std::fprintf(stderr, "vvrd did not start:\n%s", rtsp.log().c_str());
+        return 1;
+    }
+    std::this_thread::sleep_for(6s);  // connected, past the first brick and sender report
+    const RunResult cam = run(vvr::test::DaemonProcess::port_of(*rtsp_url), rtsp.pid(), 1, span);
+    report("RTSP 1", 1, cam);
+    const double ref = percentile(one.live_edge_ms, 0.5);
+    std::printf("RTSP live-edge latency / synthetic scene's: %.2f\n",
+                ref > 0 ? percentile(cam.live_edge_ms, 0.5) / ref : 0.0);
+    rtsp.stop(SIGTERM, 3000ms);
     return 0;
 }

@@ -24,6 +24,14 @@
 namespace vvr::server {
 namespace {
 
+// When the newest frame shown was captured (Unix ms): a live camera's own
+// clock where it sends one (a network camera's sender reports), else when
+// the frame entered the pipeline. (A recording's frames carry the times they
+// were recorded at: they are not live.)
+double capture_unix_ms(const pipeline::Frame& frame, bool live) {
+    return frame.camera_clock && live ? frame.timestamp_s * 1000.0 : unix_ms_of(frame.ingest);
+}
+
 using Clock = std::chrono::steady_clock;
 
 // After the last interactive view change, the full-resolution image follows
@@ -645,7 +653,7 @@ bool RenderService::render_view(std::size_t i, Job& j, Local& L, render::VolumeR
                            {"growing", newest.growing},
                            {"newest_frame", frame.seq},
                            {"media_time_s", frame.timestamp_s},
-                           {"capture_ms", unix_ms_of(frame.ingest)},
+                           {"capture_ms", capture_unix_ms(frame, L.shape && L.shape->live)},
                            {"rendered_ms", unix_ms(std::chrono::system_clock::now())},
                            {"render_ms", stats.render_ms},
                            {"glyphs", stats.glyphs},
@@ -749,7 +757,7 @@ bool RenderService::render_tile(std::size_t i, Job& j, Local& L, render::VolumeR
                                    {"frame_bytes", out->frame_jpeg.size()},
                                    {"newest_frame", frame.seq},
                                    {"media_time_s", frame.timestamp_s},
-                                   {"capture_ms", unix_ms_of(frame.ingest)},
+                                   {"capture_ms", capture_unix_ms(frame, L.shape && L.shape->live)},
                                    {"rendered_ms", unix_ms(std::chrono::system_clock::now())},
                                    {"render_ms", renderer.last().render_ms},
                                    {"fps", slot.tiles.rate(now)}}
