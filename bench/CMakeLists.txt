@@ -40,7 +40,7 @@ target_link_libraries(illustration_bench PRIVATE vvr::pipeline::illustration vvr
 if(TARGET v4l2fake)
     add_executable(capture_bench capture/capture_bench.cpp)
     target_link_libraries(capture_bench PRIVATE vvr::pipeline::source fake_camera benchmark::benchmark
-                                                vvr_warnings)
+                                                PkgConfig::FFMPEG vvr_warnings)
     # The RTSP server of the network camera tests (tests/common).
     target_include_directories(capture_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
     target_compile_definitions(capture_bench PRIVATE VVR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -17,6 +17,7 @@
 // gives no capture time).
 //
 //   capture/<format>/640x480/30fps
+//   source/<format>[+record]/640x480/30fps: through the Source, without and with recording
 //   capture/rtsp-h264/640x480/30fps, capture/rtsp-h264-opencv/640x480/30fps
 
 #include <benchmark/benchmark.h>
@@ -27,6 +28,10 @@
 #include <algorithm>
 #include <string>
 #include <vector>
+
+extern "C" {
+#include <libavcodec/avcodec.h>
+}
 
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
@@ -87,6 +92,47 @@ void BM_capture(benchmark::State& state, const char* format) {
     state.counters["latency_ms_median"] = latency_ms[latency_ms.size() / 2];
     state.counters["latency_ms_p90"] = latency_ms[latency_ms.size() * 9 / 10];
     state.counters["cpu_ms_per_frame"] = 1e3 * cpu_s / static_cast<double>(latency_ms.size());
+}
+
+// The same camera through the whole Source (open_v4l2_source): the capture
+// thread's CPU per frame without and with recording (MJPEG: the camera's image
+// copied into a packet; YUYV: each frame encoded to JPEG), the packets counted.
+void BM_source(benchmark::State& state, const char* format, bool record) {
+    vvr::test::configure_fake_camera(std::string("formats=") + format +
+                                     ";width=640;height=480;fps=30");
+    vvr::config::CaptureSettings settings;
+    settings.formats = {format};
+    auto source = open_v4l2_source(vvr::test::kFakeCamera, settings);
+    if (!source) {
+        state.SkipWithError(source.error().message.c_str());
+        return;
+    }
+    std::uint64_t packets = 0;
+    std::uint64_t bytes = 0;
+    if (record) {
+        (*source)->set_packet_sink([&](const EncodedPacket& p) {
+            ++packets;
+            bytes += static_cast<std::uint64_t>(p.packet->size);
+        });
+    }
+    double cpu_s = 0.0;
+    for (auto _ : state) {
+        const double cpu0 = now_s(CLOCK_THREAD_CPUTIME_ID);
+        auto frame = (*source)->next();
+        cpu_s += now_s(CLOCK_THREAD_CPUTIME_ID) - cpu0;
+        if (!frame || !*frame) {
+            state.SkipWithError("no frame from the fake camera");
+            return;
+        }
+    }
+    const double per_frame_ms = 1e3 * cpu_s / static_cast<double>(state.iterations());
+    state.counters["cpu_ms_per_frame"] = per_frame_ms;
+    state.counters["core_percent_at_30fps"] = per_frame_ms * 30.0 / 10.0;
+    if (record) {
+        state.counters["packets"] = static_cast<double>(packets);
+        state.counters["kB_per_frame"] = static_cast<double>(bytes) / 1e3 /
+                                         static_cast<double>(std::max<std::uint64_t>(1, packets));
+    }
 }
 
 // The RTSP server, started once for both readers: 640x480 frames of a synthetic scene at 30 fps.
@@ -161,6 +207,17 @@ const int registered = [] {
             ->Iterations(150)
             ->Unit(benchmark::kMillisecond)
             ->UseRealTime();
+    }
+    for (const char* format : {"YUYV", "MJPG"}) {
+        for (const bool record : {false, true}) {
+            benchmark::RegisterBenchmark(
+                (std::string("source/") + format + (record ? "+record" : "") + "/640x480/30fps")
+                    .c_str(),
+                BM_source, format, record)
+                ->Iterations(150)
+                ->Unit(benchmark::kMillisecond)
+                ->UseRealTime();
+        }
     }
     // 300 frames: the server's first sender report comes within a few seconds.
     benchmark::RegisterBenchmark("capture/rtsp-h264/640x480/30fps", BM_rtsp)

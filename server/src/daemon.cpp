@@ -232,10 +232,10 @@ Status Daemon::start_recorders() {
         recorders_.emplace_back();
         if (!src.record.enabled) continue;
         const std::string at = "/sources/" + std::to_string(i) + "/record/enabled";
-        if (!pipeline::is_network_input(src.input)) {
+        if (!pipeline::is_network_input(src.input) && !pipeline::is_device_input(src.input)) {
             return usage_error(at + ": " + pipeline::display_input(src.input) +
-                               " gives no encoded video to record; network cameras (rtsp://, "
-                               "rtsps://, http(s)://) are recorded");
+                               " gives no encoded video to record; cameras are recorded: network "
+                               "ones (rtsp://, rtsps://, http(s)://) and V4L2 ones (v4l2:)");
         }
         pipeline::RecordOptions options;
         options.dir = recordings_dir_ / src.id;

@@ -56,11 +56,11 @@ class VvrdRecordings : public Vvrd {
     }
 
     // Starts vvrd on `cfg`; its port (0 when it did not start).
-    int start_daemon(const json& cfg, const std::string& log) {
+    int start_daemon(const json& cfg, const std::string& log,
+                     const std::vector<std::string>& env = {}) {
         std::ofstream(path("rec.json")) << cfg;
         daemon_ = std::make_unique<DaemonProcess>(
-            VVRD_EXE, std::vector<std::string>{"--config", path("rec.json")},
-            std::vector<std::string>{}, path(log));
+            VVRD_EXE, std::vector<std::string>{"--config", path("rec.json")}, env, path(log));
         const auto address = daemon_->wait_for_url();
         return address ? DaemonProcess::port_of(*address) : 0;
     }
@@ -316,6 +316,53 @@ TEST_F(VvrdRecordings, AReviewShowsThePastInItsOwnRingWhileLiveGoesOn) {
     })) << "live again";
     // The live source was never paused by the review's pause.
     EXPECT_FALSE(status(port)["playback"]["paused"].get<bool>());
+}
+
+TEST_F(VvrdRecordings, AV4l2CamerasImagesAreRecordedAsTheyCameOrEncoded) {
+    // MJPEG: the camera's own images; YUYV: each frame encoded to JPEG.
+    for (const std::string format : {"MJPG", "YUYV"}) {
+        SCOPED_TRACE(format);
+        json cfg = config(1.0);
+        cfg["sources"][0]["input"] = std::string("v4l2:") + vvr::test::kFakeCamera;
+        cfg["sources"][0]["capture"] = {
+            {"width", 320}, {"height", 240}, {"formats", json::array({format})}};
+        cfg["recordings"]["dir"] = path("rec-" + format);
+        const int port = start_daemon(
+            cfg, "v4l2.log", fake_camera_env("width=320;height=240;fps=25;formats=" + format));
+        ASSERT_GT(port, 0) << daemon_->log();
+        const json st = wait_for_segments(port, 2, scaled(30s));
+        ASSERT_TRUE(st.contains("recording")) << st.dump() << daemon_->log();
+        EXPECT_EQ(st["recording"]["state"], "recording");
+        const json list = json::parse(http_get(port, "/api/recordings?source=cam", kOperator).body);
+        ASSERT_GE(list["segments"].size(), 3u) << list.dump();
+        const json& first = list["segments"][0];
+        const json& second = list["segments"][1];
+        // A frame of 40 ms each: every frame is a keyframe, so segments are 1 s.
+        EXPECT_NEAR(first["to_ms"].get<double>() - first["from_ms"].get<double>(), 1000.0, 120.0)
+            << first.dump();
+        const auto clip = http_get(port,
+                                   "/api/recordings/cam/clip.mkv?from=" +
+                                       std::to_string(first["from_ms"].get<std::int64_t>()) +
+                                       "&to=" + std::to_string(second["to_ms"].get<std::int64_t>()),
+                                   kOperator);
+        ASSERT_EQ(clip.status, 200) << clip.body.substr(0, 200);
+        const std::string file = path("v4l2.mkv");
+        std::ofstream(file, std::ios::binary) << clip.body;
+        cv::VideoCapture in(file, cv::CAP_FFMPEG);
+        int frames = 0;
+        cv::Mat f;
+        while (in.read(f)) {
+            ++frames;
+            EXPECT_EQ(f.size(), cv::Size(320, 240));
+            cv::Scalar mean, spread;
+            cv::meanStdDev(f, mean, spread);
+            EXPECT_GT(spread[0], 5.0) << "frame " << frames << " is blank";
+        }
+        // Two seconds at 25 fps.
+        EXPECT_GE(frames, 2 * 25 - 4);
+        EXPECT_LE(frames, 2 * 25 + 4);
+        daemon_->stop(SIGTERM, scaled(5s));
+    }
 }
 
 TEST_F(VvrdRecordings, RecordingASourceWithoutEncodedVideoIsAConfigError) {

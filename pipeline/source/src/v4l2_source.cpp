@@ -1,10 +1,19 @@
 // A V4L2 camera as a pipeline Source (v4l2.hpp).
 
+#include <linux/videodev2.h>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstring>
+#include <memory>
+
+extern "C" {
+#include <libavcodec/avcodec.h>
+}
 
 #include <spdlog/spdlog.h>
+#include <turbojpeg.h>
 #include <opencv2/imgproc.hpp>
 
 #include "vvr/pipeline/source/v4l2.hpp"
@@ -13,6 +22,17 @@ namespace vvr::pipeline {
 namespace {
 
 constexpr std::chrono::milliseconds kWaitSlice{100};
+// Raw frames are recorded as JPEG images of this quality.
+constexpr int kRecordQuality = 85;
+
+struct TjFree {
+    void operator()(void* h) const { tjDestroy(h); }
+};
+
+double unix_now() {
+    return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
+        .count();
+}
 
 class V4l2Source final : public Source {
   public:
@@ -49,6 +69,10 @@ class V4l2Source final : public Source {
             Frame frame;
             Status converted = b.error ? input_error("the driver flagged the buffer")
                                        : convert_capture(format_, b.data, b.bytes, frame.colour);
+            // An MJPEG camera's image goes to the recording as it came, before
+            // its buffer goes back to the driver.
+            if (sink_ && converted && format_.fourcc == V4L2_PIX_FMT_MJPEG)
+                hand_on(b.data, b.bytes, b.timestamp_s);
             if (Status s = device_.requeue(b); !s) {
                 return Error{s.error().kind, "v4l2:" + s.error().message};
             }
@@ -59,6 +83,8 @@ class V4l2Source final : public Source {
                              converted.error().message, corrupt);
                 continue;
             }
+            if (sink_ && format_.fourcc != V4L2_PIX_FMT_MJPEG)
+                record_raw(frame.colour, b.timestamp_s);
             cv::cvtColor(frame.colour, frame.grey, cv::COLOR_BGR2GRAY);
             frame.seq = seq_++;
             frame.timestamp_s = b.timestamp_s;
@@ -69,7 +95,54 @@ class V4l2Source final : public Source {
 
     std::uint64_t corrupt_frames() const override { return corrupt_.load(); }
 
+    // Recording (README "Recordings"): MJPEG images as the camera sent them,
+    // raw frames encoded to JPEG here; each a keyframe, stamped with the
+    // driver's timestamp in microseconds.
+    bool set_packet_sink(PacketSink sink) override {
+        AVCodecParameters* p = avcodec_parameters_alloc();
+        if (!p) return false;
+        p->codec_type = AVMEDIA_TYPE_VIDEO;
+        p->codec_id = AV_CODEC_ID_MJPEG;
+        p->width = info_.width;
+        p->height = info_.height;
+        p->format = AV_PIX_FMT_YUVJ420P;
+        parameters_.reset(p, [](AVCodecParameters* q) { avcodec_parameters_free(&q); });
+        sink_ = std::move(sink);
+        return true;
+    }
+
   private:
+    void hand_on(const std::uint8_t* data, std::size_t bytes, double timestamp_s) {
+        AVPacket* pkt = av_packet_alloc();
+        if (!pkt || av_new_packet(pkt, static_cast<int>(bytes)) < 0) {
+            av_packet_free(&pkt);
+            return;
+        }
+        std::memcpy(pkt->data, data, bytes);
+        pkt->pts = pkt->dts = std::llround(timestamp_s * 1e6);
+        pkt->flags |= AV_PKT_FLAG_KEY;
+        EncodedPacket p;
+        p.packet.reset(pkt, [](AVPacket* q) { av_packet_free(&q); });
+        p.parameters = parameters_;
+        p.time_base_num = 1;
+        p.time_base_den = 1000000;
+        p.arrival_unix_s = unix_now();
+        p.keyframe = true;
+        sink_(p);
+    }
+
+    void record_raw(const cv::Mat& bgr, double timestamp_s) {
+        if (!encoder_) encoder_.reset(tjInitCompress());
+        if (!encoder_) return;
+        unsigned char* jpeg = nullptr;
+        unsigned long size = 0;
+        if (tjCompress2(encoder_.get(), bgr.data, bgr.cols, static_cast<int>(bgr.step), bgr.rows,
+                        TJPF_BGR, &jpeg, &size, TJSAMP_420, kRecordQuality, TJFLAG_FASTDCT) == 0) {
+            hand_on(jpeg, size, timestamp_s);
+        }
+        tjFree(jpeg);
+    }
+
     static std::string seconds(double s) {
         char text[32];
         std::snprintf(text, sizeof text, "%.1f", s);
@@ -82,6 +155,9 @@ class V4l2Source final : public Source {
     SourceInfo info_;
     std::int64_t seq_ = 0;
     std::atomic<std::uint64_t> corrupt_{0};
+    PacketSink sink_;
+    std::shared_ptr<const AVCodecParameters> parameters_;
+    std::unique_ptr<void, TjFree> encoder_;
 };
 
 Result<V4l2Device> open_auto() {

@@ -58,9 +58,9 @@ class Source {
     virtual std::uint64_t corrupt_frames() const { return 0; }
 
     // Hands each encoded packet of the video, as it arrives, to `sink` (on
-    // the thread that calls next()), for recording without re-encoding. False
-    // for sources that have none to give (scenes, files read through OpenCV,
-    // V4L2 cameras).
+    // the thread that calls next()), for recording without re-encoding (a
+    // V4L2 camera's raw frames are encoded to JPEG for it). False for sources
+    // that have none to give (scenes, files read through OpenCV, recordings).
     virtual bool set_packet_sink(PacketSink /*sink*/) { return false; }
 };
 
