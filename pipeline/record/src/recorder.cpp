@@ -78,6 +78,7 @@ struct Recorder::State {
     std::deque<EncodedPacket> queue;
     bool stop = false;
     RecorderStats stats;
+    std::chrono::steady_clock::time_point stopped_at;  // guarded by mu
     std::thread writer;
 
     // What the folder holds, read by stats and the budget: the closed
@@ -104,6 +105,7 @@ struct Recorder::State {
         if (!stats.recording) return;
         stats.recording = false;
         stats.reason = reason;
+        stopped_at = std::chrono::steady_clock::now();
         spdlog::error("recording {}: {}; recording stopped", options.dir.string(), reason);
     }
 
@@ -122,7 +124,14 @@ struct Recorder::State {
                 p = std::move(queue.front());
                 queue.pop_front();
             }
-            if (recording()) write(p);
+            if (recording()) {
+                write(p);
+            } else {
+                // Queued before recording stopped: the segment ends where it did.
+                close_segment();
+                std::lock_guard lock(mu);
+                ++stats.packets_dropped;
+            }
         }
         close_segment();
     }
@@ -194,6 +203,10 @@ struct Recorder::State {
         s.start_unix_ms = static_cast<std::int64_t>(p.arrival_unix_s * 1000.0);
         s.end_unix_ms = s.start_unix_ms;
         s.file = segment_file_name(s.start_unix_ms);
+        // Never over an older segment (a clock set back, two starts in one millisecond).
+        for (std::error_code ec; fs::exists(options.dir / s.file, ec);)
+            s.file = segment_file_name(++s.start_unix_ms);
+        s.end_unix_ms = s.start_unix_ms;
         s.writing = true;
         const std::string path = (options.dir / s.file).string();
         if (avformat_alloc_output_context2(&out, nullptr, "matroska", path.c_str()) < 0 || !out) {
@@ -363,9 +376,18 @@ Recorder::~Recorder() {
 void Recorder::push(const EncodedPacket& packet) {
     {
         std::lock_guard lock(state_->mu);
-        if (!state_->stats.recording) {
-            ++state_->stats.packets_dropped;
-            return;
+        RecorderStats& stats = state_->stats;
+        if (!stats.recording) {
+            const auto since = std::chrono::steady_clock::now() - state_->stopped_at;
+            if (since < std::chrono::duration<double>(state_->options.resume_after_s)) {
+                ++stats.packets_dropped;
+                return;
+            }
+            stats.recording = true;
+            ++stats.resumed;
+            spdlog::info("recording {}: trying again after: {}", state_->options.dir.string(),
+                         stats.reason);
+            stats.reason.clear();
         }
         if (state_->queue.size() >= static_cast<std::size_t>(state_->options.queue)) {
             // The disk does not keep up: stop rather than write a segment with holes.

@@ -6,10 +6,12 @@
 
 #include <chrono>
 #include <fstream>
+#include <thread>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "loopback.hpp"
 #include "stream_servers.hpp"
 #include "vvr/pipeline/record/clip.hpp"
 #include "vvr/pipeline/record/recorder.hpp"
@@ -304,6 +306,68 @@ TEST_F(RecorderTest, ARecordingReadsBackAsASourceWithItsWallTimes) {
     ASSERT_FALSE(other);
     EXPECT_NE(other.error().message.find("no recording of source door"), std::string::npos)
         << other.error().message;
+}
+
+TEST_F(RecorderTest, ADiskThatDoesNotKeepUpStopsRecordingWithTheReason) {
+    // Four seconds of packets (a keyframe a second), then all at once into a
+    // queue of two: the writer cannot keep up, recording stops, and push()
+    // never waits.
+    std::vector<EncodedPacket> packets;
+    {
+        config::InputSettings settings;
+        auto source = open_network_source(server_->url(), settings);
+        ASSERT_TRUE(source) << source.error().message;
+        ASSERT_TRUE(
+            (*source)->set_packet_sink([&](const EncodedPacket& p) { packets.push_back(p); }));
+        while (packets.size() < 100) {
+            auto f = (*source)->next();
+            ASSERT_TRUE(f && f->has_value());
+        }
+    }
+    RecordOptions options{dir_, 0.9, 24.0, 0, 2, {}};
+    options.resume_after_s = 0.5;
+    auto recorder = Recorder::start(options);
+    ASSERT_TRUE(recorder) << recorder.error().message;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (const EncodedPacket& p : packets) (*recorder)->push(p);
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, 100ms) << "push() waited for the disk";
+    RecorderStats st = (*recorder)->stats();
+    EXPECT_FALSE(st.recording);
+    EXPECT_NE(st.reason.find("the disk does not keep up (2 packets waiting)"), std::string::npos)
+        << st.reason;
+    EXPECT_GT(st.packets_dropped, 0u);
+    // Once the queue is empty: every packet written or counted as dropped.
+    ASSERT_TRUE(test::eventually([&] {
+        st = (*recorder)->stats();
+        return st.packets_written + st.packets_dropped == packets.size();
+    })) << st.packets_written
+        << " written, " << st.packets_dropped << " dropped";
+
+    // Half a second later it tries again: at a pace the disk keeps up with,
+    // it records, from a keyframe, in a segment of its own.
+    std::this_thread::sleep_for(600ms);
+    const std::uint64_t written = st.packets_written;
+    for (EncodedPacket p : packets) {
+        p.arrival_unix_s += 10.0;  // as if they came now
+        (*recorder)->push(p);
+        std::this_thread::sleep_for(5ms);
+    }
+    ASSERT_TRUE(test::eventually([&] {
+        st = (*recorder)->stats();
+        return st.packets_written >= written + 50;
+    })) << st.packets_written
+        << " written; " << st.reason;
+    EXPECT_TRUE(st.recording) << st.reason;
+    EXPECT_EQ(st.resumed, 1u);
+    EXPECT_TRUE(st.reason.empty()) << st.reason;
+    recorder->reset();
+    const auto segments = list_segments(dir_);
+    ASSERT_GE(segments.size(), 2u);
+    for (const Segment& s : segments) {
+        const auto [n, alike] = play(dir_ / s.file);
+        EXPECT_EQ(static_cast<std::uint64_t>(n), s.packets) << s.file;
+        EXPECT_EQ(alike, n) << s.file;
+    }
 }
 
 TEST_F(RecorderTest, AFolderThatCannotBeUsedIsAnErrorNamingIt) {

@@ -16,8 +16,10 @@
 //
 // push() never blocks: packets wait in a bounded queue for the writer
 // thread; when it is full (the disk is too slow) or a write fails (the disk
-// is full), recording stops with the reason in stats() and the packets are
-// counted as dropped, and the caller's stream goes on.
+// is full), recording stops with the reason in stats(), the open segment is
+// closed, the packets are counted as dropped, and the caller's stream goes
+// on. resume_after_s later recording starts again, in a new segment at the
+// next keyframe (and stops again if the disk still fails).
 
 #include <cstdint>
 #include <filesystem>
@@ -59,6 +61,7 @@ struct RecordOptions {
     std::uint64_t retain_bytes = 0;           // 0: no limit by size
     int queue = 512;                          // packets waiting for the writer
     std::shared_ptr<RecordingBudget> budget;  // optional: a limit shared with other recorders
+    double resume_after_s = 30.0;             // after a stop, recording tries again this much later
 };
 
 struct RecorderStats {
@@ -69,6 +72,7 @@ struct RecorderStats {
     std::uint64_t bytes_written = 0;  // since start
     std::uint64_t packets_written = 0;
     std::uint64_t packets_dropped = 0;
+    std::uint64_t resumed = 0;  // times recording started again after a stop
 };
 
 class Recorder {
