@@ -251,6 +251,7 @@ std::vector<EventUpdate> EventDetector::update(const EventFrame& f) {
     out_.clear();
     if (!rules_.enabled) return {};
     ++frames_;
+    if (!first_t_) first_t_ = f.t;
     if (stationary_since_.empty()) stationary_since_ = cv::Mat(working_, CV_32SC1, cv::Scalar(-1));
     for (int y = 0; y < working_.height && !f.stationary.empty(); ++y) {
         const auto* s = f.stationary.ptr<std::uint8_t>(y);
@@ -524,7 +525,10 @@ void EventDetector::track_moving(const EventFrame& f, const std::vector<Blob>& f
                 t.parent = id;
             }
         }
-        t.at_start = f.t < kStartSpan * stationary_after_s_ && !near_border(b.box);
+        // Since this detector's first frame: a camera's clock (Unix or uptime
+        // seconds) does not start at 0, and a camera that reconnects starts a
+        // new detector with people in view.
+        t.at_start = f.t - *first_t_ < kStartSpan * stationary_after_s_ && !near_border(b.box);
         // Born over a stationary thing or a hidden track: a part of what is
         // there already (a standing person's arm, a bag picked up).
         for (const Blob& s : still_things) {

@@ -20,7 +20,8 @@
 namespace vvr::pipeline {
 namespace {
 
-std::vector<Event> detect(const std::string& spec) {
+// `t0`: the time of the first frame (a camera's clock does not start at 0).
+std::vector<Event> detect(const std::string& spec, double t0 = 0.0) {
     if (std::getenv("VVR_TRACE_EVENTS")) spdlog::set_level(spdlog::level::trace);
     auto scene = parse_synthetic_scene(spec);
     EXPECT_TRUE(scene.ok()) << scene.error().message;
@@ -40,7 +41,7 @@ std::vector<Event> detect(const std::string& spec) {
         const ObjectMasks masks = field->update(grey, bgr);
         EventFrame f;
         f.index = t;
-        f.t = static_cast<double>(t) / fps;
+        f.t = t0 + static_cast<double>(t) / fps;
         f.colour = bgr.clone();
         f.grey = grey.clone();
         f.moving = masks.moving;
@@ -62,14 +63,14 @@ std::vector<Event> detect(const std::string& spec) {
 }
 
 // The scene's story (SyntheticScene::true_events) at the default rules.
-std::vector<ExpectedEvent> truth(const std::string& spec) {
+std::vector<ExpectedEvent> truth(const std::string& spec, double t0 = 0.0) {
     auto scene = parse_synthetic_scene(spec);
     EXPECT_TRUE(scene.ok());
     std::vector<ExpectedEvent> out;
     for (const TrueEvent& e : (*scene)->true_events()) {
         const auto type = parse_event_type(e.type);
         EXPECT_TRUE(type.has_value()) << e.type;
-        if (type) out.push_back({*type, e.t, e.box});
+        if (type) out.push_back({*type, t0 + e.t, e.box});
     }
     return out;
 }
@@ -98,6 +99,21 @@ TEST(EventScenes, TrueEventsAreFoundOnEveryScene) {
     std::printf("all scenes: recall %.2f, precision %.2f\n", all.all.recall(), all.all.precision());
     EXPECT_EQ(all.all.recall(), 1.0);
     EXPECT_EQ(all.all.precision(), 1.0);
+}
+
+// A live camera's frames carry its clock (Unix seconds for a network camera,
+// uptime for V4L2), and each reconnection starts a new detector with the
+// people already in view: the same events as from 0, none "entered" for
+// those present from the first frame.
+TEST(EventScenes, ACamerasClockFindsTheSameEvents) {
+    constexpr double kUnix = 1798156617.0;  // 2026-12-24T23:56:57Z
+    for (const std::string scene : {"crowd-start", "left-box"}) {
+        const auto expected = truth(scene, kUnix);
+        const EventScores s = score_events(expected, detect(scene, kUnix));
+        for (const std::string& note : s.notes) std::printf("  %s\n", note.c_str());
+        EXPECT_EQ(s.all.missed, 0) << scene;
+        EXPECT_EQ(s.all.extra, 0) << scene;
+    }
 }
 
 }  // namespace

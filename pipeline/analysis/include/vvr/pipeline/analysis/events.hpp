@@ -183,6 +183,7 @@ class EventDetector {
     std::int64_t empty_since_ = -1;
     double empty_since_t_ = 0.0;
     std::optional<double> empty_since_wall_;
+    std::optional<double> first_t_;  // the first frame's time
     std::optional<std::size_t> empty_event_;
     TrackCounts counts_;
 };
