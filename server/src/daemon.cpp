@@ -376,7 +376,14 @@ SourceSnapshot Daemon::source_snapshot(std::size_t source) const {
 StreamImagePtr Daemon::latest(std::size_t source) const { return render_->latest(source); }
 bool Daemon::image_current(std::size_t source) const { return render_->image_current(source); }
 void Daemon::request_image(std::size_t source) { render_->request_image(source); }
-void Daemon::watch(std::size_t source, int delta) { render_->watch(source, delta); }
+void Daemon::watch(std::size_t source, int delta) {
+    render_->watch(source, delta);
+    // A review nobody watches any more stops: it would play on, unseen, up
+    // to the newest recorded frame.
+    SourceRunner& runner = *runners_.at(source);
+    if (delta < 0 && runner.is_review() && render_->stats(source).watchers == 0)
+        runner.end_review();
+}
 
 std::string Daemon::control(std::size_t source, const ControlMessage& message) {
     if (const auto* v = std::get_if<ViewChange>(&message.change)) {

@@ -99,6 +99,15 @@ Status SourceRunner::review(std::int64_t unix_ms) {
     return {};
 }
 
+void SourceRunner::end_review() {
+    if (!is_review()) return;
+    std::lock_guard lock(mu_);
+    review_at_.reset();
+    control_->cancel();
+    if (pipeline_now_) pipeline_now_->request_stop();
+    wake_.notify_all();
+}
+
 void SourceRunner::start() {
     thread_ = std::thread([this] { run(); });
 }

@@ -316,6 +316,11 @@ TEST_F(VvrdRecordings, AReviewShowsThePastInItsOwnRingWhileLiveGoesOn) {
     })) << "live again";
     // The live source was never paused by the review's pause.
     EXPECT_FALSE(status(port)["playback"]["paused"].get<bool>());
+    // Nobody watches the review now: it stops rather than play on unseen.
+    EXPECT_TRUE(vvr::test::eventually(
+        [&] { return daemon_->log().find("source cam: end of recordings:") != std::string::npos; },
+        scaled(10s)))
+        << daemon_->log();
 }
 
 TEST_F(VvrdRecordings, AV4l2CamerasImagesAreRecordedAsTheyCameOrEncoded) {

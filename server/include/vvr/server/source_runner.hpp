@@ -94,6 +94,8 @@ class SourceRunner {
     // The window that ends at `unix_ms` at once, then play on (paced, paused,
     // at a speed as the playback control says). Error unless a review.
     Status review(std::int64_t unix_ms);
+    // Stops a review's stream (nobody watches it); idle until review().
+    void end_review();
 
     void start();
     void stop();
