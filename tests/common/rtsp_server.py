@@ -7,7 +7,8 @@ Serves rtsp://127.0.0.1:PORT/scene: the PNG images FRAMES/0000.png, 0001.png, ..
 in a loop at FPS, encoded as H.264 (x264, zero latency, a keyframe a second)
 and paced by the server's clock like a camera. Each client gets its own
 stream from the first image. FRAMES "pattern:NAME" serves GStreamer's moving
-test picture NAME (ball, smpte, ...) at 320x240 instead. With --user and --password, only that user may
+test picture NAME (ball, smpte, ...) at 320x240 instead, "file:CLIP.mp4" an
+H.264 MP4 clip as it is (to the clip's end). With --user and --password, only that user may
 play (RTSP basic authentication). Prints "ready" once it listens; runs until
 SIGTERM or SIGINT.
 
@@ -37,7 +38,9 @@ def main():
     args = parser.parse_args()
 
     Gst.init(None)
-    if args.frames.startswith("pattern:"):
+    if args.frames.startswith("file:"):
+        source = ""
+    elif args.frames.startswith("pattern:"):
         # GStreamer's own moving test picture (ball, smpte, ...) at 320x240.
         source = (
             f"videotestsrc is-live=true pattern={args.frames[len('pattern:'):]} ! "
@@ -57,6 +60,12 @@ def main():
         f"x264enc tune=zerolatency speed-preset=ultrafast key-int-max={args.fps} ! "
         "rtph264pay name=pay0 pt=96 config-interval=1 )"
     )
+    if args.frames.startswith("file:"):
+        # A recorded clip's H.264 as it is (MP4), paced by its own timestamps.
+        launch = (
+            f'( filesrc location="{args.frames[len("file:"):]}" ! qtdemux ! '
+            "h264parse config-interval=-1 ! rtph264pay name=pay0 pt=96 )"
+        )
     factory = GstRtspServer.RTSPMediaFactory()
     factory.set_launch(launch)
     factory.set_shared(False)
