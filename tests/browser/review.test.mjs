@@ -175,6 +175,7 @@ async function main() {
             const held = await waitForBar(page,
                 (x) => x.mode === 'review' && CLOCK.test(x.pos) && x.badge === 'review',
                 'the position and the badge do not follow the review');
+            await page.screenshot({ path: path.join(artifactDir, 'review-past.png') });
             return `at ${held.pos}`;
         });
 
