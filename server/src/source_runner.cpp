@@ -240,10 +240,10 @@ void SourceRunner::run() {
                 // The window, and before it the background model's short
                 // history: a model started at the window's first frame would
                 // show that whole frame as moving.
-                const auto window_ms = static_cast<std::int64_t>(std::llround(
-                    (ring_bricks_ * pipeline_.brick_seconds +
-                     pipeline_.object_field.short_history_s) *
-                    1000.0));
+                const auto window_ms = static_cast<std::int64_t>(
+                    std::llround((ring_bricks_ * pipeline_.brick_seconds +
+                                  pipeline_.object_field.short_history_s) *
+                                 1000.0));
                 input = "recordings:" + review_dir_ + "?source=" + source_.id +
                         "&from=" + std::to_string(*review_at_ - window_ms);
                 refill_until_s = static_cast<double>(*review_at_) / 1000.0;
